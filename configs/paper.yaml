@@ -1,0 +1,31 @@
+# The paper's parameters (tables 1 and 2). MESO tau* are SUMO's net time gaps (s).
+corridor:
+  micro: {step: 0.25, action_step: 1.0, sigma: 0.0, tau: 1.0}
+  meso:
+    step: 0.25
+    edgelength: 150
+    tauff: 1.27
+    taufj: 1.27
+    taujf: 1.27
+    taujj: 1.00
+    jam_threshold: -1
+    junction_control: true
+    tls_penalty: 0
+    multi_queue: true
+    lane_queue: true
+  lift: {tau_f: 1.67, tau_j: 1.00, reaction: 1.0, dt: 0.25}
+lanedrop:
+  micro: {step: 0.25, action_step: 1.0, sigma: 0.0, tau: 1.0}
+  meso:
+    step: 0.25
+    edgelength: 150
+    tauff: 1.07
+    taufj: 1.07
+    taujf: 1.07
+    taujj: 1.00
+    jam_threshold: -1
+    junction_control: false
+    tls_penalty: 0
+    multi_queue: true
+    lane_queue: true
+  lift: {tau_f: 1.22, tau_j: 1.00, reaction: 1.0, dt: 0.25}

@@ -1,0 +1,203 @@
+"""``liftbench run``: build a scenario once, run every model on it in worker processes, store.
+
+Each model runs in its own spawned process (libsumo holds one simulation per process), at
+most one per core, and reports its simulated time through a queue for the progress bars.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import os
+import platform
+import queue as queue_mod
+import resource
+import subprocess
+import sys
+import time
+from importlib import metadata
+from pathlib import Path
+
+import pandas as pd
+
+from . import __version__, measures, store
+from .config import PACKAGE_ROOT, ModelParams, Scenario, load_preset, load_scenario
+from .errors import UserError
+from .models import BASE_PERIOD, EDGEDATA, MODELS, runner
+from .scenarios import BuiltScenario, build
+
+
+class ModelRunError(Exception):
+    """A model crashed (not the user's input): reported in one line, exit code 1."""
+
+
+@dataclasses.dataclass(frozen=True)
+class RunRequest:
+    scenario: Scenario
+    preset: str
+    params: ModelParams
+    models: tuple[str, ...]
+    horizon: float
+    out_root: Path
+
+
+def make_request(
+    scenario: str, models: list[str] | None, horizon: float | None, seed: int | None,
+    preset: str, out_root: Path, sigma: float | None = None,
+) -> RunRequest:
+    """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
+    sc = load_scenario(scenario)
+    if seed is not None:
+        if seed < 0:
+            raise UserError(f"--seed {seed}: must be >= 0")
+        sc = dataclasses.replace(sc, seed=seed)
+    horizon = sc.horizon if horizon is None else horizon
+    if horizon <= 0 or horizon % BASE_PERIOD:
+        raise UserError(f"--horizon {horizon:g}: must be a positive multiple of {BASE_PERIOD:g} s")
+    sc = dataclasses.replace(sc, horizon=horizon)
+    chosen = tuple(models) if models else default_models()
+    unknown = [m for m in chosen if m not in MODELS]
+    if unknown:
+        raise UserError(f"--models: unknown model {unknown[0]!r} (choose from {', '.join(MODELS)})")
+    if len(set(chosen)) != len(chosen):
+        raise UserError("--models: a model is named twice")
+    p = load_preset(preset)
+    params = p.for_scenario(sc.name)
+    if sigma is not None:
+        if not 0 <= sigma <= 1:
+            raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
+        params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
+    return RunRequest(sc, p.name, params, chosen, float(horizon), Path(out_root))
+
+
+def default_models() -> tuple[str, ...]:
+    return MODELS
+
+
+def execute(request: RunRequest, show_progress: bool = True) -> Path:
+    """Run the request; return the completed run folder."""
+    sc = request.scenario
+    run_id = store.new_run_id(sc.seed)
+    with store.staged_run(request.out_root, sc.name, run_id) as run:
+        built = build(sc, run.staging / "scenario")
+        stats = run_models(built, request, run.staging, show_progress)
+        table = collect_series(built, request.models, run.staging, request.horizon)
+        measures.write_table(table, run.staging / store.TABLE)
+        store.write_manifest(run.staging, manifest(request, run.final.name, stats))
+    return run.final
+
+
+def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, horizon: float) -> pd.DataFrame:
+    geometry = measures.edge_geometry(built.net)
+    frames = [
+        measures.edge_series(measures.read_edgedata(folder / m / EDGEDATA), geometry, m, BASE_PERIOD, horizon)
+        for m in models
+    ]
+    return pd.concat(frames, ignore_index=True)
+
+
+def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> dict:
+    """Run every requested model in parallel worker processes; return per-model stats."""
+    ctx = mp.get_context("spawn")
+    workers = max(1, min(len(request.models), os.cpu_count() or 1))
+    with ctx.Manager() as manager, ctx.Pool(workers, maxtasksperchild=1) as pool:
+        progress_queue = manager.Queue()
+        pending = {
+            m: pool.apply_async(run_one, (m, built, request.params, request.horizon, folder / m, progress_queue))
+            for m in request.models
+        }
+        with _ProgressDisplay(request.models, request.horizon, show_progress) as display:
+            while not all(r.ready() for r in pending.values()):
+                display.drain(progress_queue, timeout=0.2)
+            display.drain(progress_queue, timeout=0)
+        stats = {}
+        for m, result in pending.items():
+            try:
+                stats[m] = result.get()
+            except Exception as exc:
+                raise ModelRunError(f"model {m} failed: {type(exc).__name__}: {exc}") from None
+    return stats
+
+
+def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress_queue) -> dict:
+    """Worker body: run one model, console output to ``console.log``; return wall time and memory."""
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "console.log", "wb") as log:
+        sys.stdout.flush()
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        start = time.perf_counter()
+        runner(model)(built, params, horizon, out, lambda t: progress_queue.put((model, t)))
+        wall = time.perf_counter() - start
+    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return {"wall_time_s": round(wall, 3), "peak_rss_mib": round(peak_kib / 1024, 1)}
+
+
+class _ProgressDisplay:
+    """One bar per model (rich), fed from the workers' (model, simulated time) messages."""
+
+    def __init__(self, models, horizon, enabled):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+        self.progress = Progress(
+            TextColumn("{task.description:>9}"), BarColumn(), TextColumn("{task.completed:>6.0f}/{task.total:.0f} s"),
+            TimeElapsedColumn(), disable=not enabled, transient=False,
+        )
+        self.tasks = {m: self.progress.add_task(m, total=horizon) for m in models}
+
+    def __enter__(self):
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+    def drain(self, q, timeout: float) -> None:
+        try:
+            model, t = q.get(timeout=timeout) if timeout else q.get_nowait()
+            self.progress.update(self.tasks[model], completed=t)
+            while True:
+                model, t = q.get_nowait()
+                self.progress.update(self.tasks[model], completed=t)
+        except queue_mod.Empty:
+            pass
+
+
+def manifest(request: RunRequest, run_id: str, stats: dict) -> dict:
+    sc = request.scenario
+    return {
+        "run_id": run_id,
+        "scenario": sc.name,
+        "scenario_source": sc.source,
+        "seed": sc.seed,
+        "horizon_s": request.horizon,
+        "base_period_s": BASE_PERIOD,
+        "preset": request.preset,
+        "params": dataclasses.asdict(request.params),
+        "models": list(request.models),
+        "model_stats": stats,
+        "versions": versions(),
+        "git_revision": git_revision(),
+        "created_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+
+
+def versions() -> dict:
+    out = {"liftbench": __version__, "python": platform.python_version()}
+    for dist in ("eclipse-sumo", "libsumo", "sumolib", "numpy", "pandas"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    return out
+
+
+def git_revision() -> str | None:
+    try:
+        rev = subprocess.run(["git", "rev-parse", "HEAD"], cwd=PACKAGE_ROOT, capture_output=True, text=True)
+        dirty = subprocess.run(["git", "status", "--porcelain"], cwd=PACKAGE_ROOT, capture_output=True, text=True)
+    except OSError:
+        return None
+    if rev.returncode != 0:
+        return None
+    return rev.stdout.strip() + ("-dirty" if dirty.stdout.strip() else "")

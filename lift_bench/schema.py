@@ -1,0 +1,171 @@
+"""Build frozen dataclasses from parsed YAML, rejecting anything that does not fit.
+
+Every error names the file and the dotted key (``corridor.yaml: demand.routes.main.rates[3]:
+must be >= 0``) so a user can fix it without reading code. Field-level constraints live in
+the dataclass field's metadata (``check``), cross-field ones in a ``validate`` method that
+returns an error message or None.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from pathlib import Path
+from typing import Any, Callable
+
+import yaml
+
+from .errors import UserError
+
+
+class ConfigError(UserError):
+    """A configuration file does not describe a valid configuration."""
+
+
+Check = Callable[[Any], "str | None"]
+
+
+def positive(value: float) -> str | None:
+    return None if value > 0 else "must be > 0"
+
+
+def non_negative(value: float) -> str | None:
+    return None if value >= 0 else "must be >= 0"
+
+
+def non_empty(value) -> str | None:
+    return None if len(value) > 0 else "must not be empty"
+
+
+def each(check: Check) -> Check:
+    """Apply ``check`` to every element of a list (the message names the first offender)."""
+
+    def run(values):
+        for i, v in enumerate(values):
+            msg = check(v)
+            if msg:
+                return f"[{i}] {msg}"
+        return None
+
+    return run
+
+
+def all_of(*checks: Check) -> Check:
+    def run(value):
+        for check in checks:
+            msg = check(value)
+            if msg:
+                return msg
+        return None
+
+    return run
+
+
+def field(default=dataclasses.MISSING, *, check: Check | None = None, doc: str = ""):
+    """A dataclass field with an optional validation ``check`` and documentation."""
+    meta = {"check": check, "doc": doc}
+    if isinstance(default, (list, dict)):
+        value = default
+        return dataclasses.field(default_factory=lambda: type(value)(value), metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def read_yaml(path: Path) -> Any:
+    try:
+        text = Path(path).read_text()
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" (line {mark.line + 1})" if mark else ""
+        raise ConfigError(f"{path}: not valid YAML{where}") from None
+
+
+def build(cls: type, data: Any, source: str, key: str = "") -> Any:
+    """Return ``cls`` built from ``data``; raise ConfigError naming ``source`` and the key."""
+    return _convert(cls, data, source, key)
+
+
+def _fail(source: str, key: str, message: str) -> typing.NoReturn:
+    raise ConfigError(f"{source}: {key or '<top level>'}: {message}")
+
+
+def _join(key: str, sub: str) -> str:
+    return f"{key}.{sub}" if key else sub
+
+
+def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(tp) if a is not type(None)]
+        if value is None:
+            return None
+        return _convert(options[0], value, source, key)
+    if dataclasses.is_dataclass(tp):
+        return _build_dataclass(tp, value, source, key)
+    if origin is list:
+        if not isinstance(value, list):
+            _fail(source, key, f"must be a list, got {type(value).__name__}")
+        (item,) = typing.get_args(tp)
+        return tuple(_convert(item, v, source, f"{key}[{i}]") for i, v in enumerate(value))
+    if origin is dict:
+        if not isinstance(value, dict):
+            _fail(source, key, f"must be a mapping, got {type(value).__name__}")
+        _, item = typing.get_args(tp)
+        return {str(k): _convert(item, v, source, _join(key, str(k))) for k, v in value.items()}
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            _fail(source, key, f"must be a number, got {value!r}")
+        return float(value)
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            _fail(source, key, f"must be an integer, got {value!r}")
+        return value
+    if tp is bool:
+        if not isinstance(value, bool):
+            _fail(source, key, f"must be true or false, got {value!r}")
+        return value
+    if tp is str:
+        if not isinstance(value, str):
+            _fail(source, key, f"must be a string, got {value!r}")
+        return value
+    raise TypeError(f"schema cannot convert to {tp!r}")
+
+
+def _build_dataclass(cls: type, value: Any, source: str, key: str) -> Any:
+    if value is None:
+        value = {}
+    if not isinstance(value, dict):
+        _fail(source, key, f"must be a mapping, got {type(value).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(map(str, value)) - set(fields))
+    if unknown:
+        _fail(source, _join(key, unknown[0]), f"unknown key (allowed: {', '.join(fields)})")
+    kwargs = {}
+    for name, f in fields.items():
+        sub = _join(key, name)
+        if name not in value:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                _fail(source, sub, "is required")
+            continue
+        converted = _convert(hints[name], value[name], source, sub)
+        check = f.metadata.get("check")
+        if check is not None and converted is not None:
+            msg = check(converted)
+            if msg:
+                if msg.startswith("["):
+                    sub, msg = sub + msg.split(" ", 1)[0], msg.split(" ", 1)[1]
+                _fail(source, sub, msg)
+        kwargs[name] = converted
+    obj = cls(**kwargs)
+    validate = getattr(obj, "validate", None)
+    if validate is not None:
+        problem = validate()
+        if problem:
+            where, _, msg = problem.partition(": ")
+            _fail(source, _join(key, where), msg)
+    return obj

@@ -1,0 +1,46 @@
+"""Where SUMO's binaries are, and running them with errors a user can act on.
+
+SUMO comes from the ``eclipse-sumo`` wheel, so no system installation is needed.
+"""
+
+from __future__ import annotations
+
+import re
+import subprocess
+from pathlib import Path
+
+import sumolib
+
+from .errors import UserError
+
+# SUMO writes "generated on <date> by ..." and its own option dump into every XML header;
+# both change between identical builds, so the header comment is dropped.
+_HEADER_COMMENT = re.compile(r"<!--.*?-->\s*", re.S)
+
+
+def binary(name: str) -> str:
+    """Path of a SUMO binary (``sumo``, ``netconvert``, ...) from the eclipse-sumo wheel."""
+    return sumolib.checkBinary(name)
+
+
+def sumo_version() -> str:
+    out = subprocess.run([binary("sumo"), "--version"], capture_output=True, text=True, check=True)
+    return out.stdout.splitlines()[0].strip()
+
+
+def run_tool(name: str, args: list[str], cwd: Path) -> None:
+    """Run a SUMO tool; a failure becomes a UserError carrying SUMO's first error line."""
+    proc = subprocess.run([binary(name), *args], cwd=cwd, capture_output=True, text=True)
+    if proc.returncode != 0:
+        lines = [ln for ln in (proc.stderr + proc.stdout).splitlines() if "rror" in ln]
+        reason = lines[0].strip() if lines else f"exit code {proc.returncode}"
+        raise UserError(f"{name} failed: {reason}")
+
+
+def strip_header(path: Path) -> None:
+    """Remove the leading comment SUMO writes (date, options) so rebuilds are byte-identical."""
+    text = path.read_text()
+    head, sep, rest = text.partition("?>")
+    body = rest if sep else text
+    stripped = _HEADER_COMMENT.sub("", body.lstrip(), count=1) if body.lstrip().startswith("<!--") else body
+    path.write_text((head + sep + "\n" if sep else "") + stripped.lstrip())

@@ -1,0 +1,115 @@
+"""SUMO model runs end to end (short horizons) and the results store they fill."""
+
+from __future__ import annotations
+
+import json
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from lift_bench import measures, store
+from lift_bench.models import MODELS
+
+from .conftest import liftbench
+
+SUMO_MODELS = ["micro", "meso", "meso-ltm"]
+
+
+def raw_edge_attributes(edgedata: Path) -> pd.DataFrame:
+    rows = []
+    for interval in ET.parse(edgedata).getroot().iter("interval"):
+        for edge in interval.iter("edge"):
+            rows.append({"begin": float(interval.get("begin")), "edge": edge.get("id"),
+                         **{k: float(v) for k, v in edge.attrib.items() if k != "id"}})
+    return pd.DataFrame(rows).fillna({"sampledSeconds": 0.0, "speed": 0.0, "density": 0.0})
+
+
+def test_run_writes_a_complete_store(corridor_run):
+    manifest = json.loads((corridor_run / "manifest.json").read_text())
+    assert manifest["scenario"] == "corridor"
+    assert manifest["horizon_s"] == 900
+    assert manifest["seed"] == 42
+    assert manifest["preset"] == "paper"
+    assert manifest["models"] == [m for m in MODELS if m in SUMO_MODELS]
+    assert manifest["versions"]["eclipse-sumo"].startswith("1.28")
+    for model in SUMO_MODELS:
+        assert manifest["model_stats"][model]["wall_time_s"] > 0
+        for name in ("edgedata.xml", "tripinfo.xml", "sumo.log"):
+            assert (corridor_run / model / name).stat().st_size > 0, (model, name)
+    assert (corridor_run / "scenario" / "corridor.net.xml").is_file()
+    assert not list(corridor_run.parent.glob(".*.partial"))
+
+
+def test_table_is_tidy_and_complete(corridor_run):
+    table = measures.read_table(corridor_run / store.TABLE)
+    assert list(table.columns) == measures.COLUMNS
+    assert not table.isna().any().any()
+    edges = {"L1", "L2", "L3", "L4", "L5", "L6", "M"}
+    for model in SUMO_MODELS:
+        sub = table[table["model"] == model]
+        assert set(sub["edge"]) == edges
+        assert len(sub) == len(edges) * 15  # 900 s in 60 s intervals, empty ones included
+        assert sub.groupby("edge")["density"].sum().gt(0).all(), model
+
+
+@pytest.mark.parametrize("model", SUMO_MODELS)
+def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
+    raw = raw_edge_attributes(corridor_run / model / "edgedata.xml")
+    table = measures.read_table(corridor_run / store.TABLE)
+    sub = table[table["model"] == model].merge(raw, on=["edge", "begin"], suffixes=("", "_sumo"))
+    assert len(sub) > 0
+    expected = sub["sampledSeconds"] / (60.0 * sub["length"]) * 1000.0
+    assert sub["density"].to_numpy() == pytest.approx(expected.to_numpy(), abs=1e-3)
+    if model != "micro":  # meso reports the same number as its own density
+        assert sub["density"].to_numpy() == pytest.approx(sub["density_sumo"].to_numpy(), abs=0.01)
+    flow = sub["speed_sumo"] * sub["sampledSeconds"] / (60.0 * sub["length"]) * 3600.0
+    assert sub["flow"].to_numpy() == pytest.approx(flow.to_numpy(), rel=1e-4, abs=1e-3)
+
+
+def test_same_seed_same_results(corridor_run, tmp_path):
+    proc = liftbench("run", "corridor", "--horizon", "900", "--out", str(tmp_path), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    again = (tmp_path / "corridor" / "latest").resolve()
+    assert (again / store.TABLE).read_bytes() == (corridor_run / store.TABLE).read_bytes()
+    for name in ("corridor.net.xml", "corridor.rou.xml", "departures.csv"):
+        assert (again / "scenario" / name).read_bytes() == (corridor_run / "scenario" / name).read_bytes()
+
+
+def test_lanedrop_runs_every_sumo_model(lanedrop_run):
+    table = measures.read_table(lanedrop_run / store.TABLE)
+    for model in SUMO_MODELS:
+        sub = table[table["model"] == model]
+        assert set(sub["edge"]) == {"E0", "E1", "E2", "B", "X"}
+        assert sub.groupby("edge")["flow"].sum().gt(0).all(), model
+        assert (sub[sub["edge"] == "E0"]["lanes"] == 2).all()
+
+
+def test_model_subset_and_seed(tmp_path):
+    proc = liftbench("run", "lanedrop", "--models", "meso", "--horizon", "120", "--seed", "3",
+                     "--out", str(tmp_path), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "lanedrop" / "latest").resolve()
+    assert json.loads((run / "manifest.json").read_text())["models"] == ["meso"]
+    assert json.loads((run / "manifest.json").read_text())["seed"] == 3
+    assert set(measures.read_table(run / store.TABLE)["model"]) == {"meso"}
+    assert not (run / "micro").exists()
+
+
+def test_failed_run_leaves_nothing_that_looks_complete(tmp_path):
+    with store.staged_run(tmp_path, "corridor", "first") as ok:
+        (ok.staging / "manifest.json").write_text("{}")
+    with pytest.raises(RuntimeError):
+        with store.staged_run(tmp_path, "corridor", "second") as failed:
+            (failed.staging / "edges.csv").write_text("half")
+            raise RuntimeError("model crashed")
+    assert sorted(p.name for p in (tmp_path / "corridor").iterdir()) == ["first", "latest"]
+    assert (tmp_path / "corridor" / "latest").resolve().name == "first"
+
+
+def test_resolve_run_errors(tmp_path):
+    from lift_bench.errors import UserError
+
+    with pytest.raises(UserError, match="no completed run for scenario 'corridor'"):
+        store.resolve_run(None, "corridor", tmp_path)
