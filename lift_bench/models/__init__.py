@@ -19,6 +19,7 @@ _RUNNERS = {
     "micro": "micro:run",
     "meso": "meso:run",
     "meso-ltm": "meso:run_ltm",
+    "lift": "lift_model:run",
 }
 MODELS = tuple(_RUNNERS)
 

@@ -1,0 +1,256 @@
+"""The LIFT event engine: links with FIFO queues and backward-travelling spaces.
+
+No I/O: it takes a Network, departures and parameters, and returns what happened to every
+vehicle on every link (``Visit`` records). Like SimPy's ``Environment``, it keeps one heap of
+(time, priority, key, sequence, event) and its semantics live in ``peek`` and ``step``.
+
+Supplies are computed when the state that decides them changes, never polled: an exit or
+entry reschedules exactly the links whose supply it can move (the link itself, its
+predecessors, the downstream link and its predecessors). Superseded heap entries are skipped
+by a version number, so the cost grows with the number of vehicle events, not with steps x
+links.
+"""
+
+from __future__ import annotations
+
+import heapq
+import itertools
+import math
+from collections import deque
+from dataclasses import dataclass, field
+
+from ...errors import UserError
+from .network import LinkSpec, Network
+
+EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Departure:
+    id: str
+    depart: float
+    route: tuple[str, ...]
+
+
+@dataclass
+class Visit:
+    """One vehicle's stay on one link (times in s; ``exit`` None while still on the link).
+
+    ``entry`` is when the vehicle was stored on the link (its stop-line crossing upstream,
+    or its admission from the demand queue), ``arrive`` when it physically reaches the link's
+    upstream end (after the internal lane), ``ready`` when it would reach the stop line at
+    free speed. ``entry_seq``/``exit_seq`` order simultaneous events as the engine did.
+    """
+
+    vehicle: int
+    leg: int
+    entry: float
+    arrive: float
+    ready: float
+    entry_seq: int
+    exit: float | None = None
+    exit_seq: int | None = None
+
+
+@dataclass(eq=False)  # identity semantics: links go into sets
+class _Link:
+    spec: LinkSpec
+    headway: float
+    queue: deque = field(default_factory=deque)  # Visits on the link, FIFO
+    spaces: deque = field(default_factory=deque)  # upstream arrival times of spaces in flight
+    demand: deque = field(default_factory=deque)  # vehicles whose route starts here, not yet in
+    visits: list = field(default_factory=list)
+    prev_entry: float = -INF
+    prev_exit: float = -INF
+    exit_version: int = 0
+    entry_version: int = 0
+
+    def entry_supply(self) -> float:
+        """Earliest time a vehicle may enter: headway since the last entry, and room.
+
+        Room means n_veh + spaces in flight < N_max; spaces are in arrival order, so when
+        the link is full the answer is the arrival of the space that makes room.
+        """
+        earliest = self.prev_entry + self.headway
+        need = len(self.queue) + len(self.spaces) - self.spec.storage + 1
+        if need <= 0:
+            return earliest
+        if need > len(self.spaces):
+            return INF
+        return max(earliest, self.spaces[need - 1])
+
+
+@dataclass(frozen=True)
+class LiftResult:
+    departures: tuple[Departure, ...]
+    visits: dict[str, list[Visit]]
+    entered: list  # per vehicle: time it entered its first link, or None
+    arrived: list  # per vehicle: time it left its last link, or None
+    horizon: float
+
+
+class Engine:
+    """Discrete-time LIFT with step ``dt`` (events happen at the first step >= their supply);
+    ``dt = 0`` runs the same rules as an exact continuous-time event model."""
+
+    def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float):
+        self.network = network
+        self.reaction = reaction
+        self.dt = dt
+        self.now = 0.0
+        self.links = {lid: _Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
+        self.departures = tuple(departures)
+        self.entered: list = [None] * len(self.departures)
+        self.arrived: list = [None] * len(self.departures)
+        self._heap: list = []
+        self._seq = itertools.count()
+        for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
+            self._check_route(dep)
+            self.links[dep.route[0]].demand.append(index)
+        for link in self._ordered(self.links.values()):
+            self._schedule_entry(link)
+
+    # --- stepping: the two methods that define the semantics ---------------------------
+
+    def peek(self) -> float:
+        """Time of the next event (INF if none), discarding superseded heap entries."""
+        while self._heap:
+            time, priority, _, _, _, link, version = self._heap[0]
+            current = link.exit_version if priority == EXIT else link.entry_version
+            if version == current:
+                return time
+            heapq.heappop(self._heap)
+        return INF
+
+    def step(self) -> None:
+        """Process the next event: an exit (head vehicle crosses the stop line, moves to its
+        next link, leaves a space behind) or an entry (a departed vehicle is admitted to its
+        first link). Events of one step run exits first, each group by earliest supply."""
+        if self.peek() == INF:
+            raise IndexError("no events left")
+        time, priority, _, _, _, link, _ = heapq.heappop(self._heap)
+        self.now = time
+        if priority == EXIT:
+            self._exit(link, time)
+        else:
+            self._admit(link, time)
+
+    def run(self, until: float, progress=None, report_every: float = 60.0) -> LiftResult:
+        next_report = report_every
+        while self.peek() <= until:
+            if progress is not None and self.peek() >= next_report:
+                progress(min(next_report, until))
+                next_report += report_every
+            self.step()
+        if progress is not None:
+            progress(until)
+        return LiftResult(
+            self.departures, {lid: link.visits for lid, link in self.links.items()},
+            self.entered, self.arrived, until,
+        )
+
+    # --- events -------------------------------------------------------------------------
+
+    def _exit(self, link: _Link, t: float) -> None:
+        visit = link.queue.popleft()
+        visit.exit, visit.exit_seq = t, next(self._seq)
+        link.prev_exit = t
+        while link.spaces and link.spaces[0] <= t:
+            link.spaces.popleft()  # arrived upstream: no longer in flight
+        link.spaces.append(t + link.spec.space_tt)
+        exits, entries = {link}, {link}
+        route = self.departures[visit.vehicle].route
+        if visit.leg + 1 < len(route):
+            down = self.links[route[visit.leg + 1]]
+            movement = self.network.movements[(link.spec.id, down.spec.id)]
+            arrive = t + movement.internal_time
+            self._store(down, visit.vehicle, visit.leg + 1, t, arrive)
+            exits.add(down)
+            entries.add(down)
+        else:
+            self.arrived[visit.vehicle] = t
+        self._reschedule(exits, entries)
+
+    def _admit(self, link: _Link, t: float) -> None:
+        vehicle = link.demand.popleft()
+        self.entered[vehicle] = t
+        self._store(link, vehicle, 0, t, t)
+        self._reschedule({link}, {link})
+
+    def _store(self, link: _Link, vehicle: int, leg: int, t: float, arrive: float) -> None:
+        spec = link.spec
+        visit = Visit(vehicle, leg, t, arrive, arrive + spec.length / spec.speed, next(self._seq))
+        link.queue.append(visit)
+        link.visits.append(visit)
+        link.prev_entry = t
+
+    # --- supplies -----------------------------------------------------------------------
+
+    def _reschedule(self, exit_changed: set, entry_changed: set) -> None:
+        """Recompute the exit supply of links whose head or own state changed, and of every
+        link feeding a link whose entry supply changed; then the demand of those links."""
+        heads = set(exit_changed)
+        for link in entry_changed:
+            heads.update(self.links[p] for p in link.spec.predecessors)
+        for link in self._ordered(heads):
+            self._schedule_exit(link)
+        for link in self._ordered(entry_changed):
+            self._schedule_entry(link)
+
+    def _exit_supply(self, link: _Link) -> tuple[float, float]:
+        """(step at which the head may cross, its exact supply time) for a non-empty link."""
+        head = link.queue[0]
+        t = max(head.ready, link.prev_exit + link.headway)
+        route = self.departures[head.vehicle].route
+        if head.leg + 1 == len(route):
+            return self._due(t), t  # the route ends here: the vehicle leaves freely
+        down = route[head.leg + 1]
+        t = max(t, self.links[down].entry_supply())
+        signal = self.network.movements[(link.spec.id, down)].signal
+        if signal is None or t == INF:
+            return self._due(t), t
+        # the step the vehicle moves at must itself be in a green (a due time late in a green
+        # can round up into the yellow): search until the rounded time is allowed
+        for _ in range(100):
+            supply = signal.earliest_exit(t, head.ready, self.reaction)
+            due = self._due(supply)
+            if due == supply or signal.earliest_exit(due, head.ready, self.reaction) == due:
+                return due, supply
+            t = due
+        raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
+
+    def _due(self, supply: float) -> float:
+        """The time an event due at ``supply`` happens: not before now, on the step grid."""
+        time = max(supply, self.now)
+        if self.dt > 0 and time != INF:
+            time = math.ceil(time / self.dt - 1e-9) * self.dt
+        return time
+
+    def _schedule_exit(self, link: _Link) -> None:
+        link.exit_version += 1
+        if link.queue:
+            due, supply = self._exit_supply(link)
+            self._push(due, supply, EXIT, link, link.exit_version)
+
+    def _schedule_entry(self, link: _Link) -> None:
+        link.entry_version += 1
+        if link.demand:
+            supply = max(self.departures[link.demand[0]].depart, link.entry_supply())
+            self._push(self._due(supply), supply, ENTRY, link, link.entry_version)
+
+    def _push(self, due: float, supply: float, priority: int, link: _Link, version: int) -> None:
+        if due != INF:
+            heapq.heappush(self._heap, (due, priority, supply, link.spec.order, next(self._seq), link, version))
+
+    @staticmethod
+    def _ordered(links):
+        return sorted(links, key=lambda link: link.spec.order)
+
+    def _check_route(self, dep: Departure) -> None:
+        for lid in dep.route:
+            if lid not in self.links:
+                raise UserError(f"vehicle {dep.id}: route edge {lid!r} is not in the network")
+        for a, b in zip(dep.route, dep.route[1:]):
+            if (a, b) not in self.network.movements:
+                raise UserError(f"vehicle {dep.id}: no connection from {a} to {b}")

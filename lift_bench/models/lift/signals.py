@@ -1,0 +1,74 @@
+"""Fixed-time signal control of one movement: when may a head vehicle cross the stop line?"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+GREEN = frozenset("GgOo")  # 'o'/'O': signal off, the movement is uncontrolled
+GREEN_OR_YELLOW = GREEN | {"y", "Y"}
+
+
+@dataclass(frozen=True)
+class Signal:
+    """Green windows of one movement, repeating every ``cycle`` seconds from ``offset``.
+
+    ``windows`` are (start, end) pairs within one cycle, sorted; adjacent windows across
+    the cycle boundary are merged when queried, so a green that wraps round counts as one
+    green (one onset, one start-up reaction).
+    """
+
+    cycle: float
+    offset: float
+    windows: tuple[tuple[float, float], ...]
+
+    @classmethod
+    def from_phases(cls, phases, link_index: int, offset: float, yellow_is_green: bool) -> "Signal | None":
+        """Build from SUMO (duration, state) phases; None if the movement is always green."""
+        allowed = GREEN_OR_YELLOW if yellow_is_green else GREEN
+        windows, t = [], 0.0
+        for duration, state in phases:
+            if state[link_index] in allowed:
+                if windows and windows[-1][1] == t:
+                    windows[-1] = (windows[-1][0], t + duration)
+                else:
+                    windows.append((t, t + duration))
+            t += duration
+        if windows == [(0.0, t)]:
+            return None
+        return cls(cycle=t, offset=offset, windows=tuple(windows))
+
+    def _greens_from(self, t: float):
+        """Merged absolute green windows (onset, end) that end after ``t``, in time order."""
+        k = math.floor((t - self.offset) / self.cycle) - 1
+        pending = None
+        while True:
+            base = self.offset + k * self.cycle
+            for start, end in self.windows:
+                on, off = base + start, base + end
+                if pending is not None and pending[1] == on:
+                    pending = (pending[0], off)
+                    continue
+                if pending is not None and pending[1] > t:
+                    yield pending
+                pending = (on, off)
+            k += 1
+
+    def earliest_exit(self, t: float, ready: float, reaction: float) -> float:
+        """Earliest time >= ``t`` at which a head vehicle may cross the stop line.
+
+        It must be inside a green; a vehicle that reached the stop line (at ``ready``)
+        before the green's onset was waiting at red and needs ``reaction`` seconds after
+        the onset to start.
+        """
+        for checked, (on, off) in enumerate(self._greens_from(t)):
+            earliest = max(t, on + reaction) if ready < on else max(t, on)
+            if earliest < off:
+                return earliest
+            if checked > 2 * len(self.windows) + 2:
+                raise ValueError("no green of this signal is longer than the reaction time")
+        raise AssertionError("unreachable")
+
+    def is_green(self, t: float) -> bool:
+        pos = (t - self.offset) % self.cycle
+        return any(start <= pos < end for start, end in self.windows)

@@ -1,0 +1,45 @@
+"""Small SUMO networks for LIFT tests, built with netconvert through our scenario builders."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lift_bench.config import (
+    ChainEdge, CorridorLayout, CorridorSignals, Demand, LanedropLayout, Phase, RouteDemand, Scenario, Vehicle,
+)
+from lift_bench.models.lift import read_network
+from lift_bench.scenarios import corridor, lanedrop
+
+L_EFF = 7.5
+
+
+def _scenario(name: str, kind: str, layout) -> Scenario:
+    demand = Demand(routes={"r": RouteDemand(edges=("x",), rates=(1.0,))})
+    return Scenario(name=name, kind=kind, horizon=60.0, seed=0, vehicle=Vehicle(), demand=demand,
+                    layout=layout, source="test")
+
+
+def phases(*pairs) -> tuple[Phase, ...]:
+    return tuple(Phase(duration=float(d), state=s) for s, d in pairs)
+
+
+def corridor_net(folder: Path, links: int, cycle: float, plain, merge, minor_junction: int = 1,
+                 link_length: float = 110.0, offset_step: float = 0.0) -> Path:
+    """netconvert a corridor L1..Ln (12.5 m/s, 15 m intersections, minor street at J_minor)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    layout = CorridorLayout(
+        links=links, link_length=link_length, minor_junction=minor_junction,
+        signals=CorridorSignals(cycle=cycle, offset_step=offset_step, plain=phases(*plain), merge=phases(*merge)),
+    )
+    return corridor.build_network(_scenario("c", "corridor", layout), folder)
+
+
+def chain_net(folder: Path, edges, speed: float = 12.5) -> Path:
+    """netconvert an unsignalized chain of (id, length, lanes) edges."""
+    folder.mkdir(parents=True, exist_ok=True)
+    layout = LanedropLayout(speed=speed, edges=tuple(ChainEdge(id=i, length=l, lanes=n) for i, l, n in edges))
+    return lanedrop.build_network(_scenario("ch", "lanedrop", layout), folder)
+
+
+def lift_network(net_file: Path, tau_j: float = 1.0, yellow_is_green: bool = False):
+    return read_network(net_file, L_EFF, tau_j, yellow_is_green)

@@ -1,0 +1,132 @@
+"""Each LIFT rule against a number computed by hand (exact continuous time unless stated)."""
+
+from __future__ import annotations
+
+import pytest
+
+from lift_bench.models.lift import Departure, Engine
+
+from .lift_nets import chain_net, corridor_net, lift_network
+
+TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
+ALWAYS = [("G", 60)]
+
+
+def exits(result, link):
+    return [v.exit for v in result.visits[link] if v.exit is not None]
+
+
+@pytest.fixture(scope="module")
+def two_links(tmp_path_factory):
+    """L1 -> J1 -> L2 (J1 is where the minor street joins); J1 main: green 0-22, yellow, red 25-60."""
+    net = corridor_net(tmp_path_factory.mktemp("n"), 2, 60, ALWAYS, [("Gr", 22), ("yr", 3), ("rr", 35)])
+    return lift_network(net)
+
+
+@pytest.fixture(scope="module")
+def red_then_green(tmp_path_factory):
+    """L1 -> J1 -> L2; J1: red 0-30, green 30-52, yellow 52-55, red 55-60."""
+    net = corridor_net(tmp_path_factory.mktemp("n"), 2, 60, ALWAYS, [("rr", 30), ("Gr", 22), ("yr", 3), ("rr", 5)])
+    return lift_network(net)
+
+
+@pytest.fixture(scope="module")
+def spillback(tmp_path_factory):
+    """L1 -> J1 (always green) -> L2 -> J2 (red 0-100, green 100-200) -> L3."""
+    net = corridor_net(tmp_path_factory.mktemp("n"), 3, 200, [("r", 100), ("G", 100)], [("Gr", 200)], minor_junction=1)
+    return lift_network(net)
+
+
+def test_network_is_read_from_the_net(two_links):
+    l1 = two_links.links["L1"]
+    assert (l1.length, l1.lanes, l1.speed, l1.storage) == (110.0, 1, 12.5, 14)  # floor(110 / 7.5)
+    assert l1.space_tt == pytest.approx(110 / 7.5)  # tau_j = 1 s per vehicle length
+    movement = two_links.movements[("L1", "L2")]
+    assert movement.internal_length == pytest.approx(15.0)
+    assert movement.signal.windows == ((0.0, 22.0),)
+
+
+@pytest.mark.parametrize("dt,crossing,arrival", [(0.0, 8.8, 18.8), (0.25, 9.0, 19.0)])
+def test_lone_vehicle_free_flow_travel_time(two_links, dt, crossing, arrival):
+    result = Engine(two_links, [Departure("v", 0.0, ("L1", "L2"))], TAU_F, REACTION, dt).run(100)
+    # 110 m at 12.5 m/s to the stop line (green), 15 m intersection, 110 m: 235 / 12.5 s;
+    # with a step, each event happens at the first step at or after it is due (8.8 -> 9.0)
+    assert exits(result, "L1") == [pytest.approx(crossing)]
+    assert result.visits["L2"][0].arrive == pytest.approx(crossing + 1.2)
+    assert result.arrived == [pytest.approx(arrival)]
+
+
+@pytest.mark.parametrize("dt,headway,count", [(0.0, 1.67, 13), (0.25, 1.75, 12)])
+def test_saturation_discharge_of_a_standing_queue(red_then_green, dt, headway, count):
+    """First crossing at onset + reaction, then one per tau_f while the green lasts.
+
+    By hand, continuous time: 31 + 12 * 1.67 = 51.04 < 52 <= 31 + 13 * 1.67, so 13 vehicles,
+    within 1 of (G - reaction) / tau_f + 1 = 13.57. With dt = 0.25, Algorithm 1 stamps each
+    exit at its step, so every headway is rounded up to the grid (1.67 -> 1.75 s):
+    31 + 11 * 1.75 = 50.25 < 52 = 31 + 12 * 1.75, so 12 vehicles.
+    """
+    deps = [Departure(f"v{k}", 2.0 * k, ("L1", "L2")) for k in range(14)]  # all queued before 30 s
+    result = Engine(red_then_green, deps, TAU_F, REACTION, dt).run(200)
+    in_green = [t for t in exits(result, "L1") if 30 <= t < 52]
+    assert len(exits(result, "L1")) == 14
+    assert in_green[0] == pytest.approx(31.0)  # onset + reaction
+    assert [b - a for a, b in zip(in_green, in_green[1:])] == pytest.approx([headway] * (count - 1))
+    assert len(in_green) == count
+    if dt == 0:
+        assert abs(len(in_green) - ((22 - REACTION) / TAU_F + 1)) <= 1
+
+
+def test_no_exit_during_red(two_links):
+    deps = [Departure(f"v{k}", 1.0 * k, ("L1", "L2")) for k in range(120)]
+    result = Engine(two_links, deps, TAU_F, REACTION, 0.25).run(600)
+    crossings = exits(result, "L1")
+    assert len(crossings) > 60
+    assert all((t % 60) < 22 for t in crossings)
+    assert max(t % 60 for t in crossings) > 20  # the green is used to its end
+
+
+@pytest.mark.parametrize("dt,expected", [(0.0, 101.0 + 110 / 7.5), (0.25, 115.75)])
+def test_full_link_admits_next_vehicle_space_tt_after_the_exit(spillback, dt, expected):
+    deps = [Departure(f"v{k}", 1.67 * k, ("L1", "L2", "L3")) for k in range(30)]
+    result = Engine(spillback, deps, TAU_F, REACTION, dt).run(400)
+    l2_exits = exits(result, "L2")
+    assert l2_exits[0] == pytest.approx(101.0)  # J2 green at 100, reaction 1 s
+    l2_entries = [v.entry for v in result.visits["L2"]]
+    assert l2_entries[14] == pytest.approx(expected)  # the 15th vehicle needs the first space
+
+
+def test_upstream_head_waits_at_green_while_downstream_is_full(spillback):
+    deps = [Departure(f"v{k}", 1.67 * k, ("L1", "L2", "L3")) for k in range(30)]
+    result = Engine(spillback, deps, TAU_F, REACTION, 0.0).run(400)
+    l2 = result.visits["L2"]
+    filled = l2[13].entry  # L2 holds 14 vehicles from here on
+    assert filled < 60
+    head_ready = result.visits["L1"][14].ready  # J1 is always green: only L2 holds it
+    assert head_ready < filled + 10
+    assert not [t for t in exits(result, "L1") if filled < t < 101.0 + 110 / 7.5 - 1e-9]
+
+
+def test_route_ending_vehicle_leaves_freely(tmp_path):
+    net = lift_network(chain_net(tmp_path, [("A", 100.0, 1), ("B", 100.0, 1)]))
+    deps = [Departure(f"v{k}", 0.0, ("A",)) for k in range(3)]
+    result = Engine(net, deps, TAU_F, REACTION, 0.0).run(100)
+    # admitted tau_f apart, each leaves A at its ready time
+    assert result.arrived == [pytest.approx(8.0), pytest.approx(9.67), pytest.approx(11.34)]
+
+
+def test_two_lanes_halve_the_headway(tmp_path):
+    net = lift_network(chain_net(tmp_path, [("A", 100.0, 2), ("B", 100.0, 2)]))
+    deps = [Departure(f"v{k}", 0.0, ("A", "B")) for k in range(4)]
+    result = Engine(net, deps, TAU_F, REACTION, 0.0).run(100)
+    entries = [v.entry for v in result.visits["A"]]
+    assert entries == pytest.approx([0.0, 0.835, 1.67, 2.505])
+    assert net.links["A"].storage == 2 * 13
+
+
+def test_yellow_as_green_option(tmp_path):
+    net_file = corridor_net(tmp_path, 2, 60, ALWAYS, [("Gr", 22), ("yr", 3), ("rr", 35)])
+    deps = [Departure(f"v{k}", 1.0 * k, ("L1", "L2")) for k in range(60)]
+    plain = Engine(lift_network(net_file), deps, TAU_F, REACTION, 0.0).run(300)
+    yellow = Engine(lift_network(net_file, yellow_is_green=True), deps, TAU_F, REACTION, 0.0).run(300)
+    assert max(t % 60 for t in exits(plain, "L1")) < 22
+    assert 22 <= max(t % 60 for t in exits(yellow, "L1")) < 25
