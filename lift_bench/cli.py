@@ -80,7 +80,7 @@ def build(
 @user_errors
 def run(
     scenario: str = typer.Argument(..., help="Built-in scenario name (corridor, lanedrop) or a scenario YAML path."),
-    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all: micro,meso,meso-ltm]."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all: micro,meso,meso-ltm,lift]."),
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     seed: Optional[int] = typer.Option(None, help="Departure seed [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name (configs/<name>.yaml) or path."),
@@ -94,6 +94,24 @@ def run(
     request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma)
     folder = execute(request, show_progress=progress)
     typer.echo(f"run complete: {folder}")
+
+
+@app.command()
+@user_errors
+def bench(
+    scenario: str = typer.Argument("corridor", help="Scenario name or YAML path."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all]."),
+    horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
+    params: str = typer.Option("paper", help="Parameter preset name or path."),
+    repeat: int = typer.Option(3, min=1, help="Runs per model; the fastest counts."),
+):
+    """Time each model on a scenario, one at a time: wall time, peak memory, lift/meso-ltm ratio."""
+    from .bench import benchmark, format_table
+    from .runner import make_request
+
+    request = make_request(scenario, _comma_list(models), horizon, None, params, RESULTS)
+    stats = benchmark(request, repeat)
+    typer.echo(format_table(stats, request.scenario.name, request.horizon))
 
 
 def main() -> None:  # pragma: no cover - console entry point alias

@@ -43,3 +43,34 @@ def chain_net(folder: Path, edges, speed: float = 12.5) -> Path:
 
 def lift_network(net_file: Path, tau_j: float = 1.0, yellow_is_green: bool = False):
     return read_network(net_file, L_EFF, tau_j, yellow_is_green)
+
+
+def grid_net(folder: Path) -> Path:
+    """A 3x3 netgenerate grid with guessed traffic lights: merges, diverges and turns."""
+    from lift_bench.sumo_tools import run_tool
+
+    folder.mkdir(parents=True, exist_ok=True)
+    run_tool(
+        "netgenerate",
+        ["--grid", "--grid.number", "3", "--grid.length", "60", "--grid.attach-length", "40",
+         "--default-junction-type", "traffic_light", "--tls.cycle.time", "40",
+         "--no-turnarounds", "true", "--default.speed", "12.5", "-o", "grid.net.xml"],
+        cwd=folder,
+    )
+    return folder / "grid.net.xml"
+
+
+def grid_routes(net_file: Path, count: int = 8) -> list[tuple[str, ...]]:
+    """Shortest routes between fringe edges of a grid, in a fixed order."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file))
+    sources = sorted(e.getID() for e in net.getEdges() if not e.getIncoming())
+    sinks = sorted(e.getID() for e in net.getEdges() if not e.getOutgoing())
+    routes = []
+    for a in sources:
+        for b in sinks:
+            path, _ = net.getShortestPath(net.getEdge(a), net.getEdge(b))
+            if path and len(path) > 2:
+                routes.append(tuple(e.getID() for e in path))
+    return routes[:: max(1, len(routes) // count)][:count]

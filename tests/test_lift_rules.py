@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from lift_bench.models.lift import Departure, Engine
@@ -56,24 +58,24 @@ def test_lone_vehicle_free_flow_travel_time(two_links, dt, crossing, arrival):
     assert result.arrived == [pytest.approx(arrival)]
 
 
-@pytest.mark.parametrize("dt,headway,count", [(0.0, 1.67, 13), (0.25, 1.75, 12)])
-def test_saturation_discharge_of_a_standing_queue(red_then_green, dt, headway, count):
+@pytest.mark.parametrize("dt", [0.0, 0.25])
+def test_saturation_discharge_of_a_standing_queue(red_then_green, dt):
     """First crossing at onset + reaction, then one per tau_f while the green lasts.
 
-    By hand, continuous time: 31 + 12 * 1.67 = 51.04 < 52 <= 31 + 13 * 1.67, so 13 vehicles,
-    within 1 of (G - reaction) / tau_f + 1 = 13.57. With dt = 0.25, Algorithm 1 stamps each
-    exit at its step, so every headway is rounded up to the grid (1.67 -> 1.75 s):
-    31 + 11 * 1.75 = 50.25 < 52 = 31 + 12 * 1.75, so 12 vehicles.
+    By hand: 31 + 12 * 1.67 = 51.04 < 52 <= 31 + 13 * 1.67, so 13 vehicles, within 1 of
+    (G - reaction) / tau_f + 1 = 13.57. With dt = 0.25 each crossing happens at the first
+    step at or after its due time, and the due times keep the exact 1.67 s spacing.
     """
     deps = [Departure(f"v{k}", 2.0 * k, ("L1", "L2")) for k in range(14)]  # all queued before 30 s
     result = Engine(red_then_green, deps, TAU_F, REACTION, dt).run(200)
-    in_green = [t for t in exits(result, "L1") if 30 <= t < 52]
+    visits = [v for v in result.visits["L1"] if 30 <= v.exit < 52]
     assert len(exits(result, "L1")) == 14
-    assert in_green[0] == pytest.approx(31.0)  # onset + reaction
-    assert [b - a for a, b in zip(in_green, in_green[1:])] == pytest.approx([headway] * (count - 1))
-    assert len(in_green) == count
-    if dt == 0:
-        assert abs(len(in_green) - ((22 - REACTION) / TAU_F + 1)) <= 1
+    assert len(visits) == 13
+    assert abs(len(visits) - ((22 - REACTION) / TAU_F + 1)) <= 1
+    due = [31.0 + k * TAU_F for k in range(13)]
+    assert [v.exit_due for v in visits] == pytest.approx(due)
+    stepped = [math.ceil(d / dt - 1e-9) * dt for d in due] if dt else due
+    assert [v.exit for v in visits] == pytest.approx(stepped)
 
 
 def test_no_exit_during_red(two_links):

@@ -15,6 +15,7 @@ from lift_bench.models import MODELS
 from .conftest import liftbench
 
 SUMO_MODELS = ["micro", "meso", "meso-ltm"]
+ALL_MODELS = [*SUMO_MODELS, "lift"]
 
 
 def raw_edge_attributes(edgedata: Path) -> pd.DataFrame:
@@ -32,11 +33,12 @@ def test_run_writes_a_complete_store(corridor_run):
     assert manifest["horizon_s"] == 900
     assert manifest["seed"] == 42
     assert manifest["preset"] == "paper"
-    assert manifest["models"] == [m for m in MODELS if m in SUMO_MODELS]
+    assert manifest["models"] == list(MODELS) == ALL_MODELS
     assert manifest["versions"]["eclipse-sumo"].startswith("1.28")
-    for model in SUMO_MODELS:
+    for model in ALL_MODELS:
         assert manifest["model_stats"][model]["wall_time_s"] > 0
-        for name in ("edgedata.xml", "tripinfo.xml", "sumo.log"):
+        logs = ("sumo.log",) if model in SUMO_MODELS else ()
+        for name in ("edgedata.xml", "tripinfo.xml", *logs):
             assert (corridor_run / model / name).stat().st_size > 0, (model, name)
     assert (corridor_run / "scenario" / "corridor.net.xml").is_file()
     assert not list(corridor_run.parent.glob(".*.partial"))
@@ -47,14 +49,14 @@ def test_table_is_tidy_and_complete(corridor_run):
     assert list(table.columns) == measures.COLUMNS
     assert not table.isna().any().any()
     edges = {"L1", "L2", "L3", "L4", "L5", "L6", "M"}
-    for model in SUMO_MODELS:
+    for model in ALL_MODELS:
         sub = table[table["model"] == model]
         assert set(sub["edge"]) == edges
         assert len(sub) == len(edges) * 15  # 900 s in 60 s intervals, empty ones included
         assert sub.groupby("edge")["density"].sum().gt(0).all(), model
 
 
-@pytest.mark.parametrize("model", SUMO_MODELS)
+@pytest.mark.parametrize("model", ALL_MODELS)
 def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
     raw = raw_edge_attributes(corridor_run / model / "edgedata.xml")
     table = measures.read_table(corridor_run / store.TABLE)
@@ -62,7 +64,7 @@ def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
     assert len(sub) > 0
     expected = sub["sampledSeconds"] / (60.0 * sub["length"]) * 1000.0
     assert sub["density"].to_numpy() == pytest.approx(expected.to_numpy(), abs=1e-3)
-    if model != "micro":  # meso reports the same number as its own density
+    if model != "micro":  # meso and lift report the same number as their own density
         assert sub["density"].to_numpy() == pytest.approx(sub["density_sumo"].to_numpy(), abs=0.01)
     flow = sub["speed_sumo"] * sub["sampledSeconds"] / (60.0 * sub["length"]) * 3600.0
     assert sub["flow"].to_numpy() == pytest.approx(flow.to_numpy(), rel=1e-4, abs=1e-3)
@@ -77,9 +79,9 @@ def test_same_seed_same_results(corridor_run, tmp_path):
         assert (again / "scenario" / name).read_bytes() == (corridor_run / "scenario" / name).read_bytes()
 
 
-def test_lanedrop_runs_every_sumo_model(lanedrop_run):
+def test_lanedrop_runs_every_model(lanedrop_run):
     table = measures.read_table(lanedrop_run / store.TABLE)
-    for model in SUMO_MODELS:
+    for model in ALL_MODELS:
         sub = table[table["model"] == model]
         assert set(sub["edge"]) == {"E0", "E1", "E2", "B", "X"}
         assert sub.groupby("edge")["flow"].sum().gt(0).all(), model

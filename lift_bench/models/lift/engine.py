@@ -40,7 +40,9 @@ class Visit:
     ``entry`` is when the vehicle was stored on the link (its stop-line crossing upstream,
     or its admission from the demand queue), ``arrive`` when it physically reaches the link's
     upstream end (after the internal lane), ``ready`` when it would reach the stop line at
-    free speed. ``entry_seq``/``exit_seq`` order simultaneous events as the engine did.
+    free speed. ``exit`` is the step at which it crossed the stop line, ``exit_due`` the exact
+    time its supply allowed it (equal when dt = 0). ``entry_seq``/``exit_seq`` order
+    simultaneous events as the engine did.
     """
 
     vehicle: int
@@ -50,6 +52,7 @@ class Visit:
     ready: float
     entry_seq: int
     exit: float | None = None
+    exit_due: float | None = None
     exit_seq: int | None = None
 
 
@@ -61,8 +64,8 @@ class _Link:
     spaces: deque = field(default_factory=deque)  # upstream arrival times of spaces in flight
     demand: deque = field(default_factory=deque)  # vehicles whose route starts here, not yet in
     visits: list = field(default_factory=list)
-    prev_entry: float = -INF
-    prev_exit: float = -INF
+    prev_entry: float = -INF  # exact due time of the last entry: the headway clock
+    prev_exit: float = -INF  # exact due time of the last exit
     exit_version: int = 0
     entry_version: int = 0
 
@@ -91,8 +94,16 @@ class LiftResult:
 
 
 class Engine:
-    """Discrete-time LIFT with step ``dt`` (events happen at the first step >= their supply);
-    ``dt = 0`` runs the same rules as an exact continuous-time event model."""
+    """Discrete-time LIFT with step ``dt``; ``dt = 0`` runs the same rules as an exact
+    continuous-time event model.
+
+    An event due at time s (its supply) happens at the first step >= s: the vehicle crosses
+    the stop line, and leaves its space behind, at that step, as in SUMO. The headway clocks
+    (``prev_entry``/``prev_exit``) keep the exact due times, unlike Algorithm 1's
+    ``prev_exit <- t``: otherwise every headway would be rounded up to the grid (1.67 s ->
+    1.75 s at dt = 0.25, one vehicle less per 22 s green), and the step would change the
+    model's capacity instead of only its time resolution.
+    """
 
     def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float):
         self.network = network
@@ -129,12 +140,12 @@ class Engine:
         first link). Events of one step run exits first, each group by earliest supply."""
         if self.peek() == INF:
             raise IndexError("no events left")
-        time, priority, _, _, _, link, _ = heapq.heappop(self._heap)
+        time, priority, supply, _, _, link, _ = heapq.heappop(self._heap)
         self.now = time
         if priority == EXIT:
-            self._exit(link, time)
+            self._exit(link, time, supply)
         else:
-            self._admit(link, time)
+            self._admit(link, time, supply)
 
     def run(self, until: float, progress=None, report_every: float = 60.0) -> LiftResult:
         next_report = report_every
@@ -152,10 +163,10 @@ class Engine:
 
     # --- events -------------------------------------------------------------------------
 
-    def _exit(self, link: _Link, t: float) -> None:
+    def _exit(self, link: _Link, t: float, due: float) -> None:
         visit = link.queue.popleft()
-        visit.exit, visit.exit_seq = t, next(self._seq)
-        link.prev_exit = t
+        visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
+        link.prev_exit = due
         while link.spaces and link.spaces[0] <= t:
             link.spaces.popleft()  # arrived upstream: no longer in flight
         link.spaces.append(t + link.spec.space_tt)
@@ -165,25 +176,25 @@ class Engine:
             down = self.links[route[visit.leg + 1]]
             movement = self.network.movements[(link.spec.id, down.spec.id)]
             arrive = t + movement.internal_time
-            self._store(down, visit.vehicle, visit.leg + 1, t, arrive)
+            self._store(down, visit.vehicle, visit.leg + 1, t, due, arrive)
             exits.add(down)
             entries.add(down)
         else:
             self.arrived[visit.vehicle] = t
         self._reschedule(exits, entries)
 
-    def _admit(self, link: _Link, t: float) -> None:
+    def _admit(self, link: _Link, t: float, due: float) -> None:
         vehicle = link.demand.popleft()
         self.entered[vehicle] = t
-        self._store(link, vehicle, 0, t, t)
+        self._store(link, vehicle, 0, t, due, t)
         self._reschedule({link}, {link})
 
-    def _store(self, link: _Link, vehicle: int, leg: int, t: float, arrive: float) -> None:
+    def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
         spec = link.spec
         visit = Visit(vehicle, leg, t, arrive, arrive + spec.length / spec.speed, next(self._seq))
         link.queue.append(visit)
         link.visits.append(visit)
-        link.prev_entry = t
+        link.prev_entry = due
 
     # --- supplies -----------------------------------------------------------------------
 

@@ -1,0 +1,49 @@
+"""``liftbench bench``: wall time and peak memory of each model on one scenario.
+
+Models run one after another, each in a fresh worker process, so a timing is never shared
+with another simulation on the same core, and peak memory is that model's own process
+(interpreter and imports included). Speeds are compared as ratios from the same run.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import tempfile
+from pathlib import Path
+
+from .runner import RunRequest, run_one
+from .scenarios import build
+
+
+class _NoProgress:
+    def put(self, item) -> None:
+        pass
+
+
+def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
+    """Per model: best wall time over ``repeat`` runs (s) and peak RSS (MiB)."""
+    ctx = mp.get_context("spawn")
+    stats: dict[str, dict] = {}
+    with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
+        built = build(request.scenario, Path(tmp) / "scenario")
+        for model in request.models:
+            runs = []
+            for k in range(repeat):
+                with ctx.Pool(1, maxtasksperchild=1) as pool:
+                    args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}", _NoProgress())
+                    runs.append(pool.apply(run_one, args))
+            stats[model] = {
+                "wall_time_s": min(r["wall_time_s"] for r in runs),
+                "peak_rss_mib": max(r["peak_rss_mib"] for r in runs),
+            }
+    return stats
+
+
+def format_table(stats: dict[str, dict], scenario: str, horizon: float) -> str:
+    lines = [f"scenario {scenario}, horizon {horizon:g} s", f"{'model':<10}{'wall s':>10}{'peak MiB':>10}"]
+    for model, s in stats.items():
+        lines.append(f"{model:<10}{s['wall_time_s']:>10.3f}{s['peak_rss_mib']:>10.1f}")
+    if "lift" in stats and "meso-ltm" in stats:
+        ratio = stats["lift"]["wall_time_s"] / stats["meso-ltm"]["wall_time_s"]
+        lines.append(f"wall time lift / meso-ltm = {ratio:.2f}")
+    return "\n".join(lines)

@@ -1,0 +1,46 @@
+"""LIFT on the paper's full 3-hour corridor (LIFT alone is fast enough for a test)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from lift_bench import measures
+from lift_bench.config import load_preset, load_scenario
+from lift_bench.models import BASE_PERIOD, EDGEDATA, lift_model
+from lift_bench.scenarios import build
+
+
+@pytest.fixture(scope="module")
+def corridor(tmp_path_factory):
+    return build(load_scenario("corridor"), tmp_path_factory.mktemp("b") / "corridor")
+
+
+def five_minute_density(built, lift_params, folder):
+    params = dataclasses.replace(load_preset("paper").for_scenario("corridor"), lift=lift_params)
+    lift_model.run(built, params, built.horizon, folder, progress=lambda t: None)
+    series = measures.edge_series(
+        measures.read_edgedata(folder / EDGEDATA), measures.edge_geometry(built.net), "lift", BASE_PERIOD, built.horizon
+    )
+    agg = measures.aggregate(series, 300)
+    return agg.pivot_table(index="begin", columns="edge", values="density")
+
+
+def test_step_to_zero_converges(corridor, tmp_path):
+    paper = load_preset("paper").for_scenario("corridor").lift
+    stepped = five_minute_density(corridor, paper, tmp_path / "dt025")
+    exact = five_minute_density(corridor, dataclasses.replace(paper, dt=0.0), tmp_path / "dt0")
+    assert stepped["L1"].max() > 80  # the corridor does congest: the comparison is not trivial
+    rmse = np.sqrt(((stepped - exact) ** 2).mean())
+    assert (rmse <= 5.0).all(), rmse.round(2).to_dict()
+
+
+def test_lift_conserves_vehicles_on_the_corridor(corridor, tmp_path):
+    network, result, _ = lift_model.simulate(corridor, load_preset("paper").for_scenario("corridor").lift, corridor.horizon)
+    departed = len(result.departures)
+    arrived = sum(a is not None for a in result.arrived)
+    assert arrived > 0.95 * departed
+    assert max(len(v) for v in result.visits.values()) <= departed
+    assert network.links["L4"].predecessors == ("L3", "M")
