@@ -44,3 +44,33 @@ def test_lift_conserves_vehicles_on_the_corridor(corridor, tmp_path):
     assert arrived > 0.95 * departed
     assert max(len(v) for v in result.visits.values()) <= departed
     assert network.links["L4"].predecessors == ("L3", "M")
+
+
+def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
+    """Any SUMO net with a departures table and a route file: here a 3x3 grid, 8 routes."""
+    from lift_bench.config import LiftParams, ModelParams
+    from lift_bench.scenarios import BuiltScenario
+
+    from .lift_nets import grid_net, grid_routes
+
+    folder = tmp_path / "grid"
+    net = grid_net(folder)
+    routes = grid_routes(net)
+    (folder / "grid.rou.xml").write_text(
+        '<routes>\n    <vType id="car" length="4.5" minGap="2.0"/>\n</routes>\n'
+    )
+    rows = ["id,route,depart,depart_lane,edges"]
+    rows += [f"v{k},r{k % len(routes)},{2.5 * k:.2f},0,{' '.join(routes[k % len(routes)])}" for k in range(200)]
+    (folder / "departures.csv").write_text("\n".join(rows) + "\n")
+    built = BuiltScenario("grid", folder, 900.0, 0)
+    params = ModelParams(lift=LiftParams(tau_f=1.8, tau_j=1.0))
+    lift_model.run(built, params, 900.0, tmp_path / "out", progress=lambda t: None)
+    geometry = measures.edge_geometry(net)
+    series = measures.edge_series(measures.read_edgedata(tmp_path / "out" / EDGEDATA), geometry, "lift", BASE_PERIOD, 900.0)
+    assert set(series["edge"]) == set(geometry["edge"])
+    used = {e for r in routes for e in r}
+    busy = series[series["edge"].isin(used)].groupby("edge")["sampled_seconds"].sum()
+    assert (busy > 0).all()
+    assert series[~series["edge"].isin(used)]["sampled_seconds"].sum() == 0
+    trips = (tmp_path / "out" / "tripinfo.xml").read_text().count("<tripinfo ")
+    assert trips == 200
