@@ -114,5 +114,69 @@ def bench(
     typer.echo(format_table(stats, request.scenario.name, request.horizon))
 
 
+def _run_folder(target: Optional[str], default: str) -> Path:
+    from .store import resolve_run
+
+    return resolve_run(target, default, RESULTS)
+
+
+@app.command()
+@user_errors
+def compare(
+    target: Optional[str] = typer.Argument(None, help="Scenario name (its latest run) or a run folder [default: corridor]."),
+    agg: float = typer.Option(300, help="Aggregation period (s), a multiple of the 60 s base period."),
+    ref: str = typer.Option("micro", help="Reference model."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models to compare [default: all in the run]."),
+    threshold: float = typer.Option(60, help="Congestion threshold (veh/km) for onset, dissipation, minutes congested."),
+    edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
+):
+    """Density evolution figure and error metrics of every model against a reference."""
+    from .evaluate import Run
+    from .evaluate import compare as run_compare
+
+    run = Run.load(_run_folder(target, "corridor"))
+    result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges))
+    typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    typer.echo("")
+    typer.echo(result.travel_times.to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    typer.echo(f"written: {result.folder}")
+
+
+@app.command()
+@user_errors
+def fd(
+    target: Optional[str] = typer.Argument(None, help="Scenario name (its latest run) or a run folder [default: lanedrop]."),
+    agg: float = typer.Option(60, help="Aggregation period (s) of the traffic states, a multiple of 60 s."),
+    edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
+    params: Optional[str] = typer.Option(None, help="Preset whose LIFT tau_f, tau_j build the FD [default: the run's]."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
+):
+    """Flow-density states of every model against the theoretical fundamental diagram."""
+    from .evaluate import Run
+    from .evaluate import fd as run_fd
+
+    run = Run.load(_run_folder(target, "lanedrop"))
+    result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models))
+    typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    typer.echo(f"written: {result.folder}")
+
+
+@app.command()
+@user_errors
+def report(
+    scenario: str = typer.Argument("corridor", help="Scenario name."),
+    agg: float = typer.Option(300, help="Aggregation period (s) of the density comparison."),
+    fd_agg: float = typer.Option(60, help="Aggregation period (s) of the FD states."),
+    ref: str = typer.Option("micro", help="Reference model."),
+    progress: bool = typer.Option(True, help="Show progress bars if a run is needed."),
+    out: Path = typer.Option(RESULTS, help="Results root holding <scenario>/latest."),
+):
+    """Write results/<scenario>/report.md: figures, metrics, parameters, versions (runs what is missing)."""
+    from .report import write_report
+
+    path = write_report(scenario, out, agg, fd_agg, ref, show_progress=progress)
+    typer.echo(f"written: {path}")
+
+
 def main() -> None:  # pragma: no cover - console entry point alias
     app()

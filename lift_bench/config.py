@@ -147,6 +147,7 @@ class Scenario:
     demand: Demand
     layout: CorridorLayout | LanedropLayout
     source: str
+    observed_edges: tuple[str, ...] = ()
 
     @property
     def speed(self) -> float:
@@ -161,6 +162,7 @@ class _ScenarioFile:
     seed: int = field(0, check=non_negative)
     vehicle: Vehicle = field(Vehicle())
     demand: Demand = field()
+    observed_edges: list[str] = field([], doc="edges that compare and fd show by default")
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -177,6 +179,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return Scenario(
         name=top.name, kind=top.kind, horizon=top.horizon, seed=top.seed,
         vehicle=top.vehicle, demand=top.demand, layout=layout, source=path.name,
+        observed_edges=top.observed_edges,
     )
 
 

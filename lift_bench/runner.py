@@ -175,6 +175,7 @@ def manifest(request: RunRequest, run_id: str, stats: dict) -> dict:
         "preset": request.preset,
         "params": dataclasses.asdict(request.params),
         "models": list(request.models),
+        "observed_edges": list(sc.observed_edges),
         "model_stats": stats,
         "versions": versions(),
         "git_revision": git_revision(),

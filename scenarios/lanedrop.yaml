@@ -4,6 +4,7 @@
 name: lanedrop
 kind: lanedrop
 horizon: 3600           # 1 hour
+observed_edges: [E0, E1, E2, B]
 seed: 42
 vehicle:
   length: 5.0

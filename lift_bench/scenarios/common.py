@@ -126,6 +126,9 @@ def write_demand(scenario: Scenario, folder: Path) -> list[Departure]:
     net = sumolib.net.readNet(str(folder / f"{scenario.name}.net.xml"))
     for name, route in scenario.demand.routes.items():
         _check_route(net, name, route.edges)
+    for edge_id in scenario.observed_edges:
+        if not net.hasEdge(edge_id):
+            raise UserError(f"{scenario.source}: observed_edges: edge {edge_id!r} is not in the network")
     lanes = {r.edges[0]: net.getEdge(r.edges[0]).getLaneNumber() for r in scenario.demand.routes.values()}
     departures = poisson_departures(scenario, lanes)
     if not departures:

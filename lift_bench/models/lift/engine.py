@@ -24,6 +24,7 @@ from .network import LinkSpec, Network
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
 INF = math.inf
+EPS = 1e-9  # float tolerance on times (s)
 
 
 @dataclass(frozen=True)
@@ -167,8 +168,11 @@ class Engine:
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
         link.prev_exit = due
-        while link.spaces and link.spaces[0] <= t:
-            link.spaces.popleft()  # arrived upstream: no longer in flight
+        # a space that reached the upstream end before the last entry can no longer decide an
+        # entry time (entries are at least a headway later); a later one still can, even if
+        # it has arrived by now, so it stays
+        while link.spaces and link.spaces[0] <= link.prev_entry:
+            link.spaces.popleft()
         link.spaces.append(t + link.spec.space_tt)
         exits, entries = {link}, {link}
         route = self.departures[visit.vehicle].route
@@ -212,7 +216,7 @@ class Engine:
     def _exit_supply(self, link: _Link) -> tuple[float, float]:
         """(step at which the head may cross, its exact supply time) for a non-empty link."""
         head = link.queue[0]
-        t = max(head.ready, link.prev_exit + link.headway)
+        t = max(head.ready, link.prev_exit + link.headway, self.now)  # nothing is due in the past
         route = self.departures[head.vehicle].route
         if head.leg + 1 == len(route):
             return self._due(t), t  # the route ends here: the vehicle leaves freely
@@ -221,22 +225,22 @@ class Engine:
         signal = self.network.movements[(link.spec.id, down)].signal
         if signal is None or t == INF:
             return self._due(t), t
-        # the step the vehicle moves at must itself be in a green (a due time late in a green
-        # can round up into the yellow): search until the rounded time is allowed
+        # the step the vehicle moves at must itself be allowed (a due time late in a green
+        # can round up into the yellow): move on to the next allowed time until it is
+        supply = signal.earliest_exit(t, head.ready, self.reaction)
         for _ in range(100):
-            supply = signal.earliest_exit(t, head.ready, self.reaction)
             due = self._due(supply)
-            if due == supply or signal.earliest_exit(due, head.ready, self.reaction) == due:
+            allowed = signal.earliest_exit(due, head.ready, self.reaction)
+            if allowed <= due + EPS:
                 return due, supply
-            t = due
+            supply = allowed
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
 
     def _due(self, supply: float) -> float:
-        """The time an event due at ``supply`` happens: not before now, on the step grid."""
-        time = max(supply, self.now)
-        if self.dt > 0 and time != INF:
-            time = math.ceil(time / self.dt - 1e-9) * self.dt
-        return time
+        """The step at which an event due at ``supply`` happens (``supply`` itself if dt = 0)."""
+        if self.dt > 0 and supply != INF:
+            return math.ceil(supply / self.dt - EPS) * self.dt
+        return supply
 
     def _schedule_exit(self, link: _Link) -> None:
         link.exit_version += 1
@@ -247,7 +251,7 @@ class Engine:
     def _schedule_entry(self, link: _Link) -> None:
         link.entry_version += 1
         if link.demand:
-            supply = max(self.departures[link.demand[0]].depart, link.entry_supply())
+            supply = max(self.departures[link.demand[0]].depart, link.entry_supply(), self.now)
             self._push(self._due(supply), supply, ENTRY, link, link.entry_version)
 
     def _push(self, due: float, supply: float, priority: int, link: _Link, version: int) -> None:

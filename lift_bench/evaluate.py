@@ -1,0 +1,158 @@
+"""``compare`` and ``fd``: read a run folder, compute the numbers, draw the figures, write them.
+
+Outputs go into the run folder: ``compare-<agg>s/`` (density.png/.svg, metrics.csv/.md,
+travel_times.csv) and ``fd-<agg>s/`` (fd-<model>.png/.svg, fd-overlay.png/.svg,
+fd_metrics.csv/.md).
+"""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from . import analysis, measures, plots, store
+from .config import load_preset
+from .errors import UserError
+from .models import TRIPINFO
+from .models.lift_model import vehicle_dimensions
+
+
+@dataclass(frozen=True)
+class Run:
+    folder: Path
+    manifest: dict
+    table: pd.DataFrame
+
+    @classmethod
+    def load(cls, folder: Path) -> "Run":
+        return cls(folder, store.read_manifest(folder), measures.read_table(folder / store.TABLE))
+
+    @property
+    def scenario_dir(self) -> Path:
+        return self.folder / "scenario"
+
+    @property
+    def net(self) -> Path:
+        return self.scenario_dir / f"{self.manifest['scenario']}.net.xml"
+
+    def models(self, chosen) -> list[str]:
+        have = self.manifest["models"]
+        if not chosen:
+            return list(have)
+        missing = [m for m in chosen if m not in have]
+        if missing:
+            raise UserError(f"--models: {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
+        return list(chosen)
+
+    def edges(self, chosen) -> list[str]:
+        have = list(dict.fromkeys(self.table["edge"]))
+        if not chosen:
+            return [e for e in self.manifest.get("observed_edges") or have if e in have]
+        missing = [e for e in chosen if e not in have]
+        if missing:
+            raise UserError(f"--edges: edge {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
+        return list(chosen)
+
+
+def _table_markdown(df: pd.DataFrame, digits: int = 1) -> str:
+    cols = list(df.columns)
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for _, row in df.iterrows():
+        cells = [f"{v:.{digits}f}" if isinstance(v, float) and v == v else ("–" if isinstance(v, float) else str(v))
+                 for v in row]
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+@dataclass(frozen=True)
+class CompareResult:
+    folder: Path
+    metrics: pd.DataFrame
+    travel_times: pd.DataFrame
+    figures: list[Path]
+
+
+def compare(run: Run, agg: float, ref: str, models, threshold: float, edges=None) -> CompareResult:
+    models = run.models(models)
+    if ref not in models:
+        raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
+    edges = run.edges(edges)
+    table = run.table[run.table["model"].isin(models) & run.table["edge"].isin(edges)]
+    aggregated = measures.aggregate(table, agg)
+    metrics = analysis.density_metrics(aggregated, ref, threshold)
+    travel = analysis.route_travel_times(read_trips(run, models))
+    out = run.folder / f"compare-{agg:g}s"
+    out.mkdir(exist_ok=True)
+    metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
+    (out / "metrics.md").write_text(_table_markdown(metrics))
+    travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
+    title = (f"{run.manifest['scenario']}: {agg / 60:g}-minute link density, reference {ref} "
+             f"(preset {run.manifest['preset']}, seed {run.manifest['seed']})")
+    figures = plots.density_evolution(aggregated, edges, models, ref, threshold, title, out / "density")
+    return CompareResult(out, metrics, travel, figures)
+
+
+def read_trips(run: Run, models) -> pd.DataFrame:
+    """model, route, duration, finished for every trip in each model's tripinfo."""
+    routes = pd.read_csv(run.scenario_dir / "departures.csv", usecols=["id", "route"]).set_index("id")["route"]
+    rows = []
+    for model in models:
+        for trip in ET.parse(run.folder / model / TRIPINFO).getroot().iter("tripinfo"):
+            arrival = float(trip.get("arrival", -1))
+            rows.append((model, routes.get(trip.get("id"), "?"), float(trip.get("duration", -1)), arrival >= 0))
+    return pd.DataFrame(rows, columns=["model", "route", "duration", "finished"])
+
+
+@dataclass(frozen=True)
+class FdResult:
+    folder: Path
+    metrics: pd.DataFrame
+    figures: list[Path]
+
+
+def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.FundamentalDiagram]:
+    import sumolib
+
+    lift = load_preset(preset).for_scenario(run.manifest["scenario"]).lift
+    if lift is None:
+        raise UserError(f"preset {preset!r} has no lift parameters (tau_f, tau_j) to build the FD from")
+    length, min_gap = vehicle_dimensions(run.scenario_dir / f"{run.manifest['scenario']}.rou.xml")
+    net = sumolib.net.readNet(str(run.net))
+    return {
+        e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), net.getEdge(e).getLaneNumber(),
+                                       length + min_gap, lift.tau_f, lift.tau_j)
+        for e in edges
+    }
+
+
+def fd(run: Run, agg: float, edges, preset: str | None, models=None) -> FdResult:
+    models = run.models(models)
+    edges = run.edges(edges)
+    preset = preset or run.manifest["preset"]
+    fds = fundamental_diagrams(run, edges, preset)
+    table = run.table[run.table["model"].isin(models) & run.table["edge"].isin(edges)]
+    states = measures.aggregate(table, agg)
+    states = states[states["sampled_seconds"] > 0]  # an empty interval is no traffic state
+    rows = []
+    for model in models:
+        for edge in edges:
+            s = states[(states["model"] == model) & (states["edge"] == edge)]
+            fd_ = fds[edge]
+            rows.append({"model": model, "edge": edge, "capacity": fd_.capacity, "jam_density": fd_.jam_density,
+                         **analysis.fd_deviation(s["density"], s["flow"], fd_)})
+    metrics = pd.DataFrame(rows)
+    out = run.folder / f"fd-{agg:g}s"
+    out.mkdir(exist_ok=True)
+    metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
+    (out / "fd_metrics.md").write_text(_table_markdown(metrics, digits=3))
+    scenario = run.manifest["scenario"]
+    figures = []
+    for model in models:
+        title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset})"
+        figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
+    title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset})"
+    figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
+    return FdResult(out, metrics, figures)

@@ -1,0 +1,100 @@
+"""Figures: density evolution per edge (the paper's Figure 8) and flow-density scatters."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pandas as pd  # noqa: E402
+
+from .analysis import FundamentalDiagram  # noqa: E402
+
+MODEL_STYLE = {
+    "micro": {"color": "black"},
+    "meso": {"color": "tab:orange"},
+    "meso-ltm": {"color": "tab:green"},
+    "lift": {"color": "tab:blue"},
+}
+_EXTRA = ["tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+
+
+def style(model: str, index: int) -> dict:
+    return MODEL_STYLE.get(model, {"color": _EXTRA[index % len(_EXTRA)]})
+
+
+def _grid(n: int):
+    cols = 1 if n <= 3 else 2
+    return math.ceil(n / cols), cols
+
+
+def save(fig, stem: Path, formats=("png", "svg")) -> list[Path]:
+    paths = []
+    for ext in formats:
+        path = stem.with_suffix(f".{ext}")
+        fig.savefig(path, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: float, title: str, stem: Path):
+    """One panel per edge: density over time, one line per model, the reference bold."""
+    rows, cols = _grid(len(edges))
+    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
+    ymax = max(agg["density"].max() * 1.08, threshold * 1.2)
+    for ax, edge in zip(axes.flat, edges):
+        sub = agg[agg["edge"] == edge]
+        for i, model in enumerate(models):
+            s = sub[sub["model"] == model].sort_values("begin")
+            t = (s["begin"] + s["end"]) / 2 / 60.0
+            is_ref = model == ref
+            ax.plot(t, s["density"], label=model + (" (reference)" if is_ref else ""),
+                    lw=2.6 if is_ref else 1.4, zorder=3 if is_ref else 2, **style(model, i))
+        ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)
+        ax.set_title(edge, loc="left", fontsize=10, fontweight="bold")
+        ax.set_ylim(0, ymax)
+        ax.set_ylabel("density (veh/km)")
+        ax.grid(alpha=0.3)
+    for ax in axes.flat[len(edges):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (min)")
+    if rows > 1 and len(edges) % cols:
+        axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
+        axes[-2][-1].set_xlabel("time (min)")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    handles.append(plt.Line2D([], [], color="grey", ls="--", lw=0.9))
+    labels.append(f"threshold {threshold:g} veh/km")
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.0))
+    fig.suptitle(title, y=1.04, fontsize=11)
+    fig.tight_layout()
+    return save(fig, stem)
+
+
+def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path):
+    """Per edge one panel: the FD envelope and each model's (k, q) states."""
+    fig, axes = plt.subplots(1, len(edges), figsize=(4.6 * len(edges), 4.0), squeeze=False)
+    for ax, edge in zip(axes[0], edges):
+        fd = fds[edge]
+        k = np.linspace(0, fd.jam_density, 400)
+        ax.plot(k, fd.flow(k), color="black", lw=1.8, label="FD (LWR)")
+        ax.plot(k, fd.flow(k) + 0.05 * fd.capacity, color="grey", ls=":", lw=1.0, label="FD + 5 % of capacity")
+        for i, model in enumerate(models):
+            s = states[(states["edge"] == edge) & (states["model"] == model)]
+            ax.scatter(s["density"], s["flow"], s=14, alpha=0.65, label=model, **style(model, i))
+        ax.set_title(f"{edge} ({fd.lanes} lane{'s' if fd.lanes > 1 else ''})", loc="left", fontsize=10, fontweight="bold")
+        ax.set_xlabel("density (veh/km)")
+        ax.set_ylabel("flow (veh/h)")
+        ax.set_xlim(0, fd.jam_density * 1.1)
+        ax.set_ylim(0, max(fd.capacity * 1.35, states["flow"].max() * 1.05 if len(states) else 0))
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.02))
+    fig.suptitle(title, y=1.09, fontsize=11)
+    fig.tight_layout()
+    return save(fig, stem)

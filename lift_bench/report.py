@@ -1,0 +1,85 @@
+"""``liftbench report``: the page a researcher attaches to a paper, for one scenario.
+
+Runs the scenario if it has no completed run yet, then (re)computes compare and fd on its
+latest run and writes ``results/<scenario>/report.md`` linking the figures of that run.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import yaml
+
+from . import store
+from .evaluate import Run, _table_markdown, compare, fd
+from .runner import execute, make_request
+
+
+def ensure_run(scenario: str, root: Path, show_progress: bool) -> Path:
+    latest = root / scenario / store.LATEST
+    if (latest / store.MANIFEST).is_file():
+        return latest.resolve()
+    return execute(make_request(scenario, None, None, None, "paper", root), show_progress)
+
+
+def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str = "micro",
+                 threshold: float = 60, show_progress: bool = True) -> Path:
+    run = Run.load(ensure_run(scenario, root, show_progress))
+    models = run.manifest["models"]
+    has_ref = ref in models
+    cmp = compare(run, agg, ref, None, threshold) if has_ref else None
+    fdr = fd(run, fd_agg, None, None)
+    m = run.manifest
+    page = Path(root) / m["scenario"] / "report.md"
+    rel = lambda path: Path(os.path.relpath(path, page.parent)).as_posix()  # noqa: E731
+    lines = [
+        f"# liftbench report: {m['scenario']}",
+        "",
+        f"Run `{m['run_id']}`: scenario `{m['scenario_source']}`, seed {m['seed']}, horizon {m['horizon_s']:g} s, "
+        f"parameter preset `{m['preset']}`, models {', '.join(models)}.",
+        "",
+        "| model | wall time (s) | peak memory (MiB) |",
+        "|---|---|---|",
+        *[f"| {k} | {v['wall_time_s']:.2f} | {v['peak_rss_mib']:.0f} |" for k, v in m["model_stats"].items()],
+        "",
+    ]
+    if cmp is not None:
+        lines += [
+            f"## Link density against {ref} ({agg / 60:g}-minute aggregation)",
+            "",
+            f"![density]({rel(cmp.figures[0])})",
+            "",
+            f"RMSE, MAE and bias in veh/km against {ref} (negative bias: congestion underestimated); onset and "
+            f"dissipation are the first and last interval above {threshold:g} veh/km, in minutes.",
+            "",
+            _table_markdown(cmp.metrics),
+            "### Mean travel time per route",
+            "",
+            _table_markdown(cmp.travel_times),
+        ]
+    else:
+        lines += [f"(No `{ref}` run in this folder: the comparison against it is left out.)", ""]
+    lines += [
+        f"## Traffic states against the fundamental diagram ({fd_agg:g}-s states)",
+        "",
+        *[f"![{p.stem}]({rel(p)})" for p in fdr.figures if p.suffix == ".png"],
+        "",
+        "share_above: fraction of states more than 5 % of capacity above the FD; excess and RMSE in veh/h.",
+        "",
+        _table_markdown(fdr.metrics, digits=3),
+        "## Parameters",
+        "",
+        "```yaml",
+        yaml.safe_dump(m["params"], sort_keys=False).rstrip(),
+        "```",
+        "",
+        "## Versions",
+        "",
+        "```yaml",
+        yaml.safe_dump({**m["versions"], "git_revision": m["git_revision"]}, sort_keys=False).rstrip(),
+        "```",
+        "",
+    ]
+    page.write_text("\n".join(lines))
+    return page

@@ -1,0 +1,167 @@
+"""Aggregation, metrics and FD numbers on hand-made data; compare, fd and report end to end."""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from lift_bench import analysis, measures
+from lift_bench.errors import UserError
+
+from .conftest import liftbench
+
+
+def series(model, edge, rows, length=100.0, lanes=1):
+    """rows: (begin, end, sampled_seconds, distance)."""
+    df = pd.DataFrame(rows, columns=["begin", "end", "sampled_seconds", "distance"])
+    df = df.assign(model=model, edge=edge, length=length, lanes=lanes, entered=1, left=1)
+    return measures.with_edie_measures(df)[measures.COLUMNS]
+
+
+def test_aggregation_sums_time_and_distance():
+    # 60 s + a 30 s remainder (horizon 90 s) on a 100 m edge
+    s = series("m", "e", [(0, 60, 120.0, 1200.0), (60, 90, 90.0, 300.0)])
+    assert list(s["density"]) == pytest.approx([20.0, 30.0])  # veh/km
+    agg = measures.aggregate(s, 120)
+    (row,) = agg.to_dict("records")
+    assert (row["begin"], row["end"]) == (0, 90)
+    assert row["sampled_seconds"] == 210.0 and row["distance"] == 1500.0
+    assert row["density"] == pytest.approx(210 / (90 * 100) * 1000)  # 23.33, not the mean 25
+    assert row["flow"] == pytest.approx(1500 / (90 * 100) * 3600)  # 600 veh/h
+    assert row["speed"] == pytest.approx(1500 / 210)  # space-mean, not the mean of 10 and 3.33
+    assert row["entered"] == 2 and row["left"] == 2
+
+
+def test_aggregation_rejects_a_non_multiple():
+    s = series("m", "e", [(0, 60, 1.0, 1.0)])
+    with pytest.raises(UserError, match="--agg 90: must be a positive multiple of the base period 60 s"):
+        measures.aggregate(s, 90)
+
+
+def density_rows(model, densities, length=100.0, period=300.0):
+    return series(model, "e", [(i * period, (i + 1) * period, d * period * length / 1000, 0.0)
+                               for i, d in enumerate(densities)], length)
+
+
+def test_density_metrics_by_hand():
+    agg = pd.concat([density_rows("ref", [0, 70, 80, 10]), density_rows("m", [0, 50, 90, 0])])
+    metrics = analysis.density_metrics(agg, "ref", threshold=60).set_index("model")
+    m = metrics.loc["m"]
+    assert m["rmse"] == pytest.approx(math.sqrt((0 + 400 + 100 + 100) / 4))
+    assert m["mae"] == pytest.approx(10.0)
+    assert m["bias"] == pytest.approx(-5.0)
+    assert m["peak"] == pytest.approx(90.0)
+    assert (m["onset_min"], m["onset_diff_min"]) == (10.0, 5.0)  # 600 s vs 300 s
+    assert (m["dissipation_min"], m["dissipation_diff_min"]) == (15.0, 0.0)
+    assert (m["congested_min"], metrics.loc["ref", "congested_min"]) == (5.0, 10.0)
+    assert metrics.loc["ref", "rmse"] == 0.0
+
+
+def test_density_metrics_without_congestion_and_without_reference():
+    agg = pd.concat([density_rows("ref", [0, 70]), density_rows("m", [10, 20])])
+    m = analysis.density_metrics(agg, "ref", 60).set_index("model").loc["m"]
+    assert np.isnan(m["onset_min"]) and np.isnan(m["onset_diff_min"]) and m["congested_min"] == 0
+    with pytest.raises(UserError, match="reference model 'micro' is not in this run"):
+        analysis.density_metrics(agg, "micro", 60)
+
+
+def test_route_travel_times():
+    trips = pd.DataFrame({"model": ["a", "a", "a"], "route": ["r", "r", "r"],
+                          "duration": [10.0, 20.0, 99.0], "finished": [True, True, False]})
+    (row,) = analysis.route_travel_times(trips).to_dict("records")
+    assert (row["trips"], row["mean_travel_time_s"], row["unfinished"]) == (2, 15.0, 1)
+
+
+def test_fd_envelope_by_hand():
+    fd = analysis.FundamentalDiagram(speed=35.0, lanes=1, effective_length=7.5, tau_f=1.22, tau_j=1.0)
+    assert fd.capacity == pytest.approx(3600 / 1.22)  # 2950.8 veh/h
+    assert fd.jam_density == pytest.approx(133.333, abs=1e-3)
+    # free branch 126 km/h * k, cap 2950.8, congested 27 km/h * (133.33 - k)
+    assert fd.flow([10, 23, 100, 140]) == pytest.approx([1260.0, 2898.0, 900.0, 0.0])
+    dev = analysis.fd_deviation([10, 20, 23, 100], [1260, 2600, 3200, 0], fd)
+    # gaps 0, +80 (under 5 % of capacity = 147.5), +302 (above), -900
+    assert dev["share_above"] == pytest.approx(0.25)
+    assert dev["mean_excess"] == pytest.approx((0 + 80 + 302 + 0) / 4)
+    assert dev["max_excess"] == pytest.approx(302.0)
+    assert dev["rmse"] == pytest.approx(math.sqrt((0 + 80**2 + 302**2 + 900**2) / 4))
+
+
+def test_trapezoidal_fd_when_tau_f_exceeds_the_triangle():
+    fd = analysis.FundamentalDiagram(speed=12.5, lanes=1, effective_length=7.5, tau_f=1.67, tau_j=1.0)
+    # free 45 km/h * k reaches 2155.7 veh/h at k = 47.9, congested 27 km/h * (133.3 - k) at 53.5:
+    # a flat top between them (the triangle's apex would be 1 / 1.6 s = 2250 veh/h)
+    assert fd.flow([47, 50, 52, 54]) == pytest.approx([45 * 47, 3600 / 1.67, 3600 / 1.67, 27 * (400 / 3 - 54)])
+
+
+def test_compare_end_to_end(corridor_run):
+    proc = liftbench("compare", str(corridor_run), "--agg", "300")
+    assert proc.returncode == 0, proc.stderr
+    out = corridor_run / "compare-300s"
+    for name in ("density.png", "density.svg", "metrics.csv", "metrics.md", "travel_times.csv"):
+        assert (out / name).stat().st_size > 0, name
+    metrics = pd.read_csv(out / "metrics.csv")
+    assert len(metrics) == 4 * 6  # models x the corridor's observed edges L1..L6
+    assert set(metrics["model"]) == {"micro", "meso", "meso-ltm", "lift"}
+    assert "rmse" in proc.stdout and "L6" in proc.stdout
+    travel = pd.read_csv(out / "travel_times.csv")
+    assert set(travel["route"]) == {"main", "minor"} and (travel["mean_travel_time_s"] > 0).all()
+
+
+def test_fd_end_to_end(lanedrop_run):
+    proc = liftbench("fd", str(lanedrop_run), "--agg", "60", "--edges", "E1,E2")
+    assert proc.returncode == 0, proc.stderr
+    out = lanedrop_run / "fd-60s"
+    for name in ("fd-overlay.png", "fd-lift.png", "fd-micro.svg", "fd_metrics.csv"):
+        assert (out / name).stat().st_size > 0, name
+    metrics = pd.read_csv(out / "fd_metrics.csv")
+    assert len(metrics) == 4 * 2
+    assert (metrics["capacity"].round(1) == round(2 * 3600 / 1.22, 1)).all()
+
+
+def test_report_end_to_end(corridor_run, tmp_path):
+    root = tmp_path / "results"
+    (root / "corridor").mkdir(parents=True)
+    os.symlink(corridor_run, root / "corridor" / "latest")
+    proc = liftbench("report", "corridor", "--out", str(root), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    text = (root / "corridor" / "report.md").read_text()
+    assert "![density]" in text and "| lift | L1 |" in text and "tau_f" in text and "eclipse-sumo" in text
+    for link in [line.split("(")[1].rstrip(")") for line in text.splitlines() if line.startswith("![")]:
+        assert (root / "corridor" / link).is_file(), link
+
+
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["--agg", "90"], "--agg 90: must be a positive multiple of the base period 60 s"),
+        (["--ref", "warp"], "--ref: reference model 'warp' is not among the compared models"),
+        (["--models", "meso,lift"], "--ref: reference model 'micro' is not among the compared models"),
+        (["--edges", "L9"], "--edges: edge 'L9' is not in run"),
+    ],
+)
+def test_compare_bad_input(corridor_run, args, message):
+    proc = liftbench("compare", str(corridor_run), *args)
+    assert proc.returncode == 2
+    assert message in proc.stderr and proc.stderr.count("\n") == 1
+
+
+def test_run_without_reference_model(tmp_path):
+    proc = liftbench("run", "corridor", "--models", "meso,lift", "--horizon", "300", "--out", str(tmp_path), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "corridor" / "latest").resolve()
+    proc = liftbench("compare", str(run))
+    assert proc.returncode == 2 and "reference model 'micro'" in proc.stderr
+    proc = liftbench("compare", str(run), "--ref", "meso")
+    assert proc.returncode == 0, proc.stderr
+    assert liftbench("fd", str(run)).returncode == 0
+
+
+def test_missing_run_is_a_clear_error(tmp_path):
+    proc = liftbench("compare", str(tmp_path / "nowhere"))
+    assert proc.returncode == 2 and "no completed run" in proc.stderr
+    assert Path(tmp_path).exists()
