@@ -178,5 +178,29 @@ def report(
     typer.echo(f"written: {path}")
 
 
+@app.command()
+@user_errors
+def calibrate(
+    scenario: str = typer.Argument(..., help="Scenario name or YAML path."),
+    sigma: Optional[float] = typer.Option(None, help="Micro driver imperfection for the tests [default: the preset's]."),
+    seeds: int = typer.Option(3, help="Micro runs with seeds seed, seed+1, ... (they differ when sigma > 0)."),
+    cycles: Optional[int] = typer.Option(None, help="Signal cycles per run [default: 12 signalized, 4 motorway]."),
+    out: Optional[Path] = typer.Option(None, help="Preset to write [default: configs/<scenario>-calibrated.yaml]."),
+    figures: Path = typer.Option(RESULTS / "calibration", help="Folder for the fit figure."),
+):
+    """Measure micro SUMO on small test networks and derive MESO and LIFT parameters from it."""
+    from .calibration import calibrate as run_calibration
+    from .calibration import summary_rows
+
+    cal = run_calibration(scenario, sigma, seeds, cycles, out, figures)
+    width = max(len(r[0]) for r in summary_rows(cal))
+    typer.echo(f"{'':<{width}}  {'calibrated / measured':<34}  paper")
+    for name, value, paper in summary_rows(cal):
+        typer.echo(f"{name:<{width}}  {value:<34}  {paper}")
+    for key, why in cal.reasons.items():
+        typer.echo(f"{key}: {why}")
+    typer.echo(f"preset: {cal.preset_path}\nfigure: {cal.figure}")
+
+
 def main() -> None:  # pragma: no cover - console entry point alias
     app()

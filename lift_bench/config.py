@@ -253,6 +253,7 @@ class Preset:
     name: str
     source: str
     by_scenario: dict[str, ModelParams]
+    provenance: dict | None = None  # how a generated preset was made (calibrate writes it)
 
     def for_scenario(self, scenario: str) -> ModelParams:
         if scenario in self.by_scenario:
@@ -263,14 +264,23 @@ class Preset:
         raise ConfigError(f"{self.source}: no parameters for scenario {scenario!r} (has: {known})")
 
 
-def load_preset(name_or_path: str | Path) -> Preset:
-    """Load a preset by name (``paper``) or by path."""
-    path = _resolve(name_or_path, PRESET_DIR, "parameter preset")
+def load_preset(name_or_path: str | Path, scenario: str | None = None) -> Preset:
+    """Load a preset by name (``paper``), by path, or, for ``scenario``, the preset
+    ``configs/<scenario>-<name>.yaml`` that ``calibrate`` writes (``--params calibrated``)."""
+    specific = PRESET_DIR / f"{scenario}-{name_or_path}.yaml"
+    if scenario and Path(name_or_path).suffix not in (".yaml", ".yml") and specific.is_file():
+        path = specific
+    else:
+        path = _resolve(name_or_path, PRESET_DIR, "parameter preset")
     raw = schema.read_yaml(path)
     if not isinstance(raw, dict) or not raw:
         raise ConfigError(f"{path.name}: <top level>: must map scenario names to model parameters")
-    by_scenario = schema.build(dict[str, ModelParams], raw, path.name)
-    return Preset(name=path.stem, source=path.name, by_scenario=by_scenario)
+    provenance = raw.get("provenance")
+    if provenance is not None and not isinstance(provenance, dict):
+        raise ConfigError(f"{path.name}: provenance: must be a mapping")
+    body = {k: v for k, v in raw.items() if k != "provenance"}
+    by_scenario = schema.build(dict[str, ModelParams], body, path.name)
+    return Preset(name=path.stem, source=path.name, by_scenario=by_scenario, provenance=provenance)
 
 
 __all__ = ["ConfigError", "Scenario", "Preset", "load_scenario", "load_preset"]

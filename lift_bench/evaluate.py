@@ -116,7 +116,7 @@ class FdResult:
 def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.FundamentalDiagram]:
     import sumolib
 
-    lift = load_preset(preset).for_scenario(run.manifest["scenario"]).lift
+    lift = load_preset(preset, run.manifest["scenario"]).for_scenario(run.manifest["scenario"]).lift
     if lift is None:
         raise UserError(f"preset {preset!r} has no lift parameters (tau_f, tau_j) to build the FD from")
     length, min_gap = vehicle_dimensions(run.scenario_dir / f"{run.manifest['scenario']}.rou.xml")

@@ -98,3 +98,39 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
     fig.suptitle(title, y=1.09, fontsize=11)
     fig.tight_layout()
     return save(fig, stem)
+
+
+def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Path):
+    """Left: micro stop-line crossings per green and the LIFT schedule fitted to them.
+    Right: start of each queued vehicle against its distance to the stop line, and the fit."""
+    fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.4))
+    for g in greens:
+        c = np.sort(np.asarray(g.crossings)) - g.onset
+        left.scatter(np.arange(1, len(c) + 1), c, s=12, color="black", alpha=0.35)
+    n = max((len(g.crossings) for g in greens), default=1)
+    k = np.arange(1, n + 1)
+    left.plot(k, lift.reaction + (k - 1) * lift.tau_f, color="tab:blue",
+              label=f"LIFT: {lift.reaction:.2f} s + (k-1) x {lift.tau_f:.3f} s")
+    if green is not None:
+        left.axhline(green, color="tab:green", ls="--", lw=1, label=f"end of green ({green:g} s)")
+        left.axhline(green + yellow, color="goldenrod", ls="--", lw=1, label=f"end of yellow ({green + yellow:g} s)")
+    left.scatter([], [], s=12, color="black", alpha=0.35, label="micro crossings")
+    left.set_xlabel("vehicle in the green (k)")
+    left.set_ylabel("stop-line crossing after green onset (s)")
+    left.legend(fontsize=8)
+    left.grid(alpha=0.3)
+    d = np.array([s[0] for g in greens for s in g.starts])
+    t = np.array([s[1] - g.onset for g in greens for s in g.starts])
+    right.scatter(d, t, s=12, color="black", alpha=0.35, label="micro: vehicle starts moving")
+    if len(d):
+        w = measured.wave_speed_pooled
+        a = float(np.mean(t - d / w))
+        x = np.linspace(0, d.max(), 50)
+        right.plot(x, a + x / w, color="tab:blue", label=f"fit: w = {w:.2f} m/s, tau_j = {lift.tau_j:.3f} s")
+    right.set_xlabel("distance to the stop line at green onset (m)")
+    right.set_ylabel("start after green onset (s)")
+    right.legend(fontsize=8)
+    right.grid(alpha=0.3)
+    fig.suptitle(title, fontsize=11)
+    fig.tight_layout()
+    return save(fig, stem, formats=("png",))

@@ -13,7 +13,6 @@ import platform
 import queue as queue_mod
 import resource
 import subprocess
-import sys
 import time
 from importlib import metadata
 from pathlib import Path
@@ -24,6 +23,7 @@ from . import __version__, measures, store
 from .config import PACKAGE_ROOT, ModelParams, Scenario, load_preset, load_scenario
 from .errors import UserError
 from .models import BASE_PERIOD, EDGEDATA, MODELS, runner
+from .models.sumo_run import console_to
 from .scenarios import BuiltScenario, build
 
 
@@ -61,7 +61,7 @@ def make_request(
         raise UserError(f"--models: unknown model {unknown[0]!r} (choose from {', '.join(MODELS)})")
     if len(set(chosen)) != len(chosen):
         raise UserError("--models: a model is named twice")
-    p = load_preset(preset)
+    p = load_preset(preset, sc.name)
     params = p.for_scenario(sc.name)
     if sigma is not None:
         if not 0 <= sigma <= 1:
@@ -121,11 +121,7 @@ def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_pro
 
 def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress_queue) -> dict:
     """Worker body: run one model, console output to ``console.log``; return wall time and memory."""
-    out.mkdir(parents=True, exist_ok=True)
-    with open(out / "console.log", "wb") as log:
-        sys.stdout.flush()
-        os.dup2(log.fileno(), 1)
-        os.dup2(log.fileno(), 2)
+    with console_to(out / "console.log"):
         start = time.perf_counter()
         runner(model)(built, params, horizon, out, lambda t: progress_queue.put((model, t)))
         wall = time.perf_counter() - start

@@ -7,6 +7,9 @@ libsumo holds one simulation per process: call this only in a worker process.
 
 from __future__ import annotations
 
+import os
+import sys
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
@@ -15,6 +18,20 @@ from ..sumo_tools import binary
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 
 Progress = Callable[[float], None]
+
+
+@contextmanager
+def console_to(path: Path):
+    """Send this process's stdout and stderr (SUMO writes to the C-level streams) to a file.
+
+    Only for worker processes: it replaces the file descriptors for good."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "wb") as log:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.dup2(log.fileno(), 1)
+        os.dup2(log.fileno(), 2)
+        yield
 
 
 def edgedata_additional(folder: Path) -> Path:
@@ -35,22 +52,26 @@ def run_sumo(
     options: list[str],
     progress: Progress,
     setup: Callable[[object], None] | None = None,
+    observe: Callable[[object, float], None] | None = None,
+    additional: tuple[Path, ...] = (),
 ) -> None:
     """Simulate ``built`` until ``horizon`` with extra SUMO ``options``.
 
     ``setup(libsumo)`` runs after loading and before the first step (e.g. to set vType
-    parameters that have no command-line option). Teleporting is off: a benchmark of
-    congestion must not let jammed vehicles jump ahead.
+    parameters that have no command-line option); ``observe(libsumo, t)``, if given, after
+    every single step (otherwise SUMO runs a base period at a time); ``additional`` are
+    more additional files (detectors) beside the edgeData definition. Teleporting is off: a
+    benchmark of congestion must not let jammed vehicles jump ahead.
     """
     import libsumo
 
     out.mkdir(parents=True, exist_ok=True)
-    additional = edgedata_additional(out)
+    edgedata = edgedata_additional(out)
     args = [
         binary("sumo"),
         "--net-file", str(built.net),
         "--route-files", str(built.routes),
-        "--additional-files", str(additional),
+        "--additional-files", ",".join(str(p) for p in (edgedata, *additional)),
         "--begin", "0",
         "--end", f"{horizon:g}",
         "--step-length", f"{step:g}",
@@ -68,10 +89,13 @@ def run_sumo(
     try:
         if setup is not None:
             setup(libsumo)
-        t = 0.0
-        while t < horizon:
-            t = min(t + BASE_PERIOD, horizon)
+        t, chunk = 0.0, BASE_PERIOD if observe is None else step
+        while t < horizon - 1e-9:
+            t = min(t + chunk, horizon)
             libsumo.simulationStep(t)
-            progress(t)
+            if observe is not None:
+                observe(libsumo, t)
+            if observe is None or t % BASE_PERIOD < step / 2:
+                progress(t)
     finally:
         libsumo.close()

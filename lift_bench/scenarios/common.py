@@ -133,13 +133,7 @@ def write_demand(scenario: Scenario, folder: Path) -> list[Departure]:
     departures = poisson_departures(scenario, lanes)
     if not departures:
         raise UserError(f"{scenario.source}: demand: no vehicle departs before the horizon")
-    v = scenario.vehicle
-    lines = [
-        element(
-            "vType", id="car", length=v.length, minGap=v.min_gap, desiredMaxSpeed=scenario.speed,
-            speedFactor="1", speedDev="0", startupDelay=v.startup_delay, accel=v.accel, decel=v.decel,
-        )
-    ]
+    lines = [vtype_element(scenario)]
     lines += [element("route", id=n, edges=" ".join(r.edges)) for n, r in scenario.demand.routes.items()]
     lines += [
         element(
@@ -155,6 +149,15 @@ def write_demand(scenario: Scenario, folder: Path) -> list[Departure]:
         for d in departures:
             writer.writerow([d.id, d.route, f"{d.depart:.2f}", d.lane, " ".join(scenario.demand.routes[d.route].edges)])
     return departures
+
+
+def vtype_element(scenario: Scenario) -> str:
+    """The scenario's single vehicle type: no speed heterogeneity (speedDev 0)."""
+    v = scenario.vehicle
+    return element(
+        "vType", id="car", length=v.length, minGap=v.min_gap, desiredMaxSpeed=scenario.speed,
+        speedFactor="1", speedDev="0", startupDelay=v.startup_delay, accel=v.accel, decel=v.decel,
+    )
 
 
 def _check_route(net, name: str, edges: tuple[str, ...]) -> None:

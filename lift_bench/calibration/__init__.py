@@ -1,0 +1,139 @@
+"""``liftbench calibrate``: measure micro SUMO on small test networks, derive MESO and LIFT
+parameters from the measurements, and write them as a preset with their provenance.
+
+The test networks come from the scenario's vehicle type, link speed and signal plan only,
+never from its evaluation results, and run with the benchmark's own micro settings.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import multiprocessing as mp
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from ..config import CorridorLayout, ModelParams, PRESET_DIR, load_preset, load_scenario
+from ..errors import UserError
+from ..sumo_tools import sumo_version
+from .derive import Measured, derive, measure
+from .experiments import Experiment, experiment_for, meso_served_per_green, run_experiment
+
+
+@dataclass(frozen=True)
+class Calibration:
+    scenario: str
+    measured: Measured
+    params: ModelParams
+    paper: ModelParams
+    reasons: dict
+    preset_path: Path
+    figure: Path
+    experiment: Experiment
+
+
+def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles: int | None = None,
+              out: Path | None = None, figure_dir: Path = Path("results") / "calibration",
+              base_preset: str = "paper") -> Calibration:
+    sc = load_scenario(scenario)
+    if seeds < 1:
+        raise UserError(f"--seeds {seeds}: must be >= 1")
+    if sigma is not None and not 0 <= sigma <= 1:
+        raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
+    base = load_preset(base_preset).for_scenario(sc.name)
+    micro = dataclasses.replace(base.micro, sigma=sigma) if sigma is not None else base.micro
+    base = dataclasses.replace(base, micro=micro)
+    exp = experiment_for(sc, cycles)
+    seed_list = [sc.seed + k for k in range(seeds)]
+    with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
+        with mp.get_context("spawn").Pool(min(seeds, 2), maxtasksperchild=1) as pool:
+            jobs = [pool.apply_async(run_experiment, (sc, micro, exp, Path(tmp) / f"seed{s}", s)) for s in seed_list]
+            greens = [g for job in jobs for g in job.get()]
+    if not any(g.crossings for g in greens):
+        raise UserError("calibration: no vehicle crossed the stop line in the micro test network")
+    measured = measure(greens, exp.skip)
+    green, yellow = _signal_lengths(sc.layout)
+    l_eff = sc.vehicle.effective_length
+    meso_served = None
+    if green is not None:
+        probe = dataclasses.replace(base.meso, **{k: measured.saturation_headway.mean - l_eff / sc.speed
+                                                  for k in ("tauff", "taufj", "taujf")})
+        meso_served = _in_worker(meso_served_per_green, sc, probe, exp, "meso-probe", sc.seed)
+    params, reasons = derive(measured, base, l_eff, sc.speed, green, yellow, meso_served)
+    preset_path = Path(out) if out else PRESET_DIR / f"{sc.name}-calibrated.yaml"
+    provenance = {
+        "command": f"liftbench calibrate {scenario}" + (f" --sigma {sigma:g}" if sigma is not None else ""),
+        "scenario": sc.source,
+        "sumo": sumo_version(),
+        "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),
+        "seeds": seed_list,
+        "micro": dataclasses.asdict(micro),
+        "experiment": {"approach_m": exp.approach, "speed_m_s": exp.speed, "cycle_s": exp.cycle,
+                       "phases": [[d, s] for d, s in exp.phases], "cycles": exp.cycles,
+                       "warmup_cycles": exp.warmup_cycles, "insert_every_s": exp.insert_every,
+                       "skip_vehicles": exp.skip},
+        "measured": measured.as_dict(),
+        "choices": reasons,
+    }
+    write_preset(preset_path, sc.name, params, provenance)
+    from ..plots import calibration_fit
+
+    figure_dir = Path(figure_dir) / sc.name
+    figure_dir.mkdir(parents=True, exist_ok=True)
+    figure = calibration_fit(greens, measured, params.lift, green, yellow, f"{sc.name}: micro calibration",
+                             figure_dir / "calibration")[0]
+    return Calibration(sc.name, measured, params, load_preset(base_preset).for_scenario(sc.name), reasons,
+                       preset_path, figure, exp)
+
+
+def _in_worker(func, *args):
+    """Run a libsumo experiment in a fresh process (one simulation per process)."""
+    *head, name, seed = args
+    with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
+        with mp.get_context("spawn").Pool(1) as pool:
+            return pool.apply(func, (*head, Path(tmp) / name, seed))
+
+
+def _signal_lengths(layout) -> tuple[float | None, float]:
+    """(green, yellow) of the scenario's plain signal plan; (None, 0) if unsignalized."""
+    if not isinstance(layout, CorridorLayout):
+        return None, 0.0
+    plan = layout.signals.plain
+    green = sum(p.duration for p in plan if p.state in ("G", "g"))
+    yellow = sum(p.duration for p in plan if p.state == "y")
+    return green, yellow
+
+
+def write_preset(path: Path, scenario: str, params: ModelParams, provenance: dict) -> None:
+    body = {"provenance": provenance, scenario: dataclasses.asdict(params)}
+    header = (f"# Generated by `{provenance['command']}`: parameters derived from micro SUMO test\n"
+              "# networks (see provenance). Use it with: liftbench run "
+              f"{scenario} --params calibrated\n")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(header + yaml.safe_dump(body, sort_keys=False))
+
+
+def summary_rows(cal: Calibration) -> list[tuple[str, str, str]]:
+    """(quantity, calibrated or measured, paper) rows for the terminal table."""
+    m = cal.measured
+
+    def spread(e, unit=""):
+        return f"{e.mean:.3f} ± {e.std:.3f}{unit} (n={e.n})"
+
+    rows = [
+        ("measured: saturation headway", spread(m.saturation_headway, " s"), ""),
+        ("measured: vehicles per green", spread(m.vehicles_per_green), ""),
+        ("measured: first-vehicle lost time", spread(m.first_lost_time, " s"), ""),
+        ("measured: start of saturation line", spread(m.saturation_intercept, " s"), ""),
+        ("measured: crossings in yellow per green", spread(m.yellow_crossings), f"latest {m.yellow_latest:.2f} s in"),
+        ("measured: start-up wave speed w", spread(m.wave_speed, " m/s"), f"pooled {m.wave_speed_pooled:.3f}"),
+    ]
+    lift, paper = cal.params.lift, cal.paper.lift
+    for name in ("tau_f", "tau_j", "reaction", "yellow_is_green"):
+        rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name)) if paper else ""))
+    for name in ("tauff", "taufj", "taujf", "taujj"):
+        rows.append((f"meso {name}", str(getattr(cal.params.meso, name)), str(getattr(cal.paper.meso, name))))
+    return rows

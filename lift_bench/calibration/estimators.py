@@ -1,0 +1,111 @@
+"""Estimators of discharge and start-up wave from stop-line crossings and start times.
+
+Pure functions on plain numbers, so they can be checked against synthetic data with a
+known answer. A *green* here is one saturated discharge: its onset time, the crossing
+times of the vehicles it served, those of the vehicles that stood in the queue at its onset
+(the saturated part), and the (distance to stop line, start time) of those vehicles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Green:
+    onset: float
+    green: float  # length of the green (s); crossings after it used the yellow
+    crossings: list[float] = field(default_factory=list)  # every crossing until the next onset
+    queued: list[float] = field(default_factory=list)  # crossings of vehicles queued at the onset
+    starts: list[tuple[float, float]] = field(default_factory=list)  # (distance m, start time s)
+
+
+@dataclass(frozen=True)
+class Estimate:
+    mean: float
+    std: float
+    n: int
+
+    def as_dict(self, digits: int = 3) -> dict:
+        return {"mean": round(self.mean, digits), "std": round(self.std, digits), "n": self.n}
+
+
+def _estimate(values) -> Estimate:
+    v = np.asarray(list(values), dtype=float)
+    if len(v) == 0:
+        return Estimate(float("nan"), float("nan"), 0)
+    return Estimate(float(v.mean()), float(v.std(ddof=1)) if len(v) > 1 else 0.0, len(v))
+
+
+def saturation_headway(greens: list[Green], skip: int = 4) -> Estimate:
+    """Headways between consecutive crossings of queued vehicles after the first ``skip``."""
+    gaps = []
+    for g in greens:
+        c = np.sort(np.asarray(g.queued, dtype=float))
+        gaps += list(np.diff(c[skip:]))
+    return _estimate(gaps)
+
+
+def vehicles_per_green(greens: list[Green]) -> Estimate:
+    return _estimate(len(g.crossings) for g in greens)
+
+
+def startup_lost_time(greens: list[Green]) -> Estimate:
+    """First crossing minus green onset."""
+    return _estimate(min(g.crossings) - g.onset for g in greens if g.crossings)
+
+
+def yellow_use(greens: list[Green]) -> tuple[Estimate, float]:
+    """Crossings per green after the green ended (in the yellow), and the latest of them
+    in seconds after the green's end (0 if none)."""
+    late = [[c - g.onset - g.green for c in g.crossings if c >= g.onset + g.green] for g in greens]
+    latest = max((max(x) for x in late if x), default=0.0)
+    return _estimate(len(x) for x in late), float(latest)
+
+
+def wave_fit(starts: list[tuple[float, float]]) -> tuple[float, float]:
+    """Least-squares start = a + distance / w; returns (w in m/s, a in s)."""
+    d = np.asarray([s[0] for s in starts], dtype=float)
+    t = np.asarray([s[1] for s in starts], dtype=float)
+    slope, intercept = np.polyfit(d, t, 1)
+    return float(1.0 / slope), float(intercept)
+
+
+def wave_speed(greens: list[Green], min_vehicles: int = 5) -> tuple[Estimate, float, float]:
+    """Backward (start-up) wave speed: spread over greens, and the pooled fit (w, a).
+
+    Start times are relative to each green's onset; greens with fewer than
+    ``min_vehicles`` standing vehicles are skipped.
+    """
+    per_green, pooled = [], []
+    for g in greens:
+        rel = [(d, t - g.onset) for d, t in g.starts]
+        if len(rel) >= min_vehicles:
+            per_green.append(wave_fit(rel)[0])
+            pooled += rel
+    if not pooled:
+        return _estimate([]), float("nan"), float("nan")
+    w, a = wave_fit(pooled)
+    return _estimate(per_green), w, a
+
+
+def saturation_intercept(greens: list[Green], headway: float, skip: int = 4) -> Estimate:
+    """Where the saturated discharge line starts: c_k - onset - (k - 1) * headway for the
+    vehicles after the first ``skip`` of each green (1-based k). This is the signal
+    engineer's start-up lost time: a model that discharges at ``headway`` from its first
+    vehicle on must start this late to serve the same vehicles at the same times."""
+    values = []
+    for g in greens:
+        c = np.sort(np.asarray(g.queued, dtype=float))
+        k = np.arange(len(c))
+        values += list((c - g.onset - k * headway)[skip:])
+    return _estimate(values)
+
+
+def served_per_green(green: float, reaction: float, headway: float) -> int:
+    """Vehicles a LIFT green of ``green`` seconds serves from a standing queue."""
+    if green <= reaction:
+        return 0
+    return int(np.floor((green - reaction) / headway - 1e-9)) + 1

@@ -1,0 +1,124 @@
+"""Calibration: estimators against synthetic data with a known answer, and a real short run."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import yaml
+
+from lift_bench.calibration import estimators as est
+from lift_bench.calibration.derive import derive, measure
+from lift_bench.config import load_preset
+
+from .conftest import liftbench
+
+HEADWAY, INTERCEPT, WAVE = 1.8, 2.5, 6.0  # s, s, m/s
+
+
+def synthetic_greens(n_greens=20, per_green=13, noise=0.05, seed=1):
+    """Crossings on the line INTERCEPT + (k - 1) * HEADWAY, the first three vehicles slower
+    (start-up), with gaussian noise; starts on distance / WAVE."""
+    rng = np.random.default_rng(seed)
+    greens = []
+    for i in range(n_greens):
+        onset = 100.0 * i
+        k = np.arange(per_green)
+        startup = np.array([-1.5, 0.6, 0.3] + [0.0] * (per_green - 3))
+        crossings = onset + INTERCEPT + k * HEADWAY + startup + rng.normal(0, noise, per_green)
+        distances = 7.5 * np.arange(20) + 1.0
+        starts = onset + 0.2 + distances / WAVE + rng.normal(0, noise, 20)
+        greens.append(est.Green(onset=onset, green=22.0, crossings=list(crossings), queued=list(crossings),
+                                starts=list(zip(distances, starts))))
+    return greens
+
+
+def test_estimators_recover_known_headway_intercept_and_wave():
+    greens = synthetic_greens()
+    headway = est.saturation_headway(greens, skip=4)
+    assert headway.mean == pytest.approx(HEADWAY, abs=0.02)
+    assert headway.std == pytest.approx(np.sqrt(2) * 0.05, rel=0.25)  # difference of two noises
+    assert est.saturation_intercept(greens, headway.mean).mean == pytest.approx(INTERCEPT, abs=0.1)
+    assert est.startup_lost_time(greens).mean == pytest.approx(INTERCEPT - 1.5, abs=0.05)
+    spread, pooled, intercept = est.wave_speed(greens)
+    assert pooled == pytest.approx(WAVE, rel=0.01)
+    assert spread.mean == pytest.approx(WAVE, rel=0.02) and spread.n == 20
+    assert intercept == pytest.approx(0.2, abs=0.05)
+    assert est.vehicles_per_green(greens).mean == 13
+
+
+def test_yellow_use_counts_crossings_after_the_green():
+    # per green 13 crossings; the 12th and 13th come after 22 s: 2.5 + 11 * 1.8 = 22.3
+    used, latest = est.yellow_use(synthetic_greens(noise=0.0))
+    assert used.mean == 2 and latest == pytest.approx(2.5 + 12 * 1.8 - 22.0)
+
+
+def test_served_per_green_by_hand():
+    assert est.served_per_green(22, 1.0, 1.67) == 13  # 1 + 12 * 1.67 = 21.04 < 22
+    assert est.served_per_green(25, 2.743, 1.613) == 14
+    assert est.served_per_green(22, 2.743, 1.613) == 12
+    assert est.served_per_green(1.0, 2.0, 1.6) == 0
+
+
+def test_derive_parameters_from_measurements():
+    measured = measure(synthetic_greens(noise=0.0), skip=4)
+    base = load_preset("paper").for_scenario("corridor")
+    params, reasons = derive(measured, base, effective_length=7.5, speed=12.5, green=22.0, yellow=3.0,
+                             meso_served=15.0)
+    assert params.lift.tau_f == pytest.approx(HEADWAY, abs=1e-3)
+    assert params.lift.tau_j == pytest.approx(7.5 / WAVE, abs=1e-3)
+    assert params.lift.reaction == pytest.approx(INTERCEPT, abs=1e-3)
+    # LIFT serves 11 in 22 s and 13 in 25 s; micro serves 13: the yellow counts
+    assert params.lift.yellow_is_green is True and "13.00 per green" in reasons["yellow_is_green"]
+    # MESO passed 15 vehicles at 1.8 s = 27 s a cycle; 13 vehicles in 27 s: 2.077 s, net 1.477
+    assert params.meso.tauff == params.meso.taufj == params.meso.taujf == pytest.approx(27 / 13 - 0.6, abs=1e-3)
+    assert params.meso.taujj == params.lift.tau_j
+    assert params.micro == base.micro
+
+
+def test_calibrate_writes_a_preset_that_loads_and_runs(tmp_path):
+    preset = tmp_path / "corridor-test.yaml"
+    proc = liftbench("calibrate", "corridor", "--cycles", "4", "--seeds", "1", "--out", str(preset),
+                     "--figures", str(tmp_path / "fig"))
+    assert proc.returncode == 0, proc.stderr
+    assert "lift tau_f" in proc.stdout and "measured: start-up wave speed w" in proc.stdout
+    assert (tmp_path / "fig" / "corridor" / "calibration.png").stat().st_size > 0
+    loaded = load_preset(preset)
+    params = loaded.for_scenario("corridor")
+    measured = loaded.provenance["measured"]
+    assert loaded.provenance["micro"]["sigma"] == 0.0 and "1.28" in loaded.provenance["sumo"]
+    assert params.lift.tau_f == pytest.approx(measured["saturation_headway"]["mean"], abs=1e-3)
+    assert params.lift.tau_j == pytest.approx(7.5 / measured["wave_speed_pooled"], abs=2e-3)
+    assert 1.2 < params.lift.tau_f < 2.5 and 3 < measured["wave_speed_pooled"] < 15  # a real discharge
+    text = yaml.safe_load(preset.read_text())
+    assert set(text) == {"provenance", "corridor"}
+    run = liftbench("run", "corridor", "--params", str(preset), "--models", "lift,meso", "--horizon", "300",
+                    "--out", str(tmp_path / "res"), "--no-progress")
+    assert run.returncode == 0, run.stderr
+    manifest = yaml.safe_load((tmp_path / "res" / "corridor" / "latest" / "manifest.json").read_text())
+    assert manifest["params"]["lift"]["tau_f"] == params.lift.tau_f
+
+
+def test_calibrate_motorway_bottleneck(tmp_path):
+    preset = tmp_path / "lanedrop-test.yaml"
+    proc = liftbench("calibrate", "lanedrop", "--cycles", "2", "--seeds", "1", "--out", str(preset),
+                     "--figures", str(tmp_path / "fig"))
+    assert proc.returncode == 0, proc.stderr
+    params = load_preset(preset).for_scenario("lanedrop")
+    assert params.lift.yellow_is_green is False
+    # Krauss at 35 m/s in steady discharge: tau + l_eff / v = 1 + 7.5 / 35 = 1.214 s
+    assert params.lift.tau_f == pytest.approx(1.214, abs=0.05)
+    assert params.meso.tauff == pytest.approx(params.lift.tau_f - 7.5 / 35, abs=1e-3)
+
+
+@pytest.mark.parametrize("args,message", [(["--seeds", "0"], "--seeds 0: must be >= 1"),
+                                          (["--sigma", "2"], "--sigma 2: must be in [0, 1]")])
+def test_calibrate_bad_input(tmp_path, args, message):
+    proc = liftbench("calibrate", "corridor", *args, "--out", str(tmp_path / "p.yaml"))
+    assert proc.returncode == 2 and message in proc.stderr
+    assert not (tmp_path / "p.yaml").exists()
+
+
+def test_params_calibrated_finds_the_scenario_preset():
+    preset = load_preset("calibrated", "corridor")
+    assert preset.source == "corridor-calibrated.yaml"
+    assert preset.for_scenario("corridor").lift.tau_f > 0
