@@ -200,7 +200,3 @@ def calibrate(
     for key, why in cal.reasons.items():
         typer.echo(f"{key}: {why}")
     typer.echo(f"preset: {cal.preset_path}\nfigure: {cal.figure}")
-
-
-def main() -> None:  # pragma: no cover - console entry point alias
-    app()

@@ -57,7 +57,7 @@ class Run:
         return list(chosen)
 
 
-def _table_markdown(df: pd.DataFrame, digits: int = 1) -> str:
+def markdown_table(df: pd.DataFrame, digits: int = 1) -> str:
     cols = list(df.columns)
     lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     for _, row in df.iterrows():
@@ -87,7 +87,7 @@ def compare(run: Run, agg: float, ref: str, models, threshold: float, edges=None
     out = run.folder / f"compare-{agg:g}s"
     out.mkdir(exist_ok=True)
     metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
-    (out / "metrics.md").write_text(_table_markdown(metrics))
+    (out / "metrics.md").write_text(markdown_table(metrics))
     travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
     title = (f"{run.manifest['scenario']}: {agg / 60:g}-minute link density, reference {ref} "
              f"(preset {run.manifest['preset']}, seed {run.manifest['seed']})")
@@ -147,7 +147,7 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None) -> FdResult
     out = run.folder / f"fd-{agg:g}s"
     out.mkdir(exist_ok=True)
     metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
-    (out / "fd_metrics.md").write_text(_table_markdown(metrics, digits=3))
+    (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3))
     scenario = run.manifest["scenario"]
     figures = []
     for model in models:

@@ -12,7 +12,7 @@ from pathlib import Path
 import yaml
 
 from . import store
-from .evaluate import Run, _table_markdown, compare, fd
+from .evaluate import Run, markdown_table, compare, fd
 from .runner import execute, make_request
 
 
@@ -53,10 +53,10 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
             f"RMSE, MAE and bias in veh/km against {ref} (negative bias: congestion underestimated); onset and "
             f"dissipation are the first and last interval above {threshold:g} veh/km, in minutes.",
             "",
-            _table_markdown(cmp.metrics),
+            markdown_table(cmp.metrics),
             "### Mean travel time per route",
             "",
-            _table_markdown(cmp.travel_times),
+            markdown_table(cmp.travel_times),
         ]
     else:
         lines += [f"(No `{ref}` run in this folder: the comparison against it is left out.)", ""]
@@ -67,7 +67,7 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         "",
         "share_above: fraction of states more than 5 % of capacity above the FD; excess and RMSE in veh/h.",
         "",
-        _table_markdown(fdr.metrics, digits=3),
+        markdown_table(fdr.metrics, digits=3),
         "## Parameters",
         "",
         "```yaml",

@@ -55,7 +55,7 @@ def make_request(
     if horizon <= 0 or horizon % BASE_PERIOD:
         raise UserError(f"--horizon {horizon:g}: must be a positive multiple of {BASE_PERIOD:g} s")
     sc = dataclasses.replace(sc, horizon=horizon)
-    chosen = tuple(models) if models else default_models()
+    chosen = tuple(models) if models else MODELS
     unknown = [m for m in chosen if m not in MODELS]
     if unknown:
         raise UserError(f"--models: unknown model {unknown[0]!r} (choose from {', '.join(MODELS)})")
@@ -68,10 +68,6 @@ def make_request(
             raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
         params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
     return RunRequest(sc, p.name, params, chosen, float(horizon), Path(out_root))
-
-
-def default_models() -> tuple[str, ...]:
-    return MODELS
 
 
 def execute(request: RunRequest, show_progress: bool = True) -> Path:

@@ -18,17 +18,18 @@ def liftbench(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
     )
 
 
+def short_run(scenario: str, out: Path, horizon: int = 900) -> Path:
+    """Every model on ``scenario`` for ``horizon`` seconds; the completed run folder."""
+    proc = liftbench("run", scenario, "--horizon", str(horizon), "--out", str(out), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    return (out / scenario / "latest").resolve()
+
+
 @pytest.fixture(scope="session")
 def corridor_run(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("results")
-    proc = liftbench("run", "corridor", "--horizon", "900", "--out", str(out), "--no-progress")
-    assert proc.returncode == 0, proc.stderr
-    return (out / "corridor" / "latest").resolve()
+    return short_run("corridor", tmp_path_factory.mktemp("results"))
 
 
 @pytest.fixture(scope="session")
 def lanedrop_run(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("results")
-    proc = liftbench("run", "lanedrop", "--horizon", "900", "--out", str(out), "--no-progress")
-    assert proc.returncode == 0, proc.stderr
-    return (out / "lanedrop" / "latest").resolve()
+    return short_run("lanedrop", tmp_path_factory.mktemp("results"))

@@ -150,7 +150,7 @@ def test_route_with_unknown_edge_is_a_user_error(tmp_path):
     assert not (tmp_path / "b").exists()
 
 
-@pytest.mark.parametrize("cmd", [[], ["build"], ["run"]])
+@pytest.mark.parametrize("cmd", [[], ["build"], ["run"], ["bench"], ["compare"], ["fd"], ["report"], ["calibrate"]])
 def test_help_explains_itself(cmd):
     proc = liftbench(*cmd, "--help")
     assert proc.returncode == 0

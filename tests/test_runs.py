@@ -12,7 +12,7 @@ import pytest
 from lift_bench import measures, store
 from lift_bench.models import MODELS
 
-from .conftest import liftbench
+from .conftest import liftbench, short_run
 
 SUMO_MODELS = ["micro", "meso", "meso-ltm"]
 ALL_MODELS = [*SUMO_MODELS, "lift"]
@@ -71,9 +71,7 @@ def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
 
 
 def test_same_seed_same_results(corridor_run, tmp_path):
-    proc = liftbench("run", "corridor", "--horizon", "900", "--out", str(tmp_path), "--no-progress")
-    assert proc.returncode == 0, proc.stderr
-    again = (tmp_path / "corridor" / "latest").resolve()
+    again = short_run("corridor", tmp_path)
     assert (again / store.TABLE).read_bytes() == (corridor_run / store.TABLE).read_bytes()
     for name in ("corridor.net.xml", "corridor.rou.xml", "departures.csv"):
         assert (again / "scenario" / name).read_bytes() == (corridor_run / "scenario" / name).read_bytes()
