@@ -97,7 +97,12 @@ class CorridorSignals:
 
 @dataclass(frozen=True, kw_only=True)
 class CorridorLayout:
-    """A one-way single-lane corridor L1..Ln with signals J1..J(n-1) and one minor street."""
+    """A one-way single-lane corridor L1..Ln with signals J1..J(n-1) and one minor street.
+
+    ``entry_length`` > 0 adds an unsignalized entry edge L0 where the main demand is
+    inserted, so that L1, like every observed link, is filled by the network and not by
+    SUMO's insertion (the paper's LIFT code has such "external" links; see the README).
+    """
 
     links: int = field(6, check=lambda n: None if n >= 2 else "must be >= 2")
     link_length: float = field(110.0, check=positive)
@@ -105,6 +110,7 @@ class CorridorLayout:
     speed: float = field(12.5, check=positive)
     minor_length: float = field(200.0, check=positive)
     minor_junction: int = field(3, check=positive, doc="index i of the junction J_i it joins")
+    entry_length: float = field(0.0, check=non_negative, doc="entry edge L0 before L1 (0: none)")
     signals: CorridorSignals = field()
 
     def validate(self) -> str | None:

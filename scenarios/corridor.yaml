@@ -1,6 +1,9 @@
 # Scenario 1 of the paper: a signalized one-way corridor (section "Case study", table 1).
 # Six single-lane 110 m links L1..L6 at 12.5 m/s, 15 m intersections J1..J5, a minor street
 # M joining at J3 into L4. L4 becomes the bottleneck and its queue spills back to L1.
+# The main demand is inserted on a 200 m entry edge L0 (not observed), as the minor demand is
+# on M: inserting straight into L1 lets SUMO MESO's insertion fill L1 to jam density
+# whatever its headway rules do (127 veh/km), which hides the paper's finding on L1.
 name: corridor
 kind: corridor
 horizon: 10800          # 3 hours
@@ -17,6 +20,7 @@ layout:
   speed: 12.5
   minor_length: 200.0
   minor_junction: 3
+  entry_length: 200.0
   signals:
     cycle: 60
     offset_step: 5      # green of J_i starts at 5 * (i - 1) s
@@ -35,7 +39,7 @@ demand:
   interval: 900         # piecewise-constant Poisson rates per 15 minutes (veh/h)
   routes:
     main:
-      edges: [L1, L2, L3, L4, L5, L6]
+      edges: [L0, L1, L2, L3, L4, L5, L6]
       rates: [250, 300, 400, 450, 500, 500, 450, 350, 300, 250, 200, 200]
     minor:
       edges: [M, L4, L5, L6]

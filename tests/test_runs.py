@@ -48,7 +48,7 @@ def test_table_is_tidy_and_complete(corridor_run):
     table = measures.read_table(corridor_run / store.TABLE)
     assert list(table.columns) == measures.COLUMNS
     assert not table.isna().any().any()
-    edges = {"L1", "L2", "L3", "L4", "L5", "L6", "M"}
+    edges = {"L0", "L1", "L2", "L3", "L4", "L5", "L6", "M"}
     for model in ALL_MODELS:
         sub = table[table["model"] == model]
         assert set(sub["edge"]) == edges

@@ -47,11 +47,16 @@ def test_corridor_geometry_is_exact(corridor):
         assert edge.getLength() == pytest.approx(110.0, abs=0.005)
         assert edge.getSpeed() == pytest.approx(12.5)
     internal = [e for e in net.getEdges(withInternal=True) if e.getFunction() == "internal"]
-    assert len(internal) == 6  # five main movements and the minor street's turn at J3
-    for edge in internal:
+    at_signals = [e for e in internal if e.getID().startswith(":J")]
+    assert len(at_signals) == 6  # five main movements and the minor street's turn at J3
+    for edge in at_signals:
         for lane in edge.getLanes():
             assert lane.getLength() == pytest.approx(15.0, abs=0.005), lane.getID()
+    (entry,) = [e for e in internal if not e.getID().startswith(":J")]  # L0 -> L1, a plain join
+    assert entry.getID().startswith(":n0") and entry.getLanes()[0].getLength() < 1.0
     assert net.getEdge("M").getLength() == pytest.approx(200.0, abs=0.005)
+    assert net.getEdge("L0").getLength() == pytest.approx(200.0, abs=0.005)  # entry edge, not observed
+    assert [e.getID() for e in net.getEdge("L0").getOutgoing()] == ["L1"]
     assert [e.getID() for e in net.getEdge("L3").getOutgoing()] == ["L4"]
     assert [e.getID() for e in net.getEdge("M").getOutgoing()] == ["L4"]
     assert not net.getEdge("L6").getOutgoing()

@@ -42,6 +42,10 @@ def build_network(scenario: Scenario, folder: Path) -> Path:
         element("edge", id=link(i), from_=nodes[i - 1], to=nodes[i], numLanes=1, speed=layout.speed, length=layout.link_length)
         for i in range(1, n + 1)
     ]
+    if layout.entry_length > 0:
+        node_lines.append(element("node", id="e0", x=-layout.entry_length, y=0.0, type="priority"))
+        edge_lines.append(element("edge", id=link(0), from_="e0", to="n0", numLanes=1, speed=layout.speed,
+                                  length=layout.entry_length))
     edge_lines.append(element("edge", id="M", from_="m0", to=minor_node, numLanes=1, speed=layout.speed, length=layout.minor_length))
     minor_to = link(layout.minor_junction + 1)
     movements = [(link(i), link(i + 1), junction(i), 0) for i in range(1, n)]
