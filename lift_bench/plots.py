@@ -43,7 +43,8 @@ def save(fig, stem: Path, formats=("png", "svg")) -> list[Path]:
 
 
 def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: float, title: str, stem: Path):
-    """One panel per edge: density over time, one line per model, the reference bold."""
+    """One panel per edge: density over time, one line per model, the reference bold and
+    underneath, so a model that matches it shows as a line with a black edge."""
     rows, cols = _grid(len(edges))
     fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
     ymax = max(agg["density"].max() * 1.08, threshold * 1.2)
@@ -54,7 +55,7 @@ def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: flo
             t = (s["begin"] + s["end"]) / 2 / 60.0
             is_ref = model == ref
             ax.plot(t, s["density"], label=model + (" (reference)" if is_ref else ""),
-                    lw=2.6 if is_ref else 1.4, zorder=3 if is_ref else 2, **style(model, i))
+                    lw=3.2 if is_ref else 1.4, zorder=2 if is_ref else 3, **style(model, i))
         ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)
         ax.set_title(edge, loc="left", fontsize=10, fontweight="bold")
         ax.set_ylim(0, ymax)
