@@ -7,12 +7,12 @@ with another simulation on the same core, and peak memory is that model's own pr
 
 from __future__ import annotations
 
-import multiprocessing as mp
 import tempfile
 from pathlib import Path
 
 from .runner import RunRequest, run_one
 from .scenarios import build
+from .workers import in_fresh_process
 
 
 class _NoProgress:
@@ -22,16 +22,14 @@ class _NoProgress:
 
 def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
     """Per model: best wall time over ``repeat`` runs (s) and peak RSS (MiB)."""
-    ctx = mp.get_context("spawn")
     stats: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
         built = build(request.scenario, Path(tmp) / "scenario")
         for model in request.models:
             runs = []
             for k in range(repeat):
-                with ctx.Pool(1, maxtasksperchild=1) as pool:
-                    args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}", _NoProgress())
-                    runs.append(pool.apply(run_one, args))
+                args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}", _NoProgress())
+                runs.append(in_fresh_process(run_one, *args))
             stats[model] = {
                 "wall_time_s": min(r["wall_time_s"] for r in runs),
                 "peak_rss_mib": max(r["peak_rss_mib"] for r in runs),

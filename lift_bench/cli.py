@@ -60,18 +60,10 @@ def build(
     horizon: Optional[float] = typer.Option(None, help="Override the horizon (s): departures after it are cut."),
 ):
     """Generate a scenario's SUMO files: plain XML, .net.xml (netconvert), routes, departures.csv."""
-    import dataclasses
-
-    from .config import SCENARIO_DIR, load_scenario
+    from .config import SCENARIO_DIR, load_scenario, with_overrides
     from .scenarios import build as build_scenario
 
-    sc = load_scenario(scenario)
-    if seed is not None:
-        sc = dataclasses.replace(sc, seed=seed)
-    if horizon is not None:
-        if horizon <= 0:
-            raise UserError(f"--horizon {horizon:g}: must be > 0")
-        sc = dataclasses.replace(sc, horizon=horizon)
+    sc = with_overrides(load_scenario(scenario), seed, horizon)
     built = build_scenario(sc, out or SCENARIO_DIR / "generated" / sc.name)
     typer.echo(f"built {sc.name} (seed {sc.seed}) in {built.folder}")
 

@@ -8,6 +8,7 @@ optional ``default`` section for scenarios the preset does not name).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -189,8 +190,17 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     )
 
 
-def builtin_scenarios() -> list[str]:
-    return sorted(p.stem for p in SCENARIO_DIR.glob("*.yaml"))
+def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float | None = None) -> Scenario:
+    """The scenario with a command line's --seed and --horizon applied (validated)."""
+    if seed is not None:
+        if seed < 0:
+            raise ConfigError(f"--seed {seed}: must be >= 0")
+        scenario = dataclasses.replace(scenario, seed=seed)
+    if horizon is not None:
+        if horizon <= 0:
+            raise ConfigError(f"--horizon {horizon:g}: must be > 0")
+        scenario = dataclasses.replace(scenario, horizon=float(horizon))
+    return scenario
 
 
 def _resolve(name_or_path: str | Path, folder: Path, what: str) -> Path:

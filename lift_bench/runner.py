@@ -7,8 +7,6 @@ most one per core, and reports its simulated time through a queue for the progre
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
-import os
 import platform
 import queue as queue_mod
 import resource
@@ -19,8 +17,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import __version__, measures, store
-from .config import PACKAGE_ROOT, ModelParams, Scenario, load_preset, load_scenario
+from . import __version__, measures, store, workers
+from .config import PACKAGE_ROOT, ModelParams, Scenario, load_preset, load_scenario, with_overrides
 from .errors import UserError
 from .models import BASE_PERIOD, EDGEDATA, MODELS, runner
 from .models.sumo_run import console_to
@@ -46,15 +44,11 @@ def make_request(
     preset: str, out_root: Path, sigma: float | None = None,
 ) -> RunRequest:
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
-    sc = load_scenario(scenario)
-    if seed is not None:
-        if seed < 0:
-            raise UserError(f"--seed {seed}: must be >= 0")
-        sc = dataclasses.replace(sc, seed=seed)
-    horizon = sc.horizon if horizon is None else horizon
-    if horizon <= 0 or horizon % BASE_PERIOD:
+    if horizon is not None and (horizon <= 0 or horizon % BASE_PERIOD):
         raise UserError(f"--horizon {horizon:g}: must be a positive multiple of {BASE_PERIOD:g} s")
-    sc = dataclasses.replace(sc, horizon=horizon)
+    sc = with_overrides(load_scenario(scenario), seed, horizon)
+    if sc.horizon % BASE_PERIOD:
+        raise UserError(f"{sc.source}: horizon: {sc.horizon:g} s is not a multiple of {BASE_PERIOD:g} s")
     chosen = tuple(models) if models else MODELS
     unknown = [m for m in chosen if m not in MODELS]
     if unknown:
@@ -67,7 +61,7 @@ def make_request(
         if not 0 <= sigma <= 1:
             raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
         params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
-    return RunRequest(sc, p.name, params, chosen, float(horizon), Path(out_root))
+    return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root))
 
 
 def execute(request: RunRequest, show_progress: bool = True) -> Path:
@@ -94,9 +88,7 @@ def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, 
 
 def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> dict:
     """Run every requested model in parallel worker processes; return per-model stats."""
-    ctx = mp.get_context("spawn")
-    workers = max(1, min(len(request.models), os.cpu_count() or 1))
-    with ctx.Manager() as manager, ctx.Pool(workers, maxtasksperchild=1) as pool:
+    with workers.CONTEXT.Manager() as manager, workers.pool(len(request.models)) as pool:
         progress_queue = manager.Queue()
         pending = {
             m: pool.apply_async(run_one, (m, built, request.params, request.horizon, folder / m, progress_queue))

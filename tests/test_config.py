@@ -129,6 +129,8 @@ def test_builtin_configs_load():
         (["run", "corridor", "--params", "nosuchpreset"], "unknown parameter preset 'nosuchpreset'"),
         (["run", "corridor", "--sigma", "1.5"], "--sigma 1.5: must be in [0, 1]"),
         (["build", "BAD"], "bad.yaml: layout.link_length: must be > 0"),
+        (["build", "corridor", "--seed", "-3"], "--seed -3: must be >= 0"),
+        (["run", "corridor", "--seed", "-3"], "--seed -3: must be >= 0"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(tmp_path, args, message):

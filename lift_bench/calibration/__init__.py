@@ -8,7 +8,6 @@ never from its evaluation results, and run with the benchmark's own micro settin
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing as mp
 import tempfile
 import time
 from dataclasses import dataclass
@@ -17,6 +16,7 @@ from pathlib import Path
 import yaml
 
 from ..config import CorridorLayout, ModelParams, PRESET_DIR, load_preset, load_scenario
+from .. import workers
 from ..errors import UserError
 from ..sumo_tools import sumo_version
 from .derive import Measured, derive, measure
@@ -49,7 +49,7 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
     exp = experiment_for(sc, cycles)
     seed_list = [sc.seed + k for k in range(seeds)]
     with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
-        with mp.get_context("spawn").Pool(min(seeds, 2), maxtasksperchild=1) as pool:
+        with workers.pool(seeds) as pool:
             jobs = [pool.apply_async(run_experiment, (sc, micro, exp, Path(tmp) / f"seed{s}", s)) for s in seed_list]
             greens = [g for job in jobs for g in job.get()]
     if not any(g.crossings for g in greens):
@@ -61,7 +61,8 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
     if green is not None:
         probe = dataclasses.replace(base.meso, **{k: measured.saturation_headway.mean - l_eff / sc.speed
                                                   for k in ("tauff", "taufj", "taujf")})
-        meso_served = _in_worker(meso_served_per_green, sc, probe, exp, "meso-probe", sc.seed)
+        with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
+            meso_served = workers.in_fresh_process(meso_served_per_green, sc, probe, exp, Path(tmp), sc.seed)
     params, reasons = derive(measured, base, l_eff, sc.speed, green, yellow, meso_served)
     preset_path = Path(out) if out else PRESET_DIR / f"{sc.name}-calibrated.yaml"
     provenance = {
@@ -87,14 +88,6 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
                              figure_dir / "calibration")[0]
     return Calibration(sc.name, measured, params, load_preset(base_preset).for_scenario(sc.name), reasons,
                        preset_path, figure, exp)
-
-
-def _in_worker(func, *args):
-    """Run a libsumo experiment in a fresh process (one simulation per process)."""
-    *head, name, seed = args
-    with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
-        with mp.get_context("spawn").Pool(1) as pool:
-            return pool.apply(func, (*head, Path(tmp) / name, seed))
 
 
 def _signal_lengths(layout) -> tuple[float | None, float]:
