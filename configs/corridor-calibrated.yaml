@@ -56,9 +56,17 @@ provenance:
       std: 0.063
       n: 33
     wave_speed_pooled: 7.719
+    stop_offset:
+      mean: 0.878
+      std: 0.262
+      n: 33
+    jam_spacing:
+      mean: 7.501
+      std: 0.0
+      n: 1029
   choices:
-    yellow_is_green: micro serves 13.18 per green; LIFT would serve 12 without the
-      yellow and 14 with it
+    yellow_is_green: micro serves 13.18 per green; LIFT would serve 14 without the
+      yellow and 15 with it
     meso_headway: at the saturation headway 1.613 s MESO served 15.45 per green, i.e.
       it passes for 24.9 s a cycle; 13.18 vehicles in that time need 1.891 s each
 corridor:
@@ -82,6 +90,7 @@ corridor:
   lift:
     tau_f: 1.613
     tau_j: 0.972
-    reaction: 2.743
+    reaction: 0.911
     dt: 0.25
-    yellow_is_green: true
+    yellow_is_green: false
+    stop_offset: 0.878

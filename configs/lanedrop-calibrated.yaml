@@ -54,6 +54,14 @@ provenance:
       std: 0.002
       n: 9
     wave_speed_pooled: 7.581
+    stop_offset:
+      mean: 0.0
+      std: 0.0
+      n: 9
+    jam_spacing:
+      mean: 7.501
+      std: 0.0
+      n: 1251
   choices: {}
 lanedrop:
   micro:
@@ -76,6 +84,7 @@ lanedrop:
   lift:
     tau_f: 1.219
     tau_j: 0.989
-    reaction: 8.669
+    reaction: 4.099
     dt: 0.25
     yellow_is_green: false
+    stop_offset: 0.0

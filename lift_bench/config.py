@@ -248,13 +248,24 @@ class MesoParams:
 
 @dataclass(frozen=True, kw_only=True)
 class LiftParams:
-    """Our LIFT engine: minimum headway, unit backward-space travel time, start-up reaction."""
+    """Our LIFT engine: minimum headway, unit backward-space travel time, start-up reaction.
+
+    Storage per lane is floor(L / l_eff) (the paper's rule, ``stop_offset`` None): every
+    standing vehicle, the first included, takes l_eff. In SUMO micro the first one stops
+    ``stop_offset`` (about 1 m) before the stop line and needs no gap ahead, and a vehicle
+    counts on the link once its front is on it, so a lane holds floor((L - stop_offset) /
+    l_eff) + 1: 15 instead of 14 on a 110 m link. ``calibrate`` measures it.
+    """
 
     tau_f: float = field(check=positive)
     tau_j: float = field(check=positive)
     reaction: float = field(1.0, check=non_negative)
     dt: float = field(0.25, check=non_negative, doc="step; 0 = exact continuous-time events")
     yellow_is_green: bool = field(False)
+    stop_offset: float | None = field(
+        None, check=non_negative,
+        doc="front of the first standing vehicle to the stop line (m); None: the paper's storage rule",
+    )
 
 
 @dataclass(frozen=True, kw_only=True)

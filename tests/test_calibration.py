@@ -59,6 +59,11 @@ def test_served_per_green_by_hand():
     assert est.served_per_green(1.0, 2.0, 1.6) == 0
 
 
+def test_standing_queue_geometry():
+    offset, spacing = est.standing_queue(synthetic_greens())
+    assert offset.mean == pytest.approx(1.0) and spacing.mean == pytest.approx(7.5)
+
+
 def test_derive_parameters_from_measurements():
     measured = measure(synthetic_greens(noise=0.0), skip=4)
     base = load_preset("paper").for_scenario("corridor")
@@ -66,13 +71,23 @@ def test_derive_parameters_from_measurements():
                              meso_served=15.0)
     assert params.lift.tau_f == pytest.approx(HEADWAY, abs=1e-3)
     assert params.lift.tau_j == pytest.approx(7.5 / WAVE, abs=1e-3)
-    assert params.lift.reaction == pytest.approx(INTERCEPT, abs=1e-3)
-    # LIFT serves 11 in 22 s and 13 in 25 s; micro serves 13: the yellow counts
-    assert params.lift.yellow_is_green is True and "13.00 per green" in reasons["yellow_is_green"]
+    assert params.lift.reaction == pytest.approx(INTERCEPT - 1.5, abs=1e-3)  # the first vehicle's
+    assert params.lift.stop_offset == pytest.approx(1.0)
+    # LIFT serves 1 + floor(21 / 1.8) = 12 in 22 s and 1 + floor(24 / 1.8) = 14 in 25 s; micro
+    # serves 13: a tie, and the yellow only counts when it is strictly closer
+    assert params.lift.yellow_is_green is False and "13.00 per green" in reasons["yellow_is_green"]
     # MESO passed 15 vehicles at 1.8 s = 27 s a cycle; 13 vehicles in 27 s: 2.077 s, net 1.477
     assert params.meso.tauff == params.meso.taufj == params.meso.taujf == pytest.approx(27 / 13 - 0.6, abs=1e-3)
     assert params.meso.taujj == params.lift.tau_j
     assert params.micro == base.micro
+
+
+def test_yellow_counts_when_it_brings_lift_closer_to_micro():
+    greens = synthetic_greens(noise=0.0)
+    for g in greens:  # micro serves 14: 1 + floor(24 / 1.8) = 14 with the yellow, 12 without
+        g.crossings.append(g.crossings[-1] + HEADWAY)
+    params, _ = derive(measure(greens), load_preset("paper").for_scenario("corridor"), 7.5, 12.5, 22.0, 3.0, 15.0)
+    assert params.lift.yellow_is_green is True
 
 
 def test_calibrate_writes_a_preset_that_loads_and_runs(tmp_path):
@@ -89,6 +104,8 @@ def test_calibrate_writes_a_preset_that_loads_and_runs(tmp_path):
     assert params.lift.tau_f == pytest.approx(measured["saturation_headway"]["mean"], abs=1e-3)
     assert params.lift.tau_j == pytest.approx(7.5 / measured["wave_speed_pooled"], abs=2e-3)
     assert 1.2 < params.lift.tau_f < 2.5 and 3 < measured["wave_speed_pooled"] < 15  # a real discharge
+    assert params.lift.reaction == pytest.approx(measured["first_lost_time"]["mean"], abs=1e-3)
+    assert measured["jam_spacing"]["mean"] == pytest.approx(7.5, abs=0.01)  # length + minGap
     text = yaml.safe_load(preset.read_text())
     assert set(text) == {"provenance", "corridor"}
     run = liftbench("run", "corridor", "--params", str(preset), "--models", "lift,meso", "--horizon", "300",

@@ -6,7 +6,8 @@ import math
 
 import pytest
 
-from lift_bench.models.lift import Departure, Engine
+from lift_bench.models.lift import Departure, Engine, read_network
+from lift_bench.models.lift.network import storage
 
 from .lift_nets import chain_net, corridor_net, lift_network
 
@@ -106,6 +107,20 @@ def test_upstream_head_waits_at_green_while_downstream_is_full(spillback):
     head_ready = result.visits["L1"][14].ready  # J1 is always green: only L2 holds it
     assert head_ready < filled + 10
     assert not [t for t in exits(result, "L1") if filled < t < 101.0 + 110 / 7.5 - 1e-9]
+
+
+def test_stop_offset_storage_only_behind_a_stop_line(tmp_path):
+    """Micro stores floor((L - offset) / l_eff) + 1 where the queue head stands at a stop
+    line: 15 on the corridor's 110 m signalized links; a plain join keeps floor(L / l_eff)."""
+    net_file = corridor_net(tmp_path / "c", 3, 60, ALWAYS, [("Gr", 22), ("yr", 3), ("rr", 35)])
+    paper = lift_network(net_file)
+    measured = read_network(net_file, 7.5, 1.0, False, stop_offset=0.9)
+    assert [paper.links[x].storage for x in ("L1", "L2", "L3")] == [14, 14, 14]
+    assert [measured.links[x].storage for x in ("L1", "L2", "L3")] == [15, 15, 14]  # L3 ends the route
+    assert measured.links["M"].storage == 27  # ends at J1's signal: ceil((200 - 0.9) / 7.5)
+    chain = read_network(chain_net(tmp_path / "ch", [("A", 30.0, 2), ("B", 30.0, 1)]), 7.5, 1.0, False, 0.9)
+    assert chain.links["A"].storage == 8  # unsignalized: 2 * floor(30 / 7.5)
+    assert storage(30.0, 2, 7.5, 0.0) == 8  # five fronts would need the fifth at the upstream end
 
 
 def test_route_ending_vehicle_leaves_freely(tmp_path):

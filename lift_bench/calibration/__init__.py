@@ -123,9 +123,11 @@ def summary_rows(cal: Calibration) -> list[tuple[str, str, str]]:
         ("measured: start of saturation line", spread(m.saturation_intercept, " s"), ""),
         ("measured: crossings in yellow per green", spread(m.yellow_crossings), f"latest {m.yellow_latest:.2f} s in"),
         ("measured: start-up wave speed w", spread(m.wave_speed, " m/s"), f"pooled {m.wave_speed_pooled:.3f}"),
+        ("measured: stop offset of the first", spread(m.stop_offset, " m"), ""),
+        ("measured: jam spacing", spread(m.jam_spacing, " m"), ""),
     ]
     lift, paper = cal.params.lift, cal.paper.lift
-    for name in ("tau_f", "tau_j", "reaction", "yellow_is_green"):
+    for name in ("tau_f", "tau_j", "reaction", "yellow_is_green", "stop_offset"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name)) if paper else ""))
     for name in ("tauff", "taufj", "taujf", "taujj"):
         rows.append((f"meso {name}", str(getattr(cal.params.meso, name)), str(getattr(cal.paper.meso, name))))

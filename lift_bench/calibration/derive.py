@@ -20,6 +20,8 @@ class Measured:
     yellow_latest: float  # s into the yellow of the latest crossing
     wave_speed: Estimate  # m/s, per green
     wave_speed_pooled: float  # m/s, one fit over every green
+    stop_offset: Estimate  # m, front of the first standing vehicle to the stop line
+    jam_spacing: Estimate  # m, front to front in the standing queue
 
     def as_dict(self) -> dict:
         out = {}
@@ -33,6 +35,7 @@ def measure(greens: list[Green], skip: int = 4) -> Measured:
     headway = est.saturation_headway(greens, skip)
     yellow, latest = est.yellow_use(greens)
     wave, pooled, _ = est.wave_speed(greens, min_vehicles=skip + 1)
+    offset, spacing = est.standing_queue(greens)
     return Measured(
         saturation_headway=headway,
         vehicles_per_green=est.vehicles_per_green(greens),
@@ -42,6 +45,8 @@ def measure(greens: list[Green], skip: int = 4) -> Measured:
         yellow_latest=latest,
         wave_speed=wave,
         wave_speed_pooled=pooled,
+        stop_offset=offset,
+        jam_spacing=spacing,
     )
 
 
@@ -49,9 +54,10 @@ def derive(measured: Measured, base: ModelParams, effective_length: float, speed
            green: float | None, yellow: float, meso_served: float | None = None) -> tuple[ModelParams, dict]:
     """Calibrated parameters (micro unchanged) and the reasons for the choices made.
 
-    LIFT: tau_f = saturation headway; reaction = start of the saturated discharge line
-    (LIFT discharges at tau_f from its first vehicle, so the slower first vehicles are
-    absorbed there); tau_j = l_eff / w; yellow counts as green if that brings the vehicles a
+    Each LIFT parameter is the micro quantity its rule names: tau_f = saturation headway;
+    reaction = the first vehicle's lost time (LIFT's first vehicle crosses at onset +
+    reaction); tau_j = l_eff / w; stop_offset = where the first standing vehicle stops, so
+    LIFT stores what micro stores; the yellow counts as green if that brings the vehicles a
     LIFT green serves closer to micro's mean (``green`` None: unsignalized, no yellow).
     MESO: tauff = taufj = taujf are net time gaps (SUMO adds l_eff / v itself) of a gross
     headway that serves micro's vehicles per green the way MESO passes a signal: MESO was run
@@ -63,7 +69,7 @@ def derive(measured: Measured, base: ModelParams, effective_length: float, speed
     """
     tau_f = measured.saturation_headway.mean
     tau_j = effective_length / measured.wave_speed_pooled
-    reaction = max(0.0, measured.saturation_intercept.mean)
+    reaction = max(0.0, measured.first_lost_time.mean)
     reasons = {}
     yellow_is_green = False
     if green is not None:
@@ -86,7 +92,8 @@ def derive(measured: Measured, base: ModelParams, effective_length: float, speed
         )
     net_gap = meso_headway - effective_length / speed
     lift = LiftParams(tau_f=round(tau_f, 3), tau_j=round(tau_j, 3), reaction=round(reaction, 3),
-                      dt=base.lift.dt if base.lift else 0.25, yellow_is_green=yellow_is_green)
+                      dt=base.lift.dt if base.lift else 0.25, yellow_is_green=yellow_is_green,
+                      stop_offset=round(measured.stop_offset.mean, 3))
     meso = dataclasses.replace(base.meso, tauff=round(net_gap, 3), taufj=round(net_gap, 3),
                                taujf=round(net_gap, 3), taujj=round(tau_j, 3))
     return ModelParams(micro=base.micro, meso=meso, lift=lift), reasons

@@ -109,3 +109,15 @@ def served_per_green(green: float, reaction: float, headway: float) -> int:
     if green <= reaction:
         return 0
     return int(np.floor((green - reaction) / headway - 1e-9)) + 1
+
+
+def standing_queue(greens: list[Green]) -> tuple[Estimate, Estimate]:
+    """(stop offset, jam spacing) of the queues standing at the onsets: the distance of the
+    first vehicle's front to the stop line, and the spacing of consecutive fronts (m)."""
+    offsets, spacings = [], []
+    for g in greens:
+        d = np.sort(np.asarray([s[0] for s in g.starts], dtype=float))
+        if len(d):
+            offsets.append(d[0])
+            spacings += list(np.diff(d))
+    return _estimate(offsets), _estimate(spacings)

@@ -39,7 +39,7 @@ def vehicle_dimensions(routes: Path) -> tuple[float, float]:
 
 def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None):
     length, min_gap = vehicle_dimensions(built.routes)
-    network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green)
+    network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green, p.stop_offset)
     engine = Engine(network, read_departures(built.departures), p.tau_f, p.reaction, p.dt)
     return network, engine.run(horizon, progress), length
 

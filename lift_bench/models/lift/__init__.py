@@ -1,8 +1,9 @@
 """LIFT: our mesoscopic link transmission model (Ni et al.), on any SUMO network.
 
 The model, in our words. Every SUMO edge is a link with length L, n lanes, free speed v
-and storage N_max = n * floor(L / l_eff). A link holds its vehicles in one FIFO queue; each
-vehicle carries its *ready time*, when it would reach the stop line at free speed. Each time
+and storage N_max = n * floor(L / l_eff) (or, with a measured stop offset o of the first
+standing vehicle, n * (floor((L - o) / l_eff) + 1), as SUMO micro stores). A link holds
+its vehicles in one FIFO queue; each vehicle carries its *ready time*, when it would reach the stop line at free speed. Each time
 a vehicle crosses the stop line it leaves a space behind that travels back to the upstream
 end in space_tt = tau_j * L / l_eff (the backward wave speed w = l_eff / tau_j). A link
 accepts a vehicle when tau_f / n has passed since its last entry and the vehicles on it plus

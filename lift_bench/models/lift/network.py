@@ -24,7 +24,7 @@ class LinkSpec:
     length: float
     lanes: int
     speed: float
-    storage: int  # N_max = lanes * floor(length / l_eff)
+    storage: int  # N_max = lanes * floor(length / l_eff), see ``storage``
     space_tt: float  # tau_j * length / l_eff: a space's trip from stop line to upstream end
     predecessors: tuple[str, ...]
 
@@ -43,22 +43,39 @@ class Network:
     effective_length: float
 
 
-def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_is_green: bool) -> Network:
+def storage(length: float, lanes: int, effective_length: float, stop_offset: float | None = None) -> int:
+    """Vehicles a link stores: lanes * floor(L / l_eff), or, for a link that ends at a stop
+    line and a measured ``stop_offset``, lanes * (floor((L - stop_offset) / l_eff) + 1): the
+    first vehicle stands ``stop_offset`` before the line, each further one l_eff behind, and
+    the last counts once its front is on the link (see LiftParams)."""
+    if stop_offset is None:
+        return lanes * math.floor(length / effective_length + 1e-9)
+    if length <= stop_offset:
+        return 0
+    return lanes * (math.ceil((length - stop_offset) / effective_length - 1e-9))
+
+
+def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_is_green: bool,
+                 stop_offset: float | None = None) -> Network:
     """Read links, movements and signal plans from ``net_file``."""
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
     normal = [e for e in net.getEdges(withInternal=False)]
     links = {}
     for order, edge in enumerate(sorted(normal, key=lambda e: e.getID())):
         length, lanes = edge.getLength(), edge.getLaneNumber()
-        storage = lanes * math.floor(length / effective_length + 1e-9)
-        if storage < 1:
+        # a queue head stands at a stop line only where a signal controls the link's exits;
+        # across a plain join the queue runs on at jam spacing
+        connections = [c for cs in edge.getOutgoing().values() for c in cs]
+        stop_line = bool(connections) and all(c.getTLSID() for c in connections)
+        capacity = storage(length, lanes, effective_length, stop_offset if stop_line else None)
+        if capacity < 1:
             raise UserError(
                 f"{net_file.name}: edge {edge.getID()} ({length:.2f} m) is shorter than one vehicle "
                 f"({effective_length:g} m): LIFT cannot store a vehicle on it"
             )
         links[edge.getID()] = LinkSpec(
             id=edge.getID(), order=order, length=length, lanes=lanes, speed=edge.getSpeed(),
-            storage=storage, space_tt=tau_j * length / effective_length,
+            storage=capacity, space_tt=tau_j * length / effective_length,
             predecessors=tuple(sorted(e.getID() for e in edge.getIncoming() if e.getFunction() == "")),
         )
     programs = _programs(net)
