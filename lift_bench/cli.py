@@ -33,7 +33,8 @@ def _comma_list(value: Optional[str]) -> Optional[List[str]]:
 
 
 def user_errors(func):
-    """Print a UserError as one line on stderr and exit 2; a model crash exits 1."""
+    """Print a UserError, or a file that cannot be read or written, as one line on stderr
+    and exit 2; a model crash exits 1."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
@@ -47,6 +48,11 @@ def user_errors(func):
         except ModelRunError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(1) from None
+        except OSError as exc:
+            if exc.filename is None:
+                raise
+            typer.echo(f"error: {exc.filename}: {exc.strerror}", err=True)
+            raise typer.Exit(2) from None
 
     return wrapper
 

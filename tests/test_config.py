@@ -144,6 +144,14 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path, args, message):
     assert not (tmp_path / "out" / "corridor").exists() or not any((tmp_path / "out" / "corridor").iterdir())
 
 
+def test_unwritable_results_folder_is_one_line(tmp_path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    proc = liftbench("run", "corridor", "--horizon", "60", "--out", str(blocker / "results"))
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.startswith("error: ") and proc.stderr.count("\n") == 1
+
+
 def test_route_with_unknown_edge_is_a_user_error(tmp_path):
     data = mutate("demand.routes.main.edges", ["L1", "L9"])(corridor_dict())
     proc = liftbench("build", str(write(tmp_path, data)), "--out", str(tmp_path / "b"))
