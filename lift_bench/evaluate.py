@@ -56,6 +56,11 @@ class Run:
             raise UserError(f"--edges: edge {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
         return list(chosen)
 
+    def aggregated(self, models: list[str], edges: list[str], period: float) -> pd.DataFrame:
+        """The run's series for these models and edges, aggregated to ``period`` seconds."""
+        table = self.table[self.table["model"].isin(models) & self.table["edge"].isin(edges)]
+        return measures.aggregate(table, period)
+
 
 def markdown_table(df: pd.DataFrame, digits: int = 1) -> str:
     cols = list(df.columns)
@@ -80,8 +85,7 @@ def compare(run: Run, agg: float, ref: str, models, threshold: float, edges=None
     if ref not in models:
         raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
     edges = run.edges(edges)
-    table = run.table[run.table["model"].isin(models) & run.table["edge"].isin(edges)]
-    aggregated = measures.aggregate(table, agg)
+    aggregated = run.aggregated(models, edges, agg)
     metrics = analysis.density_metrics(aggregated, ref, threshold)
     travel = analysis.route_travel_times(read_trips(run, models))
     out = run.folder / f"compare-{agg:g}s"
@@ -133,8 +137,7 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None) -> FdResult
     edges = run.edges(edges)
     preset = preset or run.manifest["preset"]
     fds = fundamental_diagrams(run, edges, preset)
-    table = run.table[run.table["model"].isin(models) & run.table["edge"].isin(edges)]
-    states = measures.aggregate(table, agg)
+    states = run.aggregated(models, edges, agg)
     states = states[states["sampled_seconds"] > 0]  # an empty interval is no traffic state
     rows = []
     for model in models:
