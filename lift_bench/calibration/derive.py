@@ -1,4 +1,4 @@
-"""From measured micro behaviour to model parameters, and the preset file that holds them."""
+"""From measured micro behaviour to model parameters (calibrate writes them as a preset)."""
 
 from __future__ import annotations
 
