@@ -19,6 +19,7 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = PACKAGE_ROOT / "scenarios"
 PRESET_DIR = PACKAGE_ROOT / "configs"
 SIGNAL_STATES = set("GgyrsuoO")
+REFERENCE_MODELS = ("micro", "lwr")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -155,6 +156,8 @@ class Scenario:
     layout: CorridorLayout | LanedropLayout
     source: str
     observed_edges: tuple[str, ...] = ()
+    reference: str = "micro"
+    signals_at_route_ends: bool = False
 
     @property
     def speed(self) -> float:
@@ -170,6 +173,13 @@ class _ScenarioFile:
     vehicle: Vehicle = field(Vehicle())
     demand: Demand = field()
     observed_edges: list[str] = field([], doc="edges that compare and fd show by default")
+    reference: str = field("micro", check=lambda m: None if m in REFERENCE_MODELS else
+                           f"must be one of {', '.join(REFERENCE_MODELS)}",
+                           doc="the model compare, fd and report judge the others against")
+    signals_at_route_ends: bool = field(
+        False, doc="a vehicle whose route ends on a signalized edge waits for its green (LIFT and lwr; "
+                   "SUMO's vehicles arrive before the stop line)",
+    )
 
 
 def load_scenario(name_or_path: str | Path) -> Scenario:
@@ -186,7 +196,8 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return Scenario(
         name=top.name, kind=top.kind, horizon=top.horizon, seed=top.seed,
         vehicle=top.vehicle, demand=top.demand, layout=layout, source=path.name,
-        observed_edges=top.observed_edges,
+        observed_edges=top.observed_edges, reference=top.reference,
+        signals_at_route_ends=top.signals_at_route_ends,
     )
 
 
@@ -266,6 +277,22 @@ class LiftParams:
         None, check=non_negative,
         doc="front of the first standing vehicle to the stop line (m); None: the paper's storage rule",
     )
+    tau_turn: float | None = field(
+        None, check=positive,
+        doc="minimum exit headway (s) on movements whose SUMO direction is not straight; None: tau_f",
+    )
+    startup_headways: list[float] = field(
+        [], check=each(positive),
+        doc="exit headways (s) of the 2nd, 3rd, ... vehicle of a queue that started at a red; then tau_f",
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class LwrParams:
+    """The exact kinematic-wave reference. Its fundamental diagram is LIFT's (tau_f, tau_j
+    and the vehicle length of the ``lift`` section), so only the time step is its own."""
+
+    max_step: float = field(1.0, check=positive, doc="largest time step (s); also capped by the shortest free travel time")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -273,6 +300,7 @@ class ModelParams:
     micro: MicroParams = field(MicroParams())
     meso: MesoParams = field(MesoParams())
     lift: LiftParams | None = field(None)
+    lwr: LwrParams = field(LwrParams())
 
 
 @dataclass(frozen=True, kw_only=True)

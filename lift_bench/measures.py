@@ -40,6 +40,7 @@ def read_edgedata(path: Path) -> pd.DataFrame:
 
     SUMO reports ``speed`` as distance / sampledSeconds, so distance = speed * sampledSeconds
     (written with 4 decimals by our runs). Edges absent from an interval had no vehicle.
+    Counts are read as numbers, not integers: the fluid lwr model passes fractions of vehicles.
     """
     rows = []
     for _, interval in ET.iterparse(path, events=("end",)):
@@ -51,7 +52,7 @@ def read_edgedata(path: Path) -> pd.DataFrame:
             speed = float(edge.get("speed", 0.0))
             rows.append(
                 (edge.get("id"), begin, end, sampled, speed * sampled,
-                 int(float(edge.get("entered", 0))), int(float(edge.get("left", 0))))
+                 float(edge.get("entered", 0)), float(edge.get("left", 0)))
             )
         interval.clear()
     return pd.DataFrame(rows, columns=["edge", "begin", "end", "sampled_seconds", "distance", "entered", "left"])

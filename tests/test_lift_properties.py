@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -63,15 +65,23 @@ def test_engine_invariants(networks, which, p, trips):
         gaps = [b.exit_due - a.exit_due for a, b in zip(exited, exited[1:])]
         assert all(g >= p["tau_f"] / spec.lanes - 1e-9 for g in gaps)
         assert all(-1e-9 <= v.exit - v.exit_due < max(p["dt"], 1e-9) for v in exited)  # float noise
-        # at every entry: vehicles on the link + spaces still travelling back < N_max
-        for v in visits:
+        # at every entry: the vehicles that fit, floor(S), are never exceeded, and the m-th
+        # vehicle enters no earlier than kinematic-wave room allows (N_down(t - L/w) >= m - S,
+        # the k-th exit's step spread over the headway before it), never before that exit
+        fit = math.floor(spec.storage + 1e-9)
+        for m, v in enumerate(visits, start=1):
             on_link = sum(1 for u in visits if u.entry_seq < v.entry_seq and (u.exit_seq is None or u.exit_seq > v.entry_seq))
-            spaces = sum(1 for u in exited if u.exit_seq < v.entry_seq and u.exit + spec.space_tt > v.entry + 1e-9)
-            assert on_link + 1 <= spec.storage
-            assert on_link + spaces + 1 <= spec.storage
+            assert on_link + 1 <= fit
+            x = m - spec.storage
+            if x > 1e-9:
+                k = math.ceil(x - 1e-9)
+                e_k = exited[k - 1].exit_due
+                gap = e_k - exited[k - 2].exit_due if k >= 2 else p["tau_f"] / spec.lanes
+                room = e_k + spec.space_tt - min(p["tau_f"] / spec.lanes, gap) * (k - x)
+                assert v.entry_due >= max(e_k, room) - 1e-6
         # nothing happens before it could: free travel, and only after the vehicle is there
         for v in exited:
-            assert v.exit >= v.ready - 1e-9 >= v.entry - 1e-9
+            assert v.exit >= v.ready - 1e-9 >= v.entry_due - 1e-9
     # conservation: departed = arrived + on the network + waiting to enter
     departed = [d for d in result.departures if d.depart <= HORIZON]
     arrived = sum(1 for a in result.arrived if a is not None)

@@ -42,7 +42,8 @@ def spillback(tmp_path_factory):
 
 def test_network_is_read_from_the_net(two_links):
     l1 = two_links.links["L1"]
-    assert (l1.length, l1.lanes, l1.speed, l1.storage) == (110.0, 1, 12.5, 14)  # floor(110 / 7.5)
+    assert (l1.length, l1.lanes, l1.speed) == (110.0, 1, 12.5)
+    assert l1.storage == pytest.approx(110 / 7.5)  # k_j L, real-valued
     assert l1.space_tt == pytest.approx(110 / 7.5)  # tau_j = 1 s per vehicle length
     movement = two_links.movements[("L1", "L2")]
     assert movement.internal_length == pytest.approx(15.0)
@@ -53,9 +54,11 @@ def test_network_is_read_from_the_net(two_links):
 def test_lone_vehicle_free_flow_travel_time(two_links, dt, crossing, arrival):
     result = Engine(two_links, [Departure("v", 0.0, ("L1", "L2"))], TAU_F, REACTION, dt).run(100)
     # 110 m at 12.5 m/s to the stop line (green), 15 m intersection, 110 m: 235 / 12.5 s;
-    # with a step, each event happens at the first step at or after it is due (8.8 -> 9.0)
+    # with a step, each event happens at the first step at or after it is due (8.8 -> 9.0),
+    # while the vehicle's own clock runs on from the exact due time
     assert exits(result, "L1") == [pytest.approx(crossing)]
-    assert result.visits["L2"][0].arrive == pytest.approx(crossing + 1.2)
+    assert result.visits["L1"][0].exit_due == pytest.approx(8.8)
+    assert result.visits["L2"][0].arrive == pytest.approx(8.8 + 1.2)
     assert result.arrived == [pytest.approx(arrival)]
 
 
@@ -88,14 +91,21 @@ def test_no_exit_during_red(two_links):
     assert max(t % 60 for t in crossings) > 20  # the green is used to its end
 
 
-@pytest.mark.parametrize("dt,expected", [(0.0, 101.0 + 110 / 7.5), (0.25, 115.75)])
+# L2 stores S = 110 / 7.5 = 14.67: the 15th vehicle needs N_down to reach x = 15 - S = 1/3
+# one space trip (L / w = 14.67 s) earlier; the first exit's step is spread over the tau_f
+# before it, so x is reached (1 - 1/3) * tau_f before that exit at 101 s
+FIFTEENTH = 101.0 + 110 / 7.5 - (1 - (15 - 110 / 7.5)) * TAU_F
+
+
+@pytest.mark.parametrize("dt,expected", [(0.0, FIFTEENTH), (0.25, math.ceil(FIFTEENTH / 0.25) * 0.25)])
 def test_full_link_admits_next_vehicle_space_tt_after_the_exit(spillback, dt, expected):
     deps = [Departure(f"v{k}", 1.67 * k, ("L1", "L2", "L3")) for k in range(30)]
     result = Engine(spillback, deps, TAU_F, REACTION, dt).run(400)
     l2_exits = exits(result, "L2")
     assert l2_exits[0] == pytest.approx(101.0)  # J2 green at 100, reaction 1 s
-    l2_entries = [v.entry for v in result.visits["L2"]]
-    assert l2_entries[14] == pytest.approx(expected)  # the 15th vehicle needs the first space
+    l2 = result.visits["L2"]
+    assert l2[14].entry_due == pytest.approx(FIFTEENTH)
+    assert l2[14].entry == pytest.approx(expected)  # the 15th vehicle needs the first space
 
 
 def test_upstream_head_waits_at_green_while_downstream_is_full(spillback):
@@ -106,20 +116,21 @@ def test_upstream_head_waits_at_green_while_downstream_is_full(spillback):
     assert filled < 60
     head_ready = result.visits["L1"][14].ready  # J1 is always green: only L2 holds it
     assert head_ready < filled + 10
-    assert not [t for t in exits(result, "L1") if filled < t < 101.0 + 110 / 7.5 - 1e-9]
+    assert not [t for t in exits(result, "L1") if filled < t < FIFTEENTH - 1e-9]
 
 
 def test_stop_offset_storage_only_behind_a_stop_line(tmp_path):
     """Micro stores floor((L - offset) / l_eff) + 1 where the queue head stands at a stop
-    line: 15 on the corridor's 110 m signalized links; a plain join keeps floor(L / l_eff)."""
+    line: 15 on the corridor's 110 m signalized links; elsewhere it is k_j L = L / l_eff."""
     net_file = corridor_net(tmp_path / "c", 3, 60, ALWAYS, [("Gr", 22), ("yr", 3), ("rr", 35)])
     paper = lift_network(net_file)
     measured = read_network(net_file, 7.5, 1.0, False, stop_offset=0.9)
-    assert [paper.links[x].storage for x in ("L1", "L2", "L3")] == [14, 14, 14]
-    assert [measured.links[x].storage for x in ("L1", "L2", "L3")] == [15, 15, 14]  # L3 ends the route
+    assert [paper.links[x].storage for x in ("L1", "L2", "L3")] == pytest.approx([110 / 7.5] * 3)
+    assert [measured.links[x].storage for x in ("L1", "L2", "L3")] == pytest.approx(
+        [15, 15, 110 / 7.5])  # L3 ends the route
     assert measured.links["M"].storage == 27  # ends at J1's signal: ceil((200 - 0.9) / 7.5)
     chain = read_network(chain_net(tmp_path / "ch", [("A", 30.0, 2), ("B", 30.0, 1)]), 7.5, 1.0, False, 0.9)
-    assert chain.links["A"].storage == 8  # unsignalized: 2 * floor(30 / 7.5)
+    assert chain.links["A"].storage == pytest.approx(8)  # unsignalized: 2 * 30 / 7.5
     assert storage(30.0, 2, 7.5, 0.0) == 8  # five fronts would need the fifth at the upstream end
 
 
@@ -137,7 +148,7 @@ def test_two_lanes_halve_the_headway(tmp_path):
     result = Engine(net, deps, TAU_F, REACTION, 0.0).run(100)
     entries = [v.entry for v in result.visits["A"]]
     assert entries == pytest.approx([0.0, 0.835, 1.67, 2.505])
-    assert net.links["A"].storage == 2 * 13
+    assert net.links["A"].storage == pytest.approx(2 * 100 / 7.5)
 
 
 def test_yellow_as_green_option(tmp_path):

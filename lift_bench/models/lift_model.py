@@ -40,7 +40,8 @@ def vehicle_dimensions(routes: Path) -> tuple[float, float]:
 def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None):
     length, min_gap = vehicle_dimensions(built.routes)
     network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green, p.stop_offset)
-    engine = Engine(network, read_departures(built.departures), p.tau_f, p.reaction, p.dt)
+    engine = Engine(network, read_departures(built.departures), p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
+                    startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends)
     return network, engine.run(horizon, progress), length
 
 

@@ -32,7 +32,7 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return BuiltScenario(scenario.name, folder, scenario.horizon, scenario.seed)
+    return BuiltScenario(scenario.name, folder, scenario.horizon, scenario.seed, scenario.signals_at_route_ends)
 
 
 __all__ = ["BuiltScenario", "build"]

@@ -38,6 +38,7 @@ class BuiltScenario:
     folder: Path
     horizon: float
     seed: int
+    signals_at_route_ends: bool = False  # the scenario switch LIFT and lwr honour (see Scenario)
 
     @property
     def net(self) -> Path:
@@ -177,5 +178,6 @@ def write_build_info(scenario: Scenario, folder: Path, vehicles: int) -> None:
         "seed": scenario.seed,
         "horizon": scenario.horizon,
         "vehicles": vehicles,
+        "signals_at_route_ends": scenario.signals_at_route_ends,
     }
     (folder / "build.json").write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")

@@ -38,17 +38,19 @@ class Departure:
 class Visit:
     """One vehicle's stay on one link (times in s; ``exit`` None while still on the link).
 
-    ``entry`` is when the vehicle was stored on the link (its stop-line crossing upstream,
-    or its admission from the demand queue), ``arrive`` when it physically reaches the link's
-    upstream end (after the internal lane), ``ready`` when it would reach the stop line at
-    free speed. ``exit`` is the step at which it crossed the stop line, ``exit_due`` the exact
-    time its supply allowed it (equal when dt = 0). ``entry_seq``/``exit_seq`` order
+    ``entry`` is the step at which the vehicle was stored on the link (its stop-line crossing
+    upstream, or its admission from the demand queue), ``entry_due`` the exact time its supply
+    allowed it; ``arrive`` when it physically reaches the link's upstream end (after the
+    internal lane), ``ready`` when it would reach the stop line at free speed, both counted
+    from ``entry_due``. ``exit`` is the step at which it crossed the stop line, ``exit_due``
+    the exact time its supply allowed it (equal to the steps when dt = 0). ``entry_seq``/``exit_seq`` order
     simultaneous events as the engine did.
     """
 
     vehicle: int
     leg: int
     entry: float
+    entry_due: float
     arrive: float
     ready: float
     entry_seq: int
@@ -60,29 +62,52 @@ class Visit:
 @dataclass(eq=False)  # identity semantics: links go into sets
 class _Link:
     spec: LinkSpec
-    headway: float
+    headway: float  # tau_f / lanes: the minimum entry and exit headway
     queue: deque = field(default_factory=deque)  # Visits on the link, FIFO
-    spaces: deque = field(default_factory=deque)  # upstream arrival times of spaces in flight
+    exit_times: deque = field(default_factory=deque)  # exact due times of the latest exits, oldest first
+    exits_dropped: int = 0  # exits older than exit_times[0], no longer needed
+    entries: int = 0
     demand: deque = field(default_factory=deque)  # vehicles whose route starts here, not yet in
     visits: list = field(default_factory=list)
     prev_entry: float = -INF  # exact due time of the last entry: the headway clock
     prev_exit: float = -INF  # exact due time of the last exit
+    discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
     exit_version: int = 0
     entry_version: int = 0
 
     def entry_supply(self) -> float:
-        """Earliest time a vehicle may enter: headway since the last entry, and room.
+        """Earliest time the next vehicle may enter: headway since the last entry, and room.
 
-        Room means n_veh + spaces in flight < N_max; spaces are in arrival order, so when
-        the link is full the answer is the arrival of the space that makes room.
+        Room is LTM's receiving condition N_up(t) <= N_down(t - L/w) + S with the real-valued
+        storage S (``LinkSpec.storage``): the m-th vehicle needs N_down to have reached
+        x = m - S one space trip L/w earlier. N_down is the exit count, its k-th step spread
+        over the exit headway before exit k (the flow that crosses the stop line at capacity
+        just before it), so the (k - x) remaining part of that step is passed (k - x) * h
+        before e_k; never before e_k itself, the exit that makes the room. Where S is an
+        integer this is today's rule, e_k + L/w with k = m - S; a fractional S no longer
+        rounds storage down, so a link at capacity passes n / tau_f whatever its length
+        (q_c (L/v + L/w) = k_j L, which floor(k_j L) fails on short links).
         """
         earliest = self.prev_entry + self.headway
-        need = len(self.queue) + len(self.spaces) - self.spec.storage + 1
-        if need <= 0:
+        x = self.entries + 1 - self.spec.storage
+        if x <= EPS:
             return earliest
-        if need > len(self.spaces):
+        k = math.ceil(x - EPS)
+        i = k - 1 - self.exits_dropped
+        if i >= len(self.exit_times):
             return INF
-        return max(earliest, self.spaces[need - 1])
+        e_k = self.exit_times[i]
+        gap = e_k - self.exit_times[i - 1] if i >= 1 else self.headway
+        ramp = min(self.headway, gap) * (k - x)
+        return max(earliest, e_k, e_k + self.spec.space_tt - ramp)
+
+    def entered(self) -> None:
+        """Count an entry and forget exits that no later entry's room can depend on."""
+        self.entries += 1
+        keep_from = math.ceil(self.entries + 1 - self.spec.storage - EPS) - 1  # exit k - 1 of the next entry
+        while self.exit_times and self.exits_dropped + 1 < keep_from:
+            self.exit_times.popleft()
+            self.exits_dropped += 1
 
 
 @dataclass(frozen=True)
@@ -106,11 +131,17 @@ class Engine:
     model's capacity instead of only its time resolution.
     """
 
-    def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float):
+    def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float, *,
+                 tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False):
         self.network = network
         self.reaction = reaction
         self.dt = dt
-        self.now = 0.0
+        self.tau_f = tau_f
+        self.tau_turn = tau_turn
+        self.startup_headways = tuple(startup_headways)
+        self.signals_at_route_ends = signals_at_route_ends
+        self.now = 0.0  # the step being processed
+        self.now_exact = 0.0  # the exact due time of the event being processed
         self.links = {lid: _Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
         self.departures = tuple(departures)
         self.entered: list = [None] * len(self.departures)
@@ -142,7 +173,7 @@ class Engine:
         if self.peek() == INF:
             raise IndexError("no events left")
         time, priority, supply, _, _, link, _ = heapq.heappop(self._heap)
-        self.now = time
+        self.now, self.now_exact = time, supply
         if priority == EXIT:
             self._exit(link, time, supply)
         else:
@@ -165,22 +196,28 @@ class Engine:
     # --- events -------------------------------------------------------------------------
 
     def _exit(self, link: _Link, t: float, due: float) -> None:
+        """The head crosses the stop line at step ``t`` (due at ``due``).
+
+        Everything the model derives from the crossing (the headway clock, the space sent
+        back, the arrival downstream) starts from the exact due time, so the step decides
+        when an event is seen, never the model's capacity."""
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
-        link.prev_exit = due
-        # a space that reached the upstream end before the last entry can no longer decide an
-        # entry time (entries are at least a headway later); a later one still can, even if
-        # it has arrived by now, so it stays
-        while link.spaces and link.spaces[0] <= link.prev_entry:
-            link.spaces.popleft()
-        link.spaces.append(t + link.spec.space_tt)
-        exits, entries = {link}, {link}
         route = self.departures[visit.vehicle].route
-        if visit.leg + 1 < len(route):
+        last = visit.leg + 1 == len(route)
+        signal = self._exit_signal(link, None if last else route[visit.leg + 1])
+        started_at_red = signal is not None and signal.waited_at_red(due, visit.ready)
+        if started_at_red:
+            link.discharged = 1
+        elif link.discharged:
+            link.discharged += 1
+        link.prev_exit = due
+        link.exit_times.append(due)
+        exits, entries = {link}, {link}
+        if not last:
             down = self.links[route[visit.leg + 1]]
             movement = self.network.movements[(link.spec.id, down.spec.id)]
-            arrive = t + movement.internal_time
-            self._store(down, visit.vehicle, visit.leg + 1, t, due, arrive)
+            self._store(down, visit.vehicle, visit.leg + 1, t, due, due + movement.internal_time)
             exits.add(down)
             entries.add(down)
         else:
@@ -190,15 +227,16 @@ class Engine:
     def _admit(self, link: _Link, t: float, due: float) -> None:
         vehicle = link.demand.popleft()
         self.entered[vehicle] = t
-        self._store(link, vehicle, 0, t, due, t)
+        self._store(link, vehicle, 0, t, due, due)
         self._reschedule({link}, {link})
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
         spec = link.spec
-        visit = Visit(vehicle, leg, t, arrive, arrive + spec.length / spec.speed, next(self._seq))
+        visit = Visit(vehicle, leg, t, due, arrive, arrive + spec.length / spec.speed, next(self._seq))
         link.queue.append(visit)
         link.visits.append(visit)
         link.prev_entry = due
+        link.entered()
 
     # --- supplies -----------------------------------------------------------------------
 
@@ -216,13 +254,13 @@ class Engine:
     def _exit_supply(self, link: _Link) -> tuple[float, float]:
         """(step at which the head may cross, its exact supply time) for a non-empty link."""
         head = link.queue[0]
-        t = max(head.ready, link.prev_exit + link.headway, self.now)  # nothing is due in the past
         route = self.departures[head.vehicle].route
-        if head.leg + 1 == len(route):
-            return self._due(t), t  # the route ends here: the vehicle leaves freely
-        down = route[head.leg + 1]
-        t = max(t, self.links[down].entry_supply())
-        signal = self.network.movements[(link.spec.id, down)].signal
+        down = route[head.leg + 1] if head.leg + 1 < len(route) else None
+        # nothing is due before the event that made it possible
+        t = max(head.ready, link.prev_exit + self._exit_headway(link, down), self.now_exact)
+        if down is not None:
+            t = max(t, self.links[down].entry_supply())
+        signal = self._exit_signal(link, down)
         if signal is None or t == INF:
             return self._due(t), t
         # the step the vehicle moves at must itself be allowed (a due time late in a green
@@ -236,10 +274,30 @@ class Engine:
             supply = allowed
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
 
+    def _exit_signal(self, link: _Link, down: str | None):
+        """The signal the head obeys: its movement's; at the end of its route none (it
+        leaves freely, as SUMO's vehicles arrive before the stop line), unless the scenario
+        puts signals at route ends (the reference LIFT code does)."""
+        if down is not None:
+            return self.network.movements[(link.spec.id, down)].signal
+        return self.network.route_end_signals.get(link.spec.id) if self.signals_at_route_ends else None
+
+    def _exit_headway(self, link: _Link, down: str | None) -> float:
+        """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
+        vehicle of a discharge that started at a red, then tau_f (``tau_turn`` on a
+        turning movement), each divided by the lanes."""
+        lanes = link.spec.lanes
+        if 1 <= link.discharged <= len(self.startup_headways):
+            return self.startup_headways[link.discharged - 1] / lanes
+        if self.tau_turn is not None and down is not None and self.network.movements[(link.spec.id, down)].turn:
+            return self.tau_turn / lanes
+        return link.headway
+
     def _due(self, supply: float) -> float:
-        """The step at which an event due at ``supply`` happens (``supply`` itself if dt = 0)."""
+        """The step at which an event due at ``supply`` happens: the first step at or after
+        it, and never one already processed (``supply`` itself if dt = 0)."""
         if self.dt > 0 and supply != INF:
-            return math.ceil(supply / self.dt - EPS) * self.dt
+            return max(math.ceil(supply / self.dt - EPS) * self.dt, self.now)
         return supply
 
     def _schedule_exit(self, link: _Link) -> None:
@@ -251,7 +309,7 @@ class Engine:
     def _schedule_entry(self, link: _Link) -> None:
         link.entry_version += 1
         if link.demand:
-            supply = max(self.departures[link.demand[0]].depart, link.entry_supply(), self.now)
+            supply = max(self.departures[link.demand[0]].depart, link.entry_supply(), self.now_exact)
             self._push(self._due(supply), supply, ENTRY, link, link.entry_version)
 
     def _push(self, due: float, supply: float, priority: int, link: _Link, version: int) -> None:

@@ -24,7 +24,7 @@ class LinkSpec:
     length: float
     lanes: int
     speed: float
-    storage: int  # N_max = lanes * floor(length / l_eff), see ``storage``
+    storage: float  # S = lanes * length / l_eff, real-valued, see ``storage``
     space_tt: float  # tau_j * length / l_eff: a space's trip from stop line to upstream end
     predecessors: tuple[str, ...]
 
@@ -34,6 +34,7 @@ class Movement:
     internal_length: float
     internal_time: float  # free travel time over the internal lane(s)
     signal: Signal | None
+    turn: bool = False  # SUMO's connection direction is not straight ('s')
 
 
 @dataclass(frozen=True)
@@ -41,18 +42,26 @@ class Network:
     links: dict[str, LinkSpec]
     movements: dict[tuple[str, str], Movement] = field(repr=False)
     effective_length: float
+    # per link, the signal at its end that a vehicle whose route ends there obeys when the
+    # scenario asks for it: that of its straight movement, else of its first signalized one
+    route_end_signals: dict[str, Signal] = field(default_factory=dict, repr=False)
 
 
-def storage(length: float, lanes: int, effective_length: float, stop_offset: float | None = None) -> int:
-    """Vehicles a link stores: lanes * floor(L / l_eff), or, for a link that ends at a stop
-    line and a measured ``stop_offset``, lanes * (floor((L - stop_offset) / l_eff) + 1): the
-    first vehicle stands ``stop_offset`` before the line, each further one l_eff behind, and
-    the last counts once its front is on the link (see LiftParams)."""
+def storage(length: float, lanes: int, effective_length: float, stop_offset: float | None = None) -> float:
+    """Vehicles a link stores: kinematic-wave theory's k_j L = lanes * L / l_eff, real-valued
+    (the engine's receiving condition uses the fraction, so a short link keeps its capacity).
+
+    With a measured ``stop_offset``, a link that ends at a stop line stores what SUMO micro
+    stores there, lanes * (floor((L - stop_offset) / l_eff) + 1): the first vehicle stands
+    ``stop_offset`` before the line, each further one l_eff behind, and the last counts once
+    its front is on the link (see LiftParams). That count stays an integer: it is micro's,
+    and on the corridor the real-valued (L - stop_offset) / l_eff + 1 puts the bottleneck
+    link L4 about 8 veh/km above micro on every seed (README, "The LIFT engine")."""
     if stop_offset is None:
-        return lanes * math.floor(length / effective_length + 1e-9)
+        return lanes * length / effective_length
     if length <= stop_offset:
-        return 0
-    return lanes * (math.ceil((length - stop_offset) / effective_length - 1e-9))
+        return 0.0
+    return float(lanes * math.ceil((length - stop_offset) / effective_length - 1e-9))
 
 
 def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_is_green: bool,
@@ -68,7 +77,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
         connections = [c for cs in edge.getOutgoing().values() for c in cs]
         stop_line = bool(connections) and all(c.getTLSID() for c in connections)
         capacity = storage(length, lanes, effective_length, stop_offset if stop_line else None)
-        if capacity < 1:
+        if capacity < lanes - 1e-9:
             raise UserError(
                 f"{net_file.name}: edge {edge.getID()} ({length:.2f} m) is shorter than one vehicle "
                 f"({effective_length:g} m): LIFT cannot store a vehicle on it"
@@ -79,8 +88,9 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
             predecessors=tuple(sorted(e.getID() for e in edge.getIncoming() if e.getFunction() == "")),
         )
     programs = _programs(net)
-    movements = {}
+    movements, route_end_signals = {}, {}
     for edge in normal:
+        signalized = []
         for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
             conn = min(connections, key=lambda c: c.getFromLane().getIndex())
             length, time = _internal_path(net, conn)
@@ -88,8 +98,14 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
             if conn.getTLSID():
                 phases, offset = programs[conn.getTLSID()]
                 signal = Signal.from_phases(phases, conn.getTLLinkIndex(), offset, yellow_is_green)
-            movements[(edge.getID(), target.getID())] = Movement(length, time, signal)
-    return Network(links=links, movements=movements, effective_length=effective_length)
+            turn = conn.getDirection() != "s"
+            movements[(edge.getID(), target.getID())] = Movement(length, time, signal, turn)
+            if signal is not None:
+                signalized.append((turn, signal))
+        if signalized:
+            route_end_signals[edge.getID()] = min(signalized, key=lambda ts: ts[0])[1]
+    return Network(links=links, movements=movements, effective_length=effective_length,
+                   route_end_signals=route_end_signals)
 
 
 def _programs(net) -> dict[str, tuple[list[tuple[float, str]], float]]:

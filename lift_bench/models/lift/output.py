@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 from .engine import LiftResult
@@ -55,18 +56,20 @@ def _row(table: dict, k: int) -> dict:
 def write_outputs(folder: Path, result: LiftResult, network: Network, period: float, vehicle_length: float,
                   edgedata: str, tripinfo: str) -> None:
     intervals, per_vehicle = edge_intervals(result, network, period)
-    _write_edgedata(folder / edgedata, intervals, result, network, period, vehicle_length)
-    _write_tripinfo(folder / tripinfo, result, network, per_vehicle)
+    write_edgedata(folder / edgedata, intervals, network.links, result.horizon, period, vehicle_length, "lift")
+    write_tripinfo(folder / tripinfo, lift_trips(result, network, per_vehicle), result.horizon)
 
 
-def _write_edgedata(path: Path, intervals, result: LiftResult, network: Network, period: float,
-                    vehicle_length: float) -> None:
-    n = int(math.ceil(result.horizon / period - 1e-9))
+def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,
+                   model: str) -> None:
+    """SUMO ``meandata`` XML: every link (a LinkSpec) in every period, from per-link dicts
+    period index -> row (sampled, distance, waiting, departed, arrived, entered, left)."""
+    n = int(math.ceil(horizon / period - 1e-9))
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<meandata>"]
     for k in range(n):
-        begin, end = k * period, min((k + 1) * period, result.horizon)
-        lines.append(f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="lift">')
-        for lid, spec in network.links.items():
+        begin, end = k * period, min((k + 1) * period, horizon)
+        lines.append(f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">')
+        for lid, spec in links.items():
             row = intervals[lid].get(k) or _row({}, k)
             lines.append("        " + _edge_element(lid, spec, row, end - begin, vehicle_length))
         lines.append("    </interval>")
@@ -74,10 +77,14 @@ def _write_edgedata(path: Path, intervals, result: LiftResult, network: Network,
     path.write_text("\n".join(lines) + "\n")
 
 
+def _count(value) -> str:
+    return str(value) if isinstance(value, int) else f"{value:.3f}"
+
+
 def _edge_element(lid, spec, row, period, vehicle_length) -> str:
     sampled, dist = row["sampled"], row["distance"]
-    counts = (f'departed="{row["departed"]}" arrived="{row["arrived"]}" entered="{row["entered"]}" '
-              f'left="{row["left"]}" laneChangedFrom="0" laneChangedTo="0"')
+    counts = (f'departed="{_count(row["departed"])}" arrived="{_count(row["arrived"])}" '
+              f'entered="{_count(row["entered"])}" left="{_count(row["left"])}" laneChangedFrom="0" laneChangedTo="0"')
     if sampled <= 0:
         return f'<edge id="{lid}" sampledSeconds="0.00" {counts}/>'
     density = sampled / (period * spec.length) * 1000.0
@@ -93,30 +100,54 @@ def _edge_element(lid, spec, row, period, vehicle_length) -> str:
     )
 
 
-def _write_tripinfo(path: Path, result: LiftResult, network: Network, per_vehicle) -> None:
-    """One ``<tripinfo>`` per departed vehicle; unfinished trips as SUMO writes them
-    (arrival -1, duration so far); vehicles never admitted get depart -1."""
-    route_length = {}
-    for lid, visits in result.visits.items():
-        for v in visits:
-            route = result.departures[v.vehicle].route
-            internal = network.movements[(route[v.leg - 1], lid)].internal_length if v.leg else 0.0
-            route_length[v.vehicle] = route_length.get(v.vehicle, 0.0) + internal + network.links[lid].length
+@dataclass(frozen=True)
+class Trip:
+    """One vehicle's trip as tripinfo reports it (times in s; None: did not happen)."""
+
+    id: str
+    depart: float  # scheduled departure
+    inserted: float | None  # entered its first link
+    arrived: float | None  # left its last link
+    route_length: float
+    waiting: float
+    time_loss: float
+
+
+def write_tripinfo(path: Path, trips, horizon: float) -> None:
+    """One ``<tripinfo>`` per vehicle departing before the horizon; unfinished trips as
+    SUMO writes them (arrival -1, duration so far); vehicles never inserted get depart -1."""
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<tripinfos>"]
-    for index, dep in enumerate(result.departures):
-        if dep.depart >= result.horizon:
+    for trip in trips:
+        if trip.depart >= horizon:
             continue
-        entered, arrived = result.entered[index], result.arrived[index]
-        start = entered if entered is not None else -1.0
-        delay = (entered if entered is not None else result.horizon) - dep.depart
-        end = arrived if arrived is not None else result.horizon
-        duration = end - entered if entered is not None else -1.0
-        waiting, loss = per_vehicle[index]
+        start = trip.inserted if trip.inserted is not None else -1.0
+        delay = (trip.inserted if trip.inserted is not None else horizon) - trip.depart
+        end = trip.arrived if trip.arrived is not None else horizon
+        duration = end - trip.inserted if trip.inserted is not None else -1.0
         lines.append(
-            f'    <tripinfo id="{dep.id}" depart="{start:.2f}" departDelay="{delay:.2f}" '
-            f'arrival="{arrived if arrived is not None else -1.0:.2f}" duration="{duration:.2f}" '
-            f'routeLength="{route_length.get(index, 0.0):.2f}" waitingTime="{waiting:.2f}" '
-            f'timeLoss="{loss:.2f}" vType="car"/>'
+            f'    <tripinfo id="{trip.id}" depart="{start:.2f}" departDelay="{delay:.2f}" '
+            f'arrival="{trip.arrived if trip.arrived is not None else -1.0:.2f}" duration="{duration:.2f}" '
+            f'routeLength="{trip.route_length:.2f}" waitingTime="{trip.waiting:.2f}" '
+            f'timeLoss="{trip.time_loss:.2f}" vType="car"/>'
         )
     lines.append("</tripinfos>")
     path.write_text("\n".join(lines) + "\n")
+
+
+def route_length(network: Network, route) -> float:
+    """Length of a route: its links and the internal lanes between them."""
+    internal = sum(network.movements[(a, b)].internal_length for a, b in zip(route, route[1:]))
+    return internal + sum(network.links[lid].length for lid in route)
+
+
+def lift_trips(result: LiftResult, network: Network, per_vehicle) -> list[Trip]:
+    """LIFT's trips; a route's length counts only the links the vehicle reached (as SUMO)."""
+    reached = [0] * len(result.departures)
+    for visits in result.visits.values():
+        for v in visits:
+            reached[v.vehicle] = max(reached[v.vehicle], v.leg + 1)
+    return [
+        Trip(dep.id, dep.depart, result.entered[i], result.arrived[i],
+             route_length(network, dep.route[: reached[i]]) if reached[i] else 0.0, *per_vehicle[i])
+        for i, dep in enumerate(result.departures)
+    ]

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 GREEN = frozenset("GgOo")  # 'o'/'O': signal off, the movement is uncontrolled
 GREEN_OR_YELLOW = GREEN | {"y", "Y"}
+EPS = 1e-9
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,13 @@ class Signal:
                 return earliest
             if checked > 2 * len(self.windows) + 2:
                 raise ValueError("no green of this signal is longer than the reaction time")
+        raise AssertionError("unreachable")
+
+    def waited_at_red(self, t: float, ready: float) -> bool:
+        """Whether a head crossing at ``t`` (inside a green) had reached the stop line, at
+        ``ready``, before that green's onset: it started from a stop at the red."""
+        for on, _ in self._greens_from(t):
+            return ready < on <= t + EPS
         raise AssertionError("unreachable")
 
     def is_green(self, t: float) -> bool:
