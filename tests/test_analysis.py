@@ -105,8 +105,8 @@ def test_compare_end_to_end(corridor_run):
     for name in ("density.png", "density.svg", "metrics.csv", "metrics.md", "travel_times.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "metrics.csv")
-    assert len(metrics) == 4 * 6  # models x the corridor's observed edges L1..L6
-    assert set(metrics["model"]) == {"micro", "meso", "meso-ltm", "lift"}
+    assert len(metrics) == 5 * 6  # models x the corridor's observed edges L1..L6
+    assert set(metrics["model"]) == {"micro", "meso", "meso-ltm", "lift", "lwr"}
     assert "rmse" in proc.stdout and "L6" in proc.stdout
     travel = pd.read_csv(out / "travel_times.csv")
     assert set(travel["route"]) == {"main", "minor"} and (travel["mean_travel_time_s"] > 0).all()
@@ -119,7 +119,7 @@ def test_fd_end_to_end(lanedrop_run):
     for name in ("fd-overlay.png", "fd-lift.png", "fd-micro.svg", "fd_metrics.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "fd_metrics.csv")
-    assert len(metrics) == 4 * 2
+    assert len(metrics) == 5 * 2
     assert (metrics["capacity"].round(1) == round(2 * 3600 / 1.22, 1)).all()
 
 

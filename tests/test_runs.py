@@ -15,7 +15,7 @@ from lift_bench.models import MODELS
 from .conftest import liftbench, short_run
 
 SUMO_MODELS = ["micro", "meso", "meso-ltm"]
-ALL_MODELS = [*SUMO_MODELS, "lift"]
+ALL_MODELS = [*SUMO_MODELS, "lift", "lwr"]
 
 
 def raw_edge_attributes(edgedata: Path) -> pd.DataFrame:
@@ -64,7 +64,7 @@ def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
     assert len(sub) > 0
     expected = sub["sampledSeconds"] / (60.0 * sub["length"]) * 1000.0
     assert sub["density"].to_numpy() == pytest.approx(expected.to_numpy(), abs=1e-3)
-    if model != "micro":  # meso and lift report the same number as their own density
+    if model != "micro":  # meso, lift and lwr report the same number as their own density
         assert sub["density"].to_numpy() == pytest.approx(sub["density_sumo"].to_numpy(), abs=0.01)
     flow = sub["speed_sumo"] * sub["sampledSeconds"] / (60.0 * sub["length"]) * 3600.0
     assert sub["flow"].to_numpy() == pytest.approx(flow.to_numpy(), rel=1e-4, abs=1e-3)

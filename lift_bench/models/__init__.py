@@ -20,6 +20,7 @@ _RUNNERS = {
     "meso": "meso:run",
     "meso-ltm": "meso:run_ltm",
     "lift": "lift_model:run",
+    "lwr": "lwr_model:run",
 }
 MODELS = tuple(_RUNNERS)
 

@@ -75,7 +75,7 @@ class _Link:
     exit_version: int = 0
     entry_version: int = 0
 
-    def entry_supply(self) -> float:
+    def entry_supply(self, delay: float = 0.0) -> float:
         """Earliest time the next vehicle may enter: headway since the last entry, and room.
 
         Room is LTM's receiving condition N_up(t) <= N_down(t - L/w) + S with the real-valued
@@ -87,6 +87,13 @@ class _Link:
         integer this is today's rule, e_k + L/w with k = m - S; a fractional S no longer
         rounds storage down, so a link at capacity passes n / tau_f whatever its length
         (q_c (L/v + L/w) = k_j L, which floor(k_j L) fails on short links).
+
+        A vehicle that enters across an unsignalized junction reaches the link's upstream
+        end ``delay`` (its movement's internal lane) after it crossed the stop line, and
+        needs the space there only then: otherwise the internal lane would cost capacity, as
+        on the lane drop's 8.4 m merge lane before B (2880 instead of 2951 veh/h). Into a
+        signalized junction a vehicle may not drive without room beyond it ("don't block
+        the box", SUMO's keepClear), so there ``delay`` is 0 (``Movement.lead``).
         """
         earliest = self.prev_entry + self.headway
         x = self.entries + 1 - self.spec.storage
@@ -99,7 +106,7 @@ class _Link:
         e_k = self.exit_times[i]
         gap = e_k - self.exit_times[i - 1] if i >= 1 else self.headway
         ramp = min(self.headway, gap) * (k - x)
-        return max(earliest, e_k, e_k + self.spec.space_tt - ramp)
+        return max(earliest, e_k, e_k + self.spec.space_tt - ramp - delay)
 
     def entered(self) -> None:
         """Count an entry and forget exits that no later entry's room can depend on."""
@@ -206,7 +213,11 @@ class Engine:
         route = self.departures[visit.vehicle].route
         last = visit.leg + 1 == len(route)
         signal = self._exit_signal(link, None if last else route[visit.leg + 1])
-        started_at_red = signal is not None and signal.waited_at_red(due, visit.ready)
+        if signal is not None:
+            onset = signal.onset(due)
+            started_at_red = visit.ready < onset and link.prev_exit < onset  # the first of this green, from a stop
+        else:
+            started_at_red = False
         if started_at_red:
             link.discharged = 1
         elif link.discharged:
@@ -259,7 +270,7 @@ class Engine:
         # nothing is due before the event that made it possible
         t = max(head.ready, link.prev_exit + self._exit_headway(link, down), self.now_exact)
         if down is not None:
-            t = max(t, self.links[down].entry_supply())
+            t = max(t, self.links[down].entry_supply(self.network.movements[(link.spec.id, down)].lead))
         signal = self._exit_signal(link, down)
         if signal is None or t == INF:
             return self._due(t), t

@@ -7,7 +7,6 @@ from dataclasses import dataclass
 
 GREEN = frozenset("GgOo")  # 'o'/'O': signal off, the movement is uncontrolled
 GREEN_OR_YELLOW = GREEN | {"y", "Y"}
-EPS = 1e-9
 
 
 @dataclass(frozen=True)
@@ -70,11 +69,18 @@ class Signal:
                 raise ValueError("no green of this signal is longer than the reaction time")
         raise AssertionError("unreachable")
 
-    def waited_at_red(self, t: float, ready: float) -> bool:
-        """Whether a head crossing at ``t`` (inside a green) had reached the stop line, at
-        ``ready``, before that green's onset: it started from a stop at the red."""
+    def green_time(self, start: float, end: float) -> float:
+        """Seconds of green within [start, end] (the lwr model's share of a step)."""
+        total = 0.0
+        for on, off in self._greens_from(start):
+            if on >= end:
+                return total
+            total += max(0.0, min(off, end) - max(on, start))
+
+    def onset(self, t: float) -> float:
+        """Onset of the green that ``t`` lies in (or of the next one)."""
         for on, _ in self._greens_from(t):
-            return ready < on <= t + EPS
+            return on
         raise AssertionError("unreachable")
 
     def is_green(self, t: float) -> bool:

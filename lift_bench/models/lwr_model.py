@@ -1,0 +1,39 @@
+"""Runner adapter for the lwr model: built scenario in, SUMO-schema outputs out.
+
+It shares LIFT's network reader, departures and fundamental diagram (the preset's ``lift``
+section: tau_f, tau_j, yellow_is_green; the route file's vehicle length), so lift and lwr
+are judged on one FD, the one ``fd`` draws. A stop offset is LIFT's calibration to micro's
+stop-line storage, not kinematic-wave theory, so lwr stores k_j L everywhere.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..config import ModelParams
+from ..errors import UserError
+from ..scenarios import BuiltScenario
+from . import BASE_PERIOD, EDGEDATA, TRIPINFO
+from .lift import read_network
+from .lift_model import read_departures, vehicle_dimensions
+from .lwr import LwrEngine
+from .lwr.engine import time_step
+from .lwr.output import write_outputs
+
+
+def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
+    p = params.lift
+    if p is None:
+        raise UserError("the parameter preset has no 'lift' section for this scenario (lwr uses its FD)")
+    length, min_gap = vehicle_dimensions(built.routes)
+    network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green)
+    dt = time_step(network, p.tau_j, params.lwr.max_step, BASE_PERIOD)
+    engine = LwrEngine(network, read_departures(built.departures), p.tau_f, p.tau_j, dt, horizon,
+                       built.signals_at_route_ends)
+    return network, engine.run(progress), length
+
+
+def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    network, result, vehicle_length = simulate(built, params, horizon, progress)
+    write_outputs(out, result, network, BASE_PERIOD, vehicle_length, EDGEDATA, TRIPINFO)
