@@ -67,7 +67,8 @@ def test_engine_invariants(networks, which, p, trips):
         assert all(-1e-9 <= v.exit - v.exit_due < max(p["dt"], 1e-9) for v in exited)  # float noise
         # at every entry: the vehicles that fit, floor(S), are never exceeded, and the m-th
         # vehicle enters no earlier than kinematic-wave room allows (N_down(t - L/w) >= m - S,
-        # the k-th exit's step spread over the headway before it), never before that exit
+        # the k-th exit's step spread over the headway before it) at the time it reaches the
+        # link (after its movement's internal lane), never before that exit
         fit = math.floor(spec.storage + 1e-9)
         for m, v in enumerate(visits, start=1):
             on_link = sum(1 for u in visits if u.entry_seq < v.entry_seq and (u.exit_seq is None or u.exit_seq > v.entry_seq))
@@ -77,7 +78,9 @@ def test_engine_invariants(networks, which, p, trips):
                 k = math.ceil(x - 1e-9)
                 e_k = exited[k - 1].exit_due
                 gap = e_k - exited[k - 2].exit_due if k >= 2 else p["tau_f"] / spec.lanes
-                room = e_k + spec.space_tt - min(p["tau_f"] / spec.lanes, gap) * (k - x)
+                route = result.departures[v.vehicle].route
+                delay = network.movements[(route[v.leg - 1], lid)].internal_time if v.leg else 0.0
+                room = e_k + spec.space_tt - min(p["tau_f"] / spec.lanes, gap) * (k - x) - delay
                 assert v.entry_due >= max(e_k, room) - 1e-6
         # nothing happens before it could: free travel, and only after the vehicle is there
         for v in exited:

@@ -93,9 +93,8 @@ def test_no_exit_during_red(two_links):
 
 # L2 stores S = 110 / 7.5 = 14.67: the 15th vehicle needs N_down to reach x = 15 - S = 1/3
 # one space trip (L / w = 14.67 s) earlier; the first exit's step is spread over the tau_f
-# before it, so x is reached (1 - 1/3) * tau_f before that exit at 101 s. J1 is always
-# green (no signal): a vehicle crossing it needs the room only when it reaches L2, after
-# the 15 m internal lane (1.2 s).
+# before it, so x is reached (1 - 1/3) * tau_f before that exit at 101 s. A vehicle crossing
+# J1 needs the room only when it reaches L2, after the 15 m internal lane (1.2 s).
 FIFTEENTH = 101.0 + 110 / 7.5 - (1 - (15 - 110 / 7.5)) * TAU_F - 15 / 12.5
 
 

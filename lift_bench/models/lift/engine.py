@@ -88,12 +88,12 @@ class _Link:
         rounds storage down, so a link at capacity passes n / tau_f whatever its length
         (q_c (L/v + L/w) = k_j L, which floor(k_j L) fails on short links).
 
-        A vehicle that enters across an unsignalized junction reaches the link's upstream
-        end ``delay`` (its movement's internal lane) after it crossed the stop line, and
-        needs the space there only then: otherwise the internal lane would cost capacity, as
-        on the lane drop's 8.4 m merge lane before B (2880 instead of 2951 veh/h). Into a
-        signalized junction a vehicle may not drive without room beyond it ("don't block
-        the box", SUMO's keepClear), so there ``delay`` is 0 (``Movement.lead``).
+        A vehicle that enters across a junction reaches the link's upstream end ``delay``
+        (its movement's internal lane) after it crossed the stop line, and needs the space
+        there only then. Counting the internal lane as travel time but not as room would
+        cost capacity even in free flow (q_c (d + L/v + L/w) > k_j L): 2880 instead of 2951
+        veh/h through the lane drop's 8.4 m merge lane before B, and 2 % on every corridor
+        link behind a 15 m intersection.
         """
         earliest = self.prev_entry + self.headway
         x = self.entries + 1 - self.spec.storage
@@ -148,7 +148,6 @@ class Engine:
         self.startup_headways = tuple(startup_headways)
         self.signals_at_route_ends = signals_at_route_ends
         self.now = 0.0  # the step being processed
-        self.now_exact = 0.0  # the exact due time of the event being processed
         self.links = {lid: _Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
         self.departures = tuple(departures)
         self.entered: list = [None] * len(self.departures)
@@ -180,7 +179,7 @@ class Engine:
         if self.peek() == INF:
             raise IndexError("no events left")
         time, priority, supply, _, _, link, _ = heapq.heappop(self._heap)
-        self.now, self.now_exact = time, supply
+        self.now = time
         if priority == EXIT:
             self._exit(link, time, supply)
         else:
@@ -267,16 +266,17 @@ class Engine:
         head = link.queue[0]
         route = self.departures[head.vehicle].route
         down = route[head.leg + 1] if head.leg + 1 < len(route) else None
-        # nothing is due before the event that made it possible
-        t = max(head.ready, link.prev_exit + self._exit_headway(link, down), self.now_exact)
+        t = max(head.ready, link.prev_exit + self._exit_headway(link, down))
         if down is not None:
-            t = max(t, self.links[down].entry_supply(self.network.movements[(link.spec.id, down)].lead))
+            t = max(t, self.links[down].entry_supply(self.network.movements[(link.spec.id, down)].internal_time))
         signal = self._exit_signal(link, down)
         if signal is None or t == INF:
             return self._due(t), t
         # the step the vehicle moves at must itself be allowed (a due time late in a green
         # can round up into the yellow): move on to the next allowed time until it is
         supply = signal.earliest_exit(t, head.ready, self.reaction)
+        if supply == INF:  # a movement that is never green: the head waits for good
+            return INF, INF
         for _ in range(100):
             due = self._due(supply)
             allowed = signal.earliest_exit(due, head.ready, self.reaction)
@@ -306,10 +306,17 @@ class Engine:
 
     def _due(self, supply: float) -> float:
         """The step at which an event due at ``supply`` happens: the first step at or after
-        it, and never one already processed (``supply`` itself if dt = 0)."""
-        if self.dt > 0 and supply != INF:
-            return max(math.ceil(supply / self.dt - EPS) * self.dt, self.now)
-        return supply
+        it (``supply`` itself if dt = 0), and never one already processed.
+
+        Supplies are not clamped to the time of the event that recomputes them: a change
+        that lifts a constraint yields a time at or after its own due time anyway (room at or
+        after the exit that made it, a new head's headway from that exit), and an event of
+        the same step that is recomputed by an unrelated one must keep its exact due time,
+        or the step would delay it (and every vehicle behind a saturated link) for good."""
+        if supply == INF:
+            return supply
+        step = math.ceil(supply / self.dt - EPS) * self.dt if self.dt > 0 else supply
+        return max(step, self.now)
 
     def _schedule_exit(self, link: _Link) -> None:
         link.exit_version += 1
@@ -320,7 +327,7 @@ class Engine:
     def _schedule_entry(self, link: _Link) -> None:
         link.entry_version += 1
         if link.demand:
-            supply = max(self.departures[link.demand[0]].depart, link.entry_supply(), self.now_exact)
+            supply = max(self.departures[link.demand[0]].depart, link.entry_supply())
             self._push(self._due(supply), supply, ENTRY, link, link.entry_version)
 
     def _push(self, due: float, supply: float, priority: int, link: _Link, version: int) -> None:

@@ -36,12 +36,6 @@ class Movement:
     signal: Signal | None
     turn: bool = False  # SUMO's connection direction is not straight ('s')
 
-    @property
-    def lead(self) -> float:
-        """How long before reaching the next link a crossing vehicle may use its room: the
-        internal lane where it is road, 0 into a signalized junction (it must not block it)."""
-        return 0.0 if self.signal is not None else self.internal_time
-
 
 @dataclass(frozen=True)
 class Network:

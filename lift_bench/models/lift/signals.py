@@ -39,7 +39,10 @@ class Signal:
         return cls(cycle=t, offset=offset, windows=tuple(windows))
 
     def _greens_from(self, t: float):
-        """Merged absolute green windows (onset, end) that end after ``t``, in time order."""
+        """Merged absolute green windows (onset, end) that end after ``t``, in time order
+        (none for a movement that is never green)."""
+        if not self.windows:
+            return
         k = math.floor((t - self.offset) / self.cycle) - 1
         pending = None
         while True:
@@ -59,7 +62,7 @@ class Signal:
 
         It must be inside a green; a vehicle that reached the stop line (at ``ready``)
         before the green's onset was waiting at red and needs ``reaction`` seconds after
-        the onset to start.
+        the onset to start. A movement that is never green never lets it go (inf).
         """
         for checked, (on, off) in enumerate(self._greens_from(t)):
             earliest = max(t, on + reaction) if ready < on else max(t, on)
@@ -67,7 +70,7 @@ class Signal:
                 return earliest
             if checked > 2 * len(self.windows) + 2:
                 raise ValueError("no green of this signal is longer than the reaction time")
-        raise AssertionError("unreachable")
+        return math.inf
 
     def green_time(self, start: float, end: float) -> float:
         """Seconds of green within [start, end] (the lwr model's share of a step)."""
@@ -76,12 +79,13 @@ class Signal:
             if on >= end:
                 return total
             total += max(0.0, min(off, end) - max(on, start))
+        return total
 
     def onset(self, t: float) -> float:
-        """Onset of the green that ``t`` lies in (or of the next one)."""
+        """Onset of the green that ``t`` lies in (or of the next one; inf if none)."""
         for on, _ in self._greens_from(t):
             return on
-        raise AssertionError("unreachable")
+        return math.inf
 
     def is_green(self, t: float) -> bool:
         pos = (t - self.offset) % self.cycle

@@ -42,7 +42,7 @@ class _Link:
     down: np.ndarray  # D: crossings of this link's stop line
     sink: np.ndarray  # the part of D whose routes end here
     incoming: list = field(default_factory=list)  # (movement curve, internal time) of each movement in
-    lead: float = 0.0  # shortest Movement.lead of the movements in: how early a crossing may use room
+    lead: float = 0.0  # shortest internal time of the movements in: how early a crossing may use room
     chunks: deque = field(default_factory=deque)  # [amount, vehicle, leg] in entry order
     demand: deque = field(default_factory=deque)  # vehicles whose route starts here, not yet admitted
 
@@ -103,7 +103,7 @@ class LwrEngine:
         for (a, b), curve in self.moved.items():
             movement = network.movements[(a, b)]
             self.links[b].incoming.append((curve, movement.internal_time))
-            leads[b].append(movement.lead)
+            leads[b].append(movement.internal_time)
             self.nexts[a].append(b)
             if movement.signal is not None:
                 self.signalized[a].append((b, movement.signal))
