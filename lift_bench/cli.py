@@ -123,7 +123,7 @@ def _run_folder(target: Optional[str], default: str) -> Path:
 def compare(
     target: Optional[str] = typer.Argument(None, help="Scenario name (its latest run) or a run folder [default: corridor]."),
     agg: float = typer.Option(300, help="Aggregation period (s), a multiple of the 60 s base period."),
-    ref: str = typer.Option("micro", help="Reference model."),
+    ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models to compare [default: all in the run]."),
     threshold: float = typer.Option(60, help="Congestion threshold (veh/km) for onset, dissipation, minutes congested."),
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
@@ -148,13 +148,14 @@ def fd(
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
     params: Optional[str] = typer.Option(None, help="Preset whose LIFT tau_f, tau_j build the FD [default: the run's]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
+    ref: Optional[str] = typer.Option(None, help="Reference model, listed and drawn first [default: the scenario's]."),
 ):
     """Flow-density states of every model against the theoretical fundamental diagram."""
     from .evaluate import Run
     from .evaluate import fd as run_fd
 
     run = Run.load(_run_folder(target, "lanedrop"))
-    result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models))
+    result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models), ref)
     typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     typer.echo(f"written: {result.folder}")
 
@@ -165,7 +166,7 @@ def report(
     scenario: str = typer.Argument("corridor", help="Scenario name."),
     agg: float = typer.Option(300, help="Aggregation period (s) of the density comparison."),
     fd_agg: float = typer.Option(60, help="Aggregation period (s) of the FD states."),
-    ref: str = typer.Option("micro", help="Reference model."),
+    ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     progress: bool = typer.Option(True, help="Show progress bars if a run is needed."),
     out: Path = typer.Option(RESULTS, help="Results root holding <scenario>/latest."),
 ):

@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from . import analysis, measures, plots, store
-from .config import load_preset
+from .config import REFERENCE_MODELS, load_preset
 from .errors import UserError
 from .models import TRIPINFO
 from .models.lift_model import vehicle_dimensions
@@ -29,6 +29,16 @@ class Run:
     @classmethod
     def load(cls, folder: Path) -> "Run":
         return cls(folder, store.read_manifest(folder), measures.read_table(folder / store.TABLE))
+
+    @property
+    def reference(self) -> str:
+        """The scenario's reference model (runs made before scenarios named one: micro)."""
+        return self.manifest.get("reference", "micro")
+
+    def references(self, primary: str) -> list[str]:
+        """``primary`` and every other reference model the run holds (micro, lwr)."""
+        others = [m for m in REFERENCE_MODELS if m != primary and m in self.manifest["models"]]
+        return [primary, *others]
 
     @property
     def scenario_dir(self) -> Path:
@@ -80,7 +90,9 @@ class CompareResult:
     figures: list[Path]
 
 
-def compare(run: Run, agg: float, ref: str, models, threshold: float, edges=None) -> CompareResult:
+def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edges=None) -> CompareResult:
+    """``ref`` None: the scenario's reference model."""
+    ref = ref or run.reference
     models = run.models(models)
     if ref not in models:
         raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
@@ -90,6 +102,7 @@ def compare(run: Run, agg: float, ref: str, models, threshold: float, edges=None
     travel = analysis.route_travel_times(read_trips(run, models))
     out = run.folder / f"compare-{agg:g}s"
     out.mkdir(exist_ok=True)
+    metrics.insert(0, "reference", ref)
     metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
     (out / "metrics.md").write_text(markdown_table(metrics))
     travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
@@ -132,8 +145,12 @@ def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.Fun
     }
 
 
-def fd(run: Run, agg: float, edges, preset: str | None, models=None) -> FdResult:
+def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | None = None) -> FdResult:
+    """``ref`` (None: the scenario's reference), where it ran, is listed and drawn first."""
+    ref = ref or run.reference
     models = run.models(models)
+    if ref in models:
+        models = [ref, *(m for m in models if m != ref)]
     edges = run.edges(edges)
     preset = preset or run.manifest["preset"]
     fds = fundamental_diagrams(run, edges, preset)
@@ -156,6 +173,7 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None) -> FdResult
     for model in models:
         title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset})"
         figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
-    title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset})"
+    reference = f", reference {ref}" if ref in models else ""
+    title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset}{reference})"
     figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
     return FdResult(out, metrics, figures)

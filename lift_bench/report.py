@@ -11,7 +11,7 @@ from pathlib import Path
 
 import yaml
 
-from . import store
+from . import analysis, store
 from .evaluate import Run, markdown_table, compare, fd
 from .runner import execute, make_request
 
@@ -23,10 +23,19 @@ def ensure_run(scenario: str, root: Path, show_progress: bool) -> Path:
     return execute(make_request(scenario, None, None, None, "paper", root), show_progress)
 
 
-def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str = "micro",
+REFERENCE_WORDS = {
+    "micro": "SUMO's microscopic simulation",
+    "lwr": "the exact kinematic-wave (LWR) solution of the lwr model, on the FD of the preset's LIFT parameters",
+}
+
+
+def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,
                  threshold: float = 60, show_progress: bool = True) -> Path:
+    """``ref`` None: the scenario's reference model; the other reference, where it ran, gets
+    its own table."""
     run = Run.load(ensure_run(scenario, root, show_progress))
     models = run.manifest["models"]
+    ref = ref or run.reference
     has_ref = ref in models
     cmp = compare(run, agg, ref, None, threshold) if has_ref else None
     fdr = fd(run, fd_agg, None, None)
@@ -48,12 +57,27 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         lines += [
             f"## Link density against {ref} ({agg / 60:g}-minute aggregation)",
             "",
+            f"Reference: `{ref}`, {REFERENCE_WORDS.get(ref, f'the {ref} model')}"
+            + (" (the scenario's reference)." if ref == run.reference else " (chosen with --ref)."),
+            "",
             f"![density]({rel(cmp.figures[0])})",
             "",
             f"RMSE, MAE and bias in veh/km against {ref} (negative bias: congestion underestimated); onset and "
             f"dissipation are the first and last interval above {threshold:g} veh/km, in minutes.",
             "",
-            markdown_table(cmp.metrics),
+            markdown_table(cmp.metrics.drop(columns="reference")),
+        ]
+        for other in run.references(ref)[1:]:
+            edges = list(dict.fromkeys(cmp.metrics["edge"]))
+            table = analysis.density_metrics(run.aggregated(models, edges, agg), other, threshold)
+            lines += [
+                f"### The same against {other}",
+                "",
+                f"`{other}`: {REFERENCE_WORDS[other]}.",
+                "",
+                markdown_table(table),
+            ]
+        lines += [
             "### Mean travel time per route",
             "",
             markdown_table(cmp.travel_times),

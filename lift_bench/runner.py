@@ -160,6 +160,7 @@ def manifest(request: RunRequest, run_id: str, stats: dict) -> dict:
         "params": dataclasses.asdict(request.params),
         "models": list(request.models),
         "observed_edges": list(sc.observed_edges),
+        "reference": sc.reference,
         "model_stats": stats,
         "versions": versions(),
         "git_revision": git_revision(),

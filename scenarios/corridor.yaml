@@ -9,6 +9,7 @@ kind: corridor
 horizon: 10800          # 3 hours
 seed: 42
 observed_edges: [L1, L2, L3, L4, L5, L6]   # the paper's figure 8
+reference: micro        # compare, fd and report judge the others against micro (lwr is shown too)
 vehicle:
   length: 5.0
   min_gap: 2.5

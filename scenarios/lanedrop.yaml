@@ -6,6 +6,7 @@ kind: lanedrop
 horizon: 3600           # 1 hour
 observed_edges: [E0, E1, E2, B]
 seed: 42
+reference: lwr          # micro's lane changing does not reproduce the merge (see below): judge against LWR
 vehicle:
   length: 5.0
   min_gap: 2.5

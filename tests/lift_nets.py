@@ -74,3 +74,32 @@ def grid_routes(net_file: Path, count: int = 8) -> list[tuple[str, ...]]:
             if path and len(path) > 2:
                 routes.append(tuple(e.getID() for e in path))
     return routes[:: max(1, len(routes) // count)][:count]
+
+
+def tee_net(folder: Path, cycle_states, speed: float = 12.5) -> Path:
+    """A -> J -> S (straight) and A -> J -> T (left turn), both signalized at J by the
+    phases ``cycle_states`` ((duration, state) pairs, state characters: straight, turn)."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder.mkdir(parents=True, exist_ok=True)
+    write_xml(folder / "t.nod.xml", "nodes", [
+        element("node", id="a", x=0.0, y=0.0, type="priority"),
+        element("node", id="J", x=100.0, y=0.0, type="traffic_light", tl="J"),
+        element("node", id="b", x=200.0, y=0.0, type="priority"),
+        element("node", id="c", x=100.0, y=100.0, type="priority"),
+    ])
+    write_xml(folder / "t.edg.xml", "edges", [
+        element("edge", id=e, from_=f, to=t, numLanes=1, speed=speed) for e, f, t in
+        (("A", "a", "J"), ("S", "J", "b"), ("T", "J", "c"))
+    ])
+    write_xml(folder / "t.con.xml", "connections", [
+        element("connection", from_="A", to=to, fromLane=0, toLane=0) for to in ("S", "T")
+    ])
+    tll = [element("tlLogic", close=False, id="J", type="static", programID="0", offset=0.0)]
+    tll += [element("phase", indent=2, duration=float(d), state=s) for d, s in cycle_states]
+    tll += ["    </tlLogic>"]
+    tll += [element("connection", from_="A", to=to, fromLane=0, toLane=0, tl="J", linkIndex=i)
+            for i, to in enumerate(("S", "T"))]
+    write_xml(folder / "t.tll.xml", "tlLogics", tll)
+    return netconvert(folder, "t", {"node-files": "t.nod.xml", "edge-files": "t.edg.xml",
+                                    "connection-files": "t.con.xml", "tllogic-files": "t.tll.xml"})

@@ -9,7 +9,7 @@ import pytest
 from lift_bench.models.lift import Departure, Engine, read_network
 from lift_bench.models.lift.network import storage
 
-from .lift_nets import chain_net, corridor_net, lift_network
+from .lift_nets import chain_net, corridor_net, lift_network, tee_net
 
 TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
 ALWAYS = [("G", 60)]
@@ -159,3 +159,46 @@ def test_yellow_as_green_option(tmp_path):
     yellow = Engine(lift_network(net_file, yellow_is_green=True), deps, TAU_F, REACTION, 0.0).run(300)
     assert max(t % 60 for t in exits(plain, "L1")) < 22
     assert 22 <= max(t % 60 for t in exits(yellow, "L1")) < 25
+
+
+def test_startup_headways_after_a_green_onset(red_then_green):
+    """startup_headways (3.03, 2.0): after the first crossing at onset + reaction (31 s) the
+    2nd queued vehicle crosses 3.03 s later, the 3rd 2.0 s after it, then one per tau_f:
+    31, 34.03, 36.03, 37.70, ... while < 52 s, 12 vehicles (13 without); the next green
+    starts over."""
+    deps = [Departure(f"v{k}", 2.0 * k, ("L1", "L2")) for k in range(40)]
+    result = Engine(red_then_green, deps, TAU_F, REACTION, 0.0, startup_headways=(3.03, 2.0)).run(200)
+    visits = result.visits["L1"]
+    first = [v.exit_due for v in visits if v.exit is not None and 30 <= v.exit < 52]
+    assert first == pytest.approx([31.0, 34.03, 36.03] + [36.03 + k * TAU_F for k in range(1, 10)])
+    second = [v.exit_due for v in visits if v.exit is not None and 90 <= v.exit < 112]
+    assert second[:4] == pytest.approx([91.0, 94.03, 96.03, 97.70])
+    plain = Engine(red_then_green, deps, TAU_F, REACTION, 0.0).run(200)
+    assert len([v for v in plain.visits["L1"] if v.exit is not None and 30 <= v.exit < 52]) == 13
+
+
+def test_turning_headway_at_one_signal(tmp_path):
+    """tau_turn 2.5 s on A -> T (a left turn), tau_f on A -> S, one queue at J (green 0-50 s,
+    red 50-60 s): queued at the red, alternating straight and turning, they cross at
+    61 (reaction), then each after its own movement's headway: +2.5 (turn), +1.67, +2.5."""
+    net = lift_network(tee_net(tmp_path, [(50, "GG"), (10, "rr")]))
+    assert (net.movements[("A", "S")].turn, net.movements[("A", "T")].turn) == (False, True)
+    routes = [("A", "S"), ("A", "T")]
+    deps = [Departure(f"v{k}", 45.0 + 0.5 * k, routes[k % 2]) for k in range(4)]  # all reach J in the red
+    result = Engine(net, deps, TAU_F, REACTION, 0.0, tau_turn=2.5).run(120)
+    assert exits(result, "A") == pytest.approx([61.0, 63.5, 65.17, 67.67])
+    straight = Engine(net, deps, TAU_F, REACTION, 0.0).run(120)
+    assert exits(straight, "A") == pytest.approx([61.0, 62.67, 64.34, 66.01])
+
+
+def test_signals_at_route_ends_switch(tmp_path):
+    """A route ending on A leaves freely (SUMO's vehicles arrive before the stop line); with
+    the scenario switch on it waits for the green of A's straight movement, as the reference
+    LIFT code does."""
+    net = lift_network(tee_net(tmp_path, [(30, "rr"), (30, "GG")]))
+    deps = [Departure("v", 0.0, ("A",))]
+    free = Engine(net, deps, TAU_F, REACTION, 0.0).run(120)
+    held = Engine(net, deps, TAU_F, REACTION, 0.0, signals_at_route_ends=True).run(120)
+    ready = net.links["A"].length / 12.5
+    assert free.arrived == [pytest.approx(ready)]
+    assert held.arrived == [pytest.approx(30.0 + REACTION)]
