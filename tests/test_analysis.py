@@ -165,3 +165,22 @@ def test_missing_run_is_a_clear_error(tmp_path):
     proc = liftbench("compare", str(tmp_path / "nowhere"))
     assert proc.returncode == 2 and "no completed run" in proc.stderr
     assert Path(tmp_path).exists()
+
+
+def test_lanedrop_is_judged_against_lwr_by_default(lanedrop_run, tmp_path):
+    """The lane drop names lwr as its reference: compare and report use it, and the report
+    shows micro's table beside it."""
+    proc = liftbench("compare", str(lanedrop_run), "--agg", "60")
+    assert proc.returncode == 0, proc.stderr
+    metrics = pd.read_csv(lanedrop_run / "compare-60s" / "metrics.csv")
+    assert set(metrics["reference"]) == {"lwr"}
+    assert (metrics[metrics["model"] == "lwr"]["rmse"] == 0).all()
+    assert (metrics[metrics["model"] == "micro"]["rmse"] > 0).all()
+    root = tmp_path / "results"
+    (root / "lanedrop").mkdir(parents=True)
+    os.symlink(lanedrop_run, root / "lanedrop" / "latest")
+    proc = liftbench("report", "lanedrop", "--out", str(root), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    text = (root / "lanedrop" / "report.md").read_text()
+    assert "Reference: `lwr`" in text and "(the scenario's reference)" in text
+    assert "### The same against micro" in text
