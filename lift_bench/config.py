@@ -261,11 +261,12 @@ class MesoParams:
 class LiftParams:
     """Our LIFT engine: minimum headway, unit backward-space travel time, start-up reaction.
 
-    Storage per lane is floor(L / l_eff) (the paper's rule, ``stop_offset`` None): every
-    standing vehicle, the first included, takes l_eff. In SUMO micro the first one stops
-    ``stop_offset`` (about 1 m) before the stop line and needs no gap ahead, and a vehicle
-    counts on the link once its front is on it, so a lane holds floor((L - stop_offset) /
-    l_eff) + 1: 15 instead of 14 on a 110 m link. ``calibrate`` measures it.
+    Storage per lane is L / l_eff (``stop_offset`` None), real-valued: every standing
+    vehicle, the first included, takes l_eff, and the fraction is room the receiving
+    condition uses. In SUMO micro the first one stops ``stop_offset`` (about 1 m) before the
+    stop line and needs no gap ahead, and a vehicle counts on the link once its front is on
+    it, so a lane holds floor((L - stop_offset) / l_eff) + 1: 15 instead of 14.67 on a 110 m
+    link. ``calibrate`` measures it.
     """
 
     tau_f: float = field(check=positive)

@@ -123,13 +123,19 @@ def test_fd_end_to_end(lanedrop_run):
     assert (metrics["capacity"].round(1) == round(2 * 3600 / 1.22, 1)).all()
 
 
-def test_report_end_to_end(corridor_run, tmp_path):
+def report_on(run, scenario: str, tmp_path):
+    """``liftbench report`` on a results root whose latest run of ``scenario`` is ``run``:
+    (root, report text)."""
     root = tmp_path / "results"
-    (root / "corridor").mkdir(parents=True)
-    os.symlink(corridor_run, root / "corridor" / "latest")
-    proc = liftbench("report", "corridor", "--out", str(root), "--no-progress")
+    (root / scenario).mkdir(parents=True)
+    os.symlink(run, root / scenario / "latest")
+    proc = liftbench("report", scenario, "--out", str(root), "--no-progress")
     assert proc.returncode == 0, proc.stderr
-    text = (root / "corridor" / "report.md").read_text()
+    return root, (root / scenario / "report.md").read_text()
+
+
+def test_report_end_to_end(corridor_run, tmp_path):
+    root, text = report_on(corridor_run, "corridor", tmp_path)
     assert "![density]" in text and "| lift | L1 |" in text and "tau_f" in text and "eclipse-sumo" in text
     for link in [line.split("(")[1].rstrip(")") for line in text.splitlines() if line.startswith("![")]:
         assert (root / "corridor" / link).is_file(), link
@@ -176,11 +182,6 @@ def test_lanedrop_is_judged_against_lwr_by_default(lanedrop_run, tmp_path):
     assert set(metrics["reference"]) == {"lwr"}
     assert (metrics[metrics["model"] == "lwr"]["rmse"] == 0).all()
     assert (metrics[metrics["model"] == "micro"]["rmse"] > 0).all()
-    root = tmp_path / "results"
-    (root / "lanedrop").mkdir(parents=True)
-    os.symlink(lanedrop_run, root / "lanedrop" / "latest")
-    proc = liftbench("report", "lanedrop", "--out", str(root), "--no-progress")
-    assert proc.returncode == 0, proc.stderr
-    text = (root / "lanedrop" / "report.md").read_text()
+    _, text = report_on(lanedrop_run, "lanedrop", tmp_path)
     assert "Reference: `lwr`" in text and "(the scenario's reference)" in text
     assert "### The same against micro" in text
