@@ -92,8 +92,11 @@ class CompareResult:
 
 def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edges=None) -> CompareResult:
     """``ref`` None: the scenario's reference model."""
-    ref = ref or run.reference
     models = run.models(models)
+    if ref is None and run.reference not in models:
+        raise UserError(f"the scenario's reference model {run.reference!r} is not among the compared models "
+                        f"({', '.join(models)}): choose one with --ref")
+    ref = ref or run.reference
     if ref not in models:
         raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
     edges = run.edges(edges)

@@ -146,7 +146,7 @@ def test_report_end_to_end(corridor_run, tmp_path):
     [
         (["--agg", "90"], "--agg 90: must be a positive multiple of the base period 60 s"),
         (["--ref", "warp"], "--ref: reference model 'warp' is not among the compared models"),
-        (["--models", "meso,lift"], "--ref: reference model 'micro' is not among the compared models"),
+        (["--models", "meso,lift"], "the scenario's reference model 'micro' is not among the compared models"),
         (["--edges", "L9"], "--edges: edge 'L9' is not in run"),
     ],
 )

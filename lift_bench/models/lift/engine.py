@@ -143,7 +143,6 @@ class Engine:
         self.network = network
         self.reaction = reaction
         self.dt = dt
-        self.tau_f = tau_f
         self.tau_turn = tau_turn
         self.startup_headways = tuple(startup_headways)
         self.signals_at_route_ends = signals_at_route_ends
