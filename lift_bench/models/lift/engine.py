@@ -305,17 +305,17 @@ class Engine:
 
     def _due(self, supply: float) -> float:
         """The step at which an event due at ``supply`` happens: the first step at or after
-        it (``supply`` itself if dt = 0), and never one already processed.
+        it (``supply`` itself if dt = 0).
 
         Supplies are not clamped to the time of the event that recomputes them: a change
         that lifts a constraint yields a time at or after its own due time anyway (room at or
         after the exit that made it, a new head's headway from that exit), and an event of
         the same step that is recomputed by an unrelated one must keep its exact due time,
-        or the step would delay it (and every vehicle behind a saturated link) for good."""
-        if supply == INF:
-            return supply
-        step = math.ceil(supply / self.dt - EPS) * self.dt if self.dt > 0 else supply
-        return max(step, self.now)
+        or the step would delay it (and every vehicle behind a saturated link) for good.
+        ``_push`` only keeps the heap from going back to a step already processed."""
+        if self.dt > 0 and supply != INF:
+            return math.ceil(supply / self.dt - EPS) * self.dt
+        return supply
 
     def _schedule_exit(self, link: _Link) -> None:
         link.exit_version += 1
@@ -331,7 +331,8 @@ class Engine:
 
     def _push(self, due: float, supply: float, priority: int, link: _Link, version: int) -> None:
         if due != INF:
-            heapq.heappush(self._heap, (due, priority, supply, link.spec.order, next(self._seq), link, version))
+            step = max(due, self.now)
+            heapq.heappush(self._heap, (step, priority, supply, link.spec.order, next(self._seq), link, version))
 
     @staticmethod
     def _ordered(links):
