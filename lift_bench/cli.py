@@ -78,7 +78,7 @@ def build(
 @user_errors
 def run(
     scenario: str = typer.Argument(..., help="Built-in scenario name (corridor, lanedrop) or a scenario YAML path."),
-    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all: micro,meso,meso-ltm,lift]."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all: micro,meso,meso-ltm,lift,lwr]."),
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     seed: Optional[int] = typer.Option(None, help="Departure seed [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name (configs/<name>.yaml) or path."),
