@@ -67,6 +67,8 @@ BAD_SCENARIOS = [
     ("missing demand", drop("demand"), "demand: is required"),
     ("minor junction", mutate("layout.minor_junction", 9), "layout.minor_junction: J9 does not exist"),
     ("vehicle key", mutate("vehicle.colour", 1), "vehicle.colour: unknown key"),
+    ("reference", mutate("reference", "meso"), "reference: must be one of micro, lwr"),
+    ("route-end switch", mutate("signals_at_route_ends", "yes"), "signals_at_route_ends: must be true or false"),
 ]
 
 
@@ -93,6 +95,9 @@ def test_invalid_yaml_names_line(tmp_path):
         ("corridor: {micro: {sigma: 2}}", "corridor.micro.sigma: must be in [0, 1]"),
         ("corridor: {meso: {tauff: -1}}", "corridor.meso.tauff: must be > 0"),
         ("corridor: {lift: {tau_f: 1.6}}", "corridor.lift.tau_j: is required"),
+        ("corridor: {lift: {tau_f: 1.6, tau_j: 1, startup_headways: [3, -2]}}",
+         "corridor.lift.startup_headways[1]: must be > 0"),
+        ("corridor: {lwr: {max_step: 0}}", "corridor.lwr.max_step: must be > 0"),
         ("corridor: {meso: {junction_control: 1}}", "corridor.meso.junction_control: must be true or false"),
         ("[1, 2]", "must map scenario names"),
     ],
