@@ -18,8 +18,8 @@ from .lift_nets import L_EFF, chain_net, corridor_net, grid_net, grid_routes, li
 TAU_F, TAU_J = 1.67, 1.0
 
 
-def simulate(network, deps, horizon, dt=1.0, tau_f=TAU_F, tau_j=TAU_J):
-    return LwrEngine(network, deps, tau_f, tau_j, dt, horizon).run()
+def simulate(network, deps, horizon, dt=1.0, tau_f=TAU_F):
+    return LwrEngine(network, deps, tau_f, dt, horizon).run()
 
 
 def built_scenario(folder, net, deps, horizon) -> BuiltScenario:
@@ -143,7 +143,7 @@ def test_conservation_on_a_grid_at_every_step(tmp_path):
     network = lift_network(net)
     routes = grid_routes(net)
     deps = [Departure(f"v{k}", 0.7 * k, routes[k % len(routes)]) for k in range(600)]
-    engine = LwrEngine(network, deps, TAU_F, TAU_J, 1.0, 900.0)
+    engine = LwrEngine(network, deps, TAU_F, 1.0, 900.0)
     while engine.k < engine.steps:
         engine.step()
         now = engine.k * engine.dt
@@ -152,7 +152,7 @@ def test_conservation_on_a_grid_at_every_step(tmp_path):
         if engine.k % 50 == 0:
             for lid, link in engine.links.items():
                 assert engine.on_link(lid) == pytest.approx(link.entry[engine.k] - link.down[engine.k], abs=1e-6)
-                assert link.entry[engine.k] - link.down[engine.k] <= link.storage + 1e-6
+                assert link.entry[engine.k] - link.down[engine.k] <= link.spec.storage + 1e-6
     result = engine.result()
     finished = sum(a is not None for a in result.arrived)
     partly = sum(1 for part in engine._left if 1e-9 < part < 1 - 1e-9)  # fluid: a vehicle may be half out
@@ -164,7 +164,7 @@ def test_point_queue_keeps_every_vehicle(tmp_path):
     """Demand far above what the entry link receives: nothing is lost, the point queue holds it."""
     network = lift_network(chain_net(tmp_path, [("A", 50.0, 1), ("B", 50.0, 1)]))
     deps = [Departure(f"v{k}", 0.1 * k, ("A", "B")) for k in range(2000)]
-    engine = LwrEngine(network, deps, TAU_F, TAU_J, 1.0, 600.0)
+    engine = LwrEngine(network, deps, TAU_F, 1.0, 600.0)
     while engine.k < engine.steps:
         engine.step()
         departed = sum(1 for d in deps if d.depart <= engine.k + 1e-9)

@@ -27,8 +27,8 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
         raise UserError("the parameter preset has no 'lift' section for this scenario (lwr uses its FD)")
     length, min_gap = vehicle_dimensions(built.routes)
     network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green)
-    dt = time_step(network, p.tau_j, params.lwr.max_step, BASE_PERIOD)
-    engine = LwrEngine(network, read_departures(built.departures), p.tau_f, p.tau_j, dt, horizon,
+    dt = time_step(network, params.lwr.max_step, BASE_PERIOD)
+    engine = LwrEngine(network, read_departures(built.departures), p.tau_f, dt, horizon,
                        built.signals_at_route_ends)
     return network, engine.run(progress), length
 

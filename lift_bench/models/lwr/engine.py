@@ -21,11 +21,10 @@ EPS = 1e-9
 INF = math.inf
 
 
-def time_step(network: Network, tau_j: float, max_step: float, period: float) -> float:
+def time_step(network: Network, max_step: float, period: float) -> float:
     """The largest step <= max_step, the shortest free travel time and the shortest space
     trip (so every interpolated value is already known), that divides ``period``."""
-    wave = network.effective_length / tau_j
-    shortest = min(min(s.length / s.speed, s.length / wave) for s in network.links.values())
+    shortest = min(min(s.length / s.speed, s.space_tt) for s in network.links.values())
     limit = min(max_step, shortest)
     return period / math.ceil(period / limit - EPS)
 
@@ -33,10 +32,8 @@ def time_step(network: Network, tau_j: float, max_step: float, period: float) ->
 @dataclass(eq=False)
 class _Link:
     spec: LinkSpec
-    capacity: float  # veh/s: lanes / max(tau_f, tau_j + l_eff / v)
-    storage: float  # k_j L
+    capacity: float  # veh/s: lanes / max(tau_f, tau_j + l_eff / v), see LwrEngine
     free_time: float  # L / v
-    wave_time: float  # L / w
     entry: np.ndarray  # U at stop-line crossings upstream plus admissions: what counts against storage
     origin: np.ndarray  # admissions from the point queue
     down: np.ndarray  # D: crossings of this link's stop line
@@ -61,10 +58,8 @@ class LwrResult:
 
 @dataclass(frozen=True)
 class LinkCurves:
-    spec: LinkSpec
+    spec: LinkSpec  # storage k_j L and space_tt = L / w, as LIFT reads them without a stop offset
     capacity: float
-    storage: float
-    wave_time: float
     upstream: np.ndarray  # arrivals at the physical upstream end (after the internal lane)
     entry: np.ndarray
     origin: np.ndarray
@@ -73,7 +68,11 @@ class LinkCurves:
 
 
 class LwrEngine:
-    def __init__(self, network: Network, departures, tau_f: float, tau_j: float, dt: float, horizon: float,
+    """The FD of each link comes from the network as LIFT reads it (storage k_j L, space
+    trip L / w) and tau_f: capacity min(lanes / tau_f, k_j L / (L / v + L / w)), the second
+    being the triangle's lanes / (tau_j + l_eff / v)."""
+
+    def __init__(self, network: Network, departures, tau_f: float, dt: float, horizon: float,
                  signals_at_route_ends: bool = False):
         self.network = network
         self.dt = dt
@@ -87,13 +86,12 @@ class LwrEngine:
         self._admitted = [0.0] * len(self.departures)
         self._left = [0.0] * len(self.departures)
         n = self.steps + 1
-        l_eff = network.effective_length
         self.links: dict[str, _Link] = {}
         for lid, spec in network.links.items():
+            free_time = spec.length / spec.speed
             self.links[lid] = _Link(
-                spec=spec, capacity=spec.lanes / max(tau_f, tau_j + l_eff / spec.speed),
-                storage=spec.lanes * spec.length / l_eff, free_time=spec.length / spec.speed,
-                wave_time=tau_j * spec.length / l_eff,
+                spec=spec, capacity=min(spec.lanes / tau_f, spec.storage / (free_time + spec.space_tt)),
+                free_time=free_time,
                 entry=np.zeros(n), origin=np.zeros(n), down=np.zeros(n), sink=np.zeros(n),
             )
         self.moved = {key: np.zeros(n) for key in sorted(network.movements)}
@@ -112,7 +110,7 @@ class LwrEngine:
                 self.signalized[lid].append((None, signal))
         for lid, link in self.links.items():
             if leads[lid]:
-                link.lead = max(0.0, min(min(leads[lid]), link.wave_time - dt))
+                link.lead = max(0.0, min(min(leads[lid]), link.spec.space_tt - dt))
         self.nodes = _nodes(network)
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             self.links[dep.route[0]].demand.append(index)
@@ -156,8 +154,8 @@ class LwrEngine:
         A vehicle crossing into the link from a junction reaches its upstream end ``lead``
         (the internal lane) later and needs the space only then (as in LIFT); an admitted
         vehicle is there at once (lead 0)."""
-        freed = _at(link.down, (t + self.dt + lead - link.wave_time) / self.dt)
-        return max(0.0, min(freed + link.storage - link.entry[self.k], link.capacity * self.dt))
+        freed = _at(link.down, (t + self.dt + lead - link.spec.space_tt) / self.dt)
+        return max(0.0, min(freed + link.spec.storage - link.entry[self.k], link.capacity * self.dt))
 
     def upstream(self, link: _Link, tau: float) -> float:
         """Vehicles that had reached the link's physical upstream end by time ``tau``."""
@@ -276,7 +274,7 @@ class LwrEngine:
 
         curves = {
             lid: LinkCurves(
-                link.spec, link.capacity, link.storage, link.wave_time, upstream(link),
+                link.spec, link.capacity, upstream(link),
                 link.entry[: self.k + 1], link.origin[: self.k + 1], link.down[: self.k + 1], link.sink[: self.k + 1],
             )
             for lid, link in self.links.items()

@@ -22,7 +22,7 @@ def moskowitz(curves: LinkCurves, x: np.ndarray, t: float, dt: float, k_j: float
     """Newell's N(x, t): vehicles that passed position x (m from the upstream end) by t."""
     spec = curves.spec
     steps = np.arange(len(curves.down)) * dt
-    wave = spec.length / curves.wave_time
+    wave = spec.length / spec.space_tt
     upstream = np.interp(t - x / spec.speed, steps, curves.upstream, left=0.0)
     downstream = np.interp(t - (spec.length - x) / wave, steps, curves.down, left=0.0)
     return np.minimum(upstream, downstream + k_j * (spec.length - x))
