@@ -208,9 +208,8 @@ class Engine:
         when an event is seen, never the model's capacity."""
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
-        route = self.departures[visit.vehicle].route
-        last = visit.leg + 1 == len(route)
-        signal = self._exit_signal(link, None if last else route[visit.leg + 1])
+        movement = self._movement(link, visit)
+        signal = self._exit_signal(link, movement)
         if signal is not None:
             onset = signal.onset(due)
             started_at_red = visit.ready < onset and link.prev_exit < onset  # the first of this green, from a stop
@@ -223,9 +222,8 @@ class Engine:
         link.prev_exit = due
         link.exit_times.append(due)
         exits, entries = {link}, {link}
-        if not last:
-            down = self.links[route[visit.leg + 1]]
-            movement = self.network.movements[(link.spec.id, down.spec.id)]
+        if movement is not None:
+            down = self.links[self.departures[visit.vehicle].route[visit.leg + 1]]
             self._store(down, visit.vehicle, visit.leg + 1, t, due, due + movement.internal_time)
             exits.add(down)
             entries.add(down)
@@ -263,12 +261,12 @@ class Engine:
     def _exit_supply(self, link: _Link) -> tuple[float, float]:
         """(step at which the head may cross, its exact supply time) for a non-empty link."""
         head = link.queue[0]
-        route = self.departures[head.vehicle].route
-        down = route[head.leg + 1] if head.leg + 1 < len(route) else None
-        t = max(head.ready, link.prev_exit + self._exit_headway(link, down))
-        if down is not None:
-            t = max(t, self.links[down].entry_supply(self.network.movements[(link.spec.id, down)].internal_time))
-        signal = self._exit_signal(link, down)
+        movement = self._movement(link, head)
+        t = max(head.ready, link.prev_exit + self._exit_headway(link, movement))
+        if movement is not None:
+            down = self.departures[head.vehicle].route[head.leg + 1]
+            t = max(t, self.links[down].entry_supply(movement.internal_time))
+        signal = self._exit_signal(link, movement)
         if signal is None or t == INF:
             return self._due(t), t
         # the step the vehicle moves at must itself be allowed (a due time late in a green
@@ -284,22 +282,29 @@ class Engine:
             supply = allowed
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
 
-    def _exit_signal(self, link: _Link, down: str | None):
+    def _movement(self, link: _Link, visit: Visit):
+        """The movement ``visit`` takes out of ``link``; None where its route ends."""
+        route = self.departures[visit.vehicle].route
+        if visit.leg + 1 == len(route):
+            return None
+        return self.network.movements[(link.spec.id, route[visit.leg + 1])]
+
+    def _exit_signal(self, link: _Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it
         leaves freely, as SUMO's vehicles arrive before the stop line), unless the scenario
         puts signals at route ends (the reference LIFT code does)."""
-        if down is not None:
-            return self.network.movements[(link.spec.id, down)].signal
+        if movement is not None:
+            return movement.signal
         return self.network.route_end_signals.get(link.spec.id) if self.signals_at_route_ends else None
 
-    def _exit_headway(self, link: _Link, down: str | None) -> float:
+    def _exit_headway(self, link: _Link, movement) -> float:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
         vehicle of a discharge that started at a red, then tau_f (``tau_turn`` on a
         turning movement), each divided by the lanes."""
         lanes = link.spec.lanes
         if 1 <= link.discharged <= len(self.startup_headways):
             return self.startup_headways[link.discharged - 1] / lanes
-        if self.tau_turn is not None and down is not None and self.network.movements[(link.spec.id, down)].turn:
+        if self.tau_turn is not None and movement is not None and movement.turn:
             return self.tau_turn / lanes
         return link.headway
 
