@@ -19,8 +19,9 @@ MODEL_STYLE = {
     "meso": {"color": "tab:orange"},
     "meso-ltm": {"color": "tab:green"},
     "lift": {"color": "tab:blue"},
+    "lwr": {"color": "tab:purple"},
 }
-_EXTRA = ["tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+_EXTRA = ["tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:red"]
 
 
 def style(model: str, index: int) -> dict:
