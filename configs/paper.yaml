@@ -1,5 +1,5 @@
 # The paper's parameters (tables 1 and 2). MESO tau* are SUMO's net time gaps (s).
-corridor:
+corridor: &urban
   micro: {step: 0.25, action_step: 1.0, sigma: 0.0, tau: 1.0}
   meso:
     step: 0.25
@@ -29,3 +29,6 @@ lanedrop:
     multi_queue: true
     lane_queue: true
   lift: {tau_f: 1.22, tau_j: 1.00, reaction: 1.0, dt: 0.25}
+# Any other scenario (the grid, a user's own network) gets the corridor's values, the
+# paper's parameters for signalized urban streets.
+default: *urban

@@ -62,18 +62,63 @@ def density_metrics(agg: pd.DataFrame, ref: str, threshold: float) -> pd.DataFra
     return pd.DataFrame(rows, columns=METRIC_COLUMNS)
 
 
+ALL_ROUTES = "(all)"
+
+
 def route_travel_times(trips: pd.DataFrame) -> pd.DataFrame:
-    """Per (model, route): finished trips, their mean travel time (s), unfinished trips.
+    """Per (model, route), then per model over all routes (route ``(all)``): finished
+    trips, their mean travel time (s), unfinished trips.
 
     ``trips`` has columns model, route, duration, finished.
     """
     trips = trips.assign(finished_duration=trips["duration"].where(trips["finished"]))
-    out = trips.groupby(["model", "route"], sort=False).agg(
+    both = pd.concat([trips, trips.assign(route=ALL_ROUTES)], ignore_index=True)
+    out = both.groupby(["model", "route"], sort=False).agg(
         trips=("finished", "sum"),
         mean_travel_time_s=("finished_duration", "mean"),
         unfinished=("finished", lambda f: int((~f).sum())),
     )
     return out.reset_index().astype({"trips": int, "unfinished": int})
+
+
+def travel_time_summary(travel: pd.DataFrame, max_routes: int = 12) -> pd.DataFrame:
+    """The table to print: every route when there are few, else only the ``(all)`` rows."""
+    if travel["route"].nunique() - 1 > max_routes:
+        return travel[travel["route"] == ALL_ROUTES].reset_index(drop=True)
+    return travel
+
+
+NETWORK_COLUMNS = ["model", "edges", "rmse_median", "rmse_p90", "rmse_max", "vht_h", "vht_diff_pct",
+                   "vkt_km", "mean_speed_kmh"]
+
+
+def network_metrics(agg: pd.DataFrame, ref: str) -> pd.DataFrame:
+    """Per model, over every edge: the distribution of per-edge density RMSE against
+    ``ref`` (median, 90th percentile, max; veh/km), vehicle-hours and vehicle-kilometres
+    travelled (Edie's totals: sampled seconds and distance), VHT relative to ``ref`` and
+    the network's space-mean speed VKT / VHT."""
+    per_edge = density_metrics(agg, ref, np.inf)
+    totals = agg.groupby("model", sort=False)[["sampled_seconds", "distance"]].sum()
+    ref_vht = totals.loc[ref, "sampled_seconds"] / 3600.0
+    rows = []
+    for model, block in per_edge.groupby("model", sort=False):
+        vht = totals.loc[model, "sampled_seconds"] / 3600.0
+        vkt = totals.loc[model, "distance"] / 1000.0
+        rows.append({
+            "model": model, "edges": len(block),
+            "rmse_median": float(block["rmse"].median()), "rmse_p90": float(block["rmse"].quantile(0.9)),
+            "rmse_max": float(block["rmse"].max()),
+            "vht_h": vht, "vht_diff_pct": 100.0 * (vht - ref_vht) / ref_vht if ref_vht > 0 else np.nan,
+            "vkt_km": vkt, "mean_speed_kmh": vkt / vht if vht > 0 else np.nan,
+        })
+    return pd.DataFrame(rows, columns=NETWORK_COLUMNS)
+
+
+def edges_by_density(agg: pd.DataFrame, models) -> list[str]:
+    """Edges by decreasing mean density over ``models`` (the reference alone, usually)."""
+    sub = agg[agg["model"].isin(models)]
+    mean = sub.groupby("edge", sort=False)["density"].mean()
+    return list(mean.sort_values(ascending=False, kind="stable").index)
 
 
 @dataclass(frozen=True)

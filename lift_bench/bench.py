@@ -10,7 +10,7 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from .runner import RunRequest, run_one
+from .runner import RunRequest, check_models, run_one
 from .scenarios import build
 from .workers import in_fresh_process
 
@@ -25,6 +25,7 @@ def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
     stats: dict[str, dict] = {}
     with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
         built = build(request.scenario, Path(tmp) / "scenario")
+        check_models(built, request)
         for model in request.models:
             runs = []
             for k in range(repeat):

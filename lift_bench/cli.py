@@ -89,8 +89,12 @@ def run(
     """Build a scenario and run every model on the same departures; store edge series."""
     from .runner import execute, make_request
 
+    from .store import read_manifest
+
     request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma)
     folder = execute(request, show_progress=progress)
+    for note in read_manifest(folder)["notes"]:
+        typer.echo(f"note: {note}", err=True)
     typer.echo(f"run complete: {folder}")
 
 
@@ -126,17 +130,23 @@ def compare(
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models to compare [default: all in the run]."),
     threshold: float = typer.Option(60, help="Congestion threshold (veh/km) for onset, dissipation, minutes congested."),
-    edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
+    edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges, else the --top densest]."),
+    top: int = typer.Option(12, min=1, help="Without --edges or observed edges: show the N edges with the largest reference density."),
 ):
-    """Density evolution figure and error metrics of every model against a reference."""
+    """Density figure, heat map and error metrics of every model against a reference."""
+    from .analysis import travel_time_summary
     from .evaluate import Run
     from .evaluate import compare as run_compare
 
     run = Run.load(_run_folder(target, "corridor"))
-    result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges))
-    typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges), top)
+    number = lambda v: f"{v:.1f}"  # noqa: E731
+    typer.echo(f"edges shown: {result.selection.reason}")
+    typer.echo(result.metrics.to_string(index=False, float_format=number))
+    typer.echo("\nnetwork, every edge (RMSE in veh/km; VHT, VKT: vehicle-hours and -kilometres travelled):")
+    typer.echo(result.network.to_string(index=False, float_format=number))
     typer.echo("")
-    typer.echo(result.travel_times.to_string(index=False, float_format=lambda v: f"{v:.1f}"))
+    typer.echo(travel_time_summary(result.travel_times).to_string(index=False, float_format=number))
     typer.echo(f"written: {result.folder}")
 
 

@@ -9,6 +9,7 @@ optional ``default`` section for scenarios the preset does not name).
 from __future__ import annotations
 
 import dataclasses
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -142,18 +143,133 @@ class LanedropLayout:
         return None
 
 
-LAYOUTS = {"corridor": CorridorLayout, "lanedrop": LanedropLayout}
+GRID_TLS_LAYOUTS = ("incoming", "opposites", "alternateOneWay")
+
+
+@dataclass(frozen=True, kw_only=True)
+class GridSignals:
+    """The fixed-time plan netconvert writes for every grid junction (``--tls.*``).
+
+    ``incoming``: each approach has its own green, so no movement ever has to yield.
+    ``opposites``: opposite approaches share a green and left turns are permissive (``g``):
+    SUMO makes them yield to oncoming traffic, LIFT and lwr do not (the run notes it).
+    """
+
+    layout: str = field("incoming", check=lambda v: None if v in GRID_TLS_LAYOUTS else
+                        f"must be one of {', '.join(GRID_TLS_LAYOUTS)}")
+    green: float = field(20.0, check=positive, doc="green of each phase (s)")
+    yellow: float = field(3.0, check=positive)
+    all_red: float = field(0.0, check=non_negative)
+
+
+@dataclass(frozen=True, kw_only=True)
+class GridLayout:
+    """A ``netgenerate`` grid of ``size`` x ``size`` signalized junctions, each fringe
+    junction with an entry and an exit edge of ``attach_length``."""
+
+    size: int = field(4, check=lambda n: None if n >= 2 else "must be >= 2")
+    link_length: float = field(200.0, check=positive)
+    attach_length: float = field(200.0, check=positive)
+    lanes: int = field(1, check=positive)
+    speed: float = field(13.89, check=positive)
+    signals: GridSignals = field(GridSignals())
+
+
+@dataclass(frozen=True, kw_only=True)
+class TurnShares:
+    left: float = field(0.2, check=non_negative)
+    straight: float = field(0.6, check=non_negative)
+    right: float = field(0.2, check=non_negative)
+
+    def validate(self) -> str | None:
+        if self.left + self.straight + self.right <= 0:
+            return "straight: the turn shares add up to zero"
+        return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class GridDemand:
+    """``vehicles`` random walks through the grid, spread over time by ``profile``.
+
+    The profile's weights (one per ``interval``) split the vehicles into intervals exactly;
+    within one, departures are uniform. Each vehicle enters on a random entry edge and
+    turns at every junction with the ``turns`` shares (renormalised over the turns the
+    junction offers, never back onto an edge it used), until it leaves the grid.
+    """
+
+    vehicles: int = field(check=positive)
+    interval: float = field(600.0, check=positive)
+    profile: list[float] = field([1.0], check=all_of(non_empty, each(non_negative)))
+    turns: TurnShares = field(TurnShares())
+
+    def validate(self) -> str | None:
+        if sum(self.profile) <= 0:
+            return "profile: every weight is zero: the demand is empty"
+        return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class SumoFiles:
+    """A user's own SUMO files: a ``.sumocfg`` or a net plus route files (paths absolute).
+
+    ``additional`` files may hold vehicle types; other additional elements (detectors,
+    signal programs) are not used: the models run on the net's own programs.
+    """
+
+    sumocfg: Path | None = None
+    net: Path
+    routes: tuple[Path, ...]
+    additional: tuple[Path, ...] = ()
+    begin: float = 0.0  # departures before it are dropped, as SUMO drops them
+    end: float | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
+class _BuiltinBody:
+    vehicle: Vehicle = field(Vehicle())
+    demand: Demand = field()
+
+
+@dataclass(frozen=True, kw_only=True)
+class _GridBody:
+    vehicle: Vehicle = field(Vehicle())
+    demand: GridDemand = field()
+    layout: GridLayout = field(GridLayout())
+
+
+@dataclass(frozen=True, kw_only=True)
+class _SumoBody:
+    sumocfg: str | None = field(None, doc=".sumocfg whose net, routes, additional files and begin/end are used")
+    net: str | None = field(None, doc="a .net.xml (with routes, instead of sumocfg)")
+    routes: list[str] = field([], doc="route files: vehicles, trips, flows, route distributions")
+    additional: list[str] = field([], doc="additional files holding vehicle types")
+
+    def validate(self) -> str | None:
+        if self.sumocfg and (self.net or self.routes):
+            return "sumocfg: give either sumocfg or net and routes, not both"
+        if not self.sumocfg and not self.net:
+            return "net: is required (or sumocfg)"
+        if self.net and not self.routes:
+            return "routes: is required with net (one or more route files)"
+        return None
+
+
+LAYOUTS = {"corridor": CorridorLayout, "lanedrop": LanedropLayout, "grid": GridLayout, "sumo": SumoFiles}
+KINDS = tuple(LAYOUTS)
 
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
+    """What to simulate. ``vehicle`` and ``demand`` are None for kind ``sumo``, whose
+    ``layout`` is the user's files; ``grid`` has a GridDemand."""
+
     name: str
     kind: str
     horizon: float
     seed: int
-    vehicle: Vehicle
-    demand: Demand
-    layout: CorridorLayout | LanedropLayout
+    vehicle: Vehicle | None
+    demand: Demand | GridDemand | None
+    layout: CorridorLayout | LanedropLayout | GridLayout | SumoFiles
     source: str
     observed_edges: tuple[str, ...] = ()
     reference: str = "micro"
@@ -166,12 +282,13 @@ class Scenario:
 
 @dataclass(frozen=True, kw_only=True)
 class _ScenarioFile:
-    name: str = field(check=non_empty)
+    """The keys every scenario kind has; the rest of the file is the kind's body."""
+
+    name: str = field(check=all_of(non_empty, lambda n: None if re.fullmatch(r"[A-Za-z0-9_.-]+", n)
+                                   and n not in (".", "..") else "must be letters, digits, '_', '-' or '.'"))
     kind: str = field(check=lambda k: None if k in LAYOUTS else f"must be one of {', '.join(LAYOUTS)}")
-    horizon: float = field(check=positive, doc="simulated seconds")
+    horizon: float | None = field(None, check=positive, doc="simulated seconds (kind sumo: the sumocfg's end)")
     seed: int = field(0, check=non_negative)
-    vehicle: Vehicle = field(Vehicle())
-    demand: Demand = field()
     observed_edges: list[str] = field([], doc="edges that compare and fd show by default")
     reference: str = field("micro", check=lambda m: None if m in REFERENCE_MODELS else
                            f"must be one of {', '.join(REFERENCE_MODELS)}",
@@ -182,23 +299,113 @@ class _ScenarioFile:
     )
 
 
+_COMMON_KEYS = {f.name for f in dataclasses.fields(_ScenarioFile)}
+
+
 def load_scenario(name_or_path: str | Path) -> Scenario:
-    """Load a built-in scenario by name (``corridor``) or any scenario YAML by path."""
+    """Load a built-in scenario by name (``corridor``), any scenario YAML by path, or a
+    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file)."""
+    if Path(name_or_path).suffix == ".sumocfg":
+        return _from_sumocfg(Path(name_or_path))
     path = _resolve(name_or_path, SCENARIO_DIR, "scenario")
     raw = schema.read_yaml(path)
     if not isinstance(raw, dict):
         raise ConfigError(f"{path.name}: <top level>: must be a mapping of keys")
-    body = {k: v for k, v in raw.items() if k != "layout"}
-    top = schema.build(_ScenarioFile, body, path.name)
-    if "layout" not in raw:
+    top = schema.build(_ScenarioFile, {k: v for k, v in raw.items() if k in _COMMON_KEYS}, path.name)
+    body = {k: v for k, v in raw.items() if k not in _COMMON_KEYS}
+    common = dict(name=top.name, kind=top.kind, seed=top.seed, source=path.name,
+                  observed_edges=top.observed_edges, reference=top.reference,
+                  signals_at_route_ends=top.signals_at_route_ends)
+    if top.kind == "sumo":
+        files = _sumo_files(schema.build(_SumoBody, body, path.name), path.parent, path.name)
+        return Scenario(horizon=_horizon(top.horizon, files, path.name), vehicle=None, demand=None,
+                        layout=files, **common)
+    if top.horizon is None:
+        raise ConfigError(f"{path.name}: horizon: is required")
+    if top.kind == "grid":
+        grid = schema.build(_GridBody, body, path.name)
+        return Scenario(horizon=top.horizon, vehicle=grid.vehicle, demand=grid.demand, layout=grid.layout, **common)
+    layout_raw = body.pop("layout", None)
+    if layout_raw is None:
         raise ConfigError(f"{path.name}: layout: is required")
-    layout = schema.build(LAYOUTS[top.kind], raw["layout"], path.name, "layout")
-    return Scenario(
-        name=top.name, kind=top.kind, horizon=top.horizon, seed=top.seed,
-        vehicle=top.vehicle, demand=top.demand, layout=layout, source=path.name,
-        observed_edges=top.observed_edges, reference=top.reference,
-        signals_at_route_ends=top.signals_at_route_ends,
+    builtin = schema.build(_BuiltinBody, body, path.name)
+    layout = schema.build(LAYOUTS[top.kind], layout_raw, path.name, "layout")
+    return Scenario(horizon=top.horizon, vehicle=builtin.vehicle, demand=builtin.demand, layout=layout, **common)
+
+
+def _existing(path: str, base: Path, source: str, key: str) -> Path:
+    resolved = (base / path).resolve()
+    if not resolved.is_file():
+        raise ConfigError(f"{source}: {key}: {path}: no such file")
+    return resolved
+
+
+def _sumo_files(body: _SumoBody, base: Path, source: str) -> SumoFiles:
+    """Resolve paths against the YAML's folder; a sumocfg's own paths against its folder."""
+    if body.sumocfg:
+        return _read_sumocfg(_existing(body.sumocfg, base, source, "sumocfg"))
+    return SumoFiles(
+        net=_existing(body.net, base, source, "net"),
+        routes=tuple(_existing(r, base, source, f"routes[{i}]") for i, r in enumerate(body.routes)),
+        additional=tuple(_existing(a, base, source, f"additional[{i}]") for i, a in enumerate(body.additional)),
     )
+
+
+def _read_sumocfg(path: Path) -> SumoFiles:
+    """Net, route and additional files and begin/end of a .sumocfg (read with sumolib)."""
+    import sumolib
+
+    try:
+        options = {o.name: o.value for o in sumolib.options.readOptions(str(path))}
+    except Exception as exc:  # sumolib raises the XML parser's own errors
+        raise ConfigError(f"{path.name}: not a readable SUMO configuration ({type(exc).__name__})") from None
+
+    def files(key: str) -> tuple[Path, ...]:
+        names = [n.strip() for n in options.get(key, "").split(",") if n.strip()]
+        return tuple(_existing(n, path.parent, path.name, key) for n in names)
+
+    nets = files("net-file")
+    if len(nets) != 1:
+        raise ConfigError(f"{path.name}: net-file: exactly one network is required")
+    routes = files("route-files")
+    if not routes:
+        raise ConfigError(f"{path.name}: route-files: the configuration has no routes (no vehicle would drive)")
+    begin = _seconds(options.get("begin", "0"), path.name, "begin")
+    end = options.get("end")
+    return SumoFiles(sumocfg=path.resolve(), net=nets[0], routes=routes, additional=files("additional-files"),
+                     begin=begin, end=None if end is None else _seconds(end, path.name, "end"))
+
+
+def _seconds(value: str, source: str, key: str) -> float:
+    import sumolib
+
+    try:
+        return float(sumolib.miscutils.parseTime(value))
+    except (ValueError, TypeError):
+        raise ConfigError(f"{source}: {key}: {value!r} is not a time") from None
+
+
+def _from_sumocfg(path: Path) -> Scenario:
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such SUMO configuration file")
+    files = _read_sumocfg(path)
+    return Scenario(name=_scenario_name(path.name.removesuffix(".sumocfg")), kind="sumo",
+                    horizon=_horizon(None, files, path.name), seed=0,
+                    vehicle=None, demand=None, layout=files, source=path.name)
+
+
+def _scenario_name(stem: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", stem).strip(".") or "sumo"
+
+
+def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
+    if given is not None:
+        return given
+    if files.end is None:
+        raise ConfigError(f"{source}: horizon: is required (the configuration has no end time)")
+    if files.end <= 0:
+        raise ConfigError(f"{source}: end: {files.end:g} s must be > 0")
+    return files.end
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float | None = None) -> Scenario:
@@ -311,21 +518,24 @@ class Preset:
     by_scenario: dict[str, ModelParams]
     provenance: dict | None = None  # how a generated preset was made (calibrate writes it)
 
-    def for_scenario(self, scenario: str) -> ModelParams:
-        if scenario in self.by_scenario:
-            return self.by_scenario[scenario]
-        if "default" in self.by_scenario:
-            return self.by_scenario["default"]
+    def for_scenario(self, scenario: str, kind: str | None = None) -> ModelParams:
+        """The scenario's own section, else its kind's (a renamed copy of a built-in
+        scenario), else ``default``."""
+        for key in (scenario, kind, "default"):
+            if key in self.by_scenario:
+                return self.by_scenario[key]
         known = ", ".join(self.by_scenario)
         raise ConfigError(f"{self.source}: no parameters for scenario {scenario!r} (has: {known})")
 
 
-def load_preset(name_or_path: str | Path, scenario: str | None = None) -> Preset:
-    """Load a preset by name (``paper``), by path, or, for ``scenario``, the preset
-    ``configs/<scenario>-<name>.yaml`` that ``calibrate`` writes (``--params calibrated``)."""
-    specific = PRESET_DIR / f"{scenario}-{name_or_path}.yaml"
-    if scenario and Path(name_or_path).suffix not in (".yaml", ".yml") and specific.is_file():
-        path = specific
+def load_preset(name_or_path: str | Path, scenario: str | None = None, kind: str | None = None) -> Preset:
+    """Load a preset by name (``paper``), by path, or, for ``scenario`` (else its ``kind``),
+    the preset ``configs/<scenario>-<name>.yaml`` that ``calibrate`` writes (``--params
+    calibrated``)."""
+    specific = [PRESET_DIR / f"{key}-{name_or_path}.yaml" for key in (scenario, kind) if key]
+    specific = [p for p in specific if p.is_file()]
+    if specific and Path(name_or_path).suffix not in (".yaml", ".yml"):
+        path = specific[0]
     else:
         path = _resolve(name_or_path, PRESET_DIR, "parameter preset")
     raw = schema.read_yaml(path)

@@ -17,7 +17,16 @@ from . import analysis, measures, plots, store
 from .config import REFERENCE_MODELS, load_preset
 from .errors import UserError
 from .models import TRIPINFO
-from .models.lift_model import vehicle_dimensions
+from .scenarios.routes import vehicle_mix
+
+
+TOP_EDGES = 12
+
+
+@dataclass(frozen=True)
+class EdgeSelection:
+    edges: list[str]
+    reason: str  # how they were chosen, said beside every figure and table that shows them
 
 
 @dataclass(frozen=True)
@@ -57,14 +66,30 @@ class Run:
             raise UserError(f"--models: {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
         return list(chosen)
 
-    def edges(self, chosen) -> list[str]:
-        have = list(dict.fromkeys(self.table["edge"]))
-        if not chosen:
-            return [e for e in self.manifest.get("observed_edges") or have if e in have]
-        missing = [e for e in chosen if e not in have]
-        if missing:
-            raise UserError(f"--edges: edge {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
-        return list(chosen)
+    @property
+    def all_edges(self) -> list[str]:
+        return list(dict.fromkeys(self.table["edge"]))
+
+    def edges(self, chosen, ref: str, top: int = TOP_EDGES) -> "EdgeSelection":
+        """The edges to show: ``chosen``, else the scenario's observed edges, else all of
+        them when there are at most ``top``, else the ``top`` with the largest mean
+        density of ``ref`` (of every model, if the run has no ``ref``)."""
+        have = self.all_edges
+        if chosen:
+            missing = [e for e in chosen if e not in have]
+            if missing:
+                shown = ", ".join(have[:20]) + (", ..." if len(have) > 20 else "")
+                raise UserError(f"--edges: edge {missing[0]!r} is not in run {self.folder.name} (has: {shown})")
+            return EdgeSelection(list(chosen), "the edges given with --edges")
+        observed = [e for e in self.manifest.get("observed_edges") or [] if e in have]
+        if observed:
+            return EdgeSelection(observed, "the scenario's observed edges")
+        if len(have) <= top:
+            return EdgeSelection(have, "every edge")
+        by = [ref] if ref in self.manifest["models"] else self.manifest["models"]
+        ranked = analysis.edges_by_density(self.table, by)
+        return EdgeSelection(ranked[:top], f"the {top} of {len(have)} edges with the largest mean "
+                                           f"{' and '.join(by) if len(by) < 3 else 'all-model'} density")
 
     def aggregated(self, models: list[str], edges: list[str], period: float) -> pd.DataFrame:
         """The run's series for these models and edges, aggregated to ``period`` seconds."""
@@ -86,12 +111,17 @@ def markdown_table(df: pd.DataFrame, digits: int = 1) -> str:
 class CompareResult:
     folder: Path
     metrics: pd.DataFrame
+    network: pd.DataFrame
     travel_times: pd.DataFrame
+    selection: EdgeSelection
     figures: list[Path]
+    heatmaps: list[Path]
 
 
-def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edges=None) -> CompareResult:
-    """``ref`` None: the scenario's reference model."""
+def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edges=None,
+            top: int = TOP_EDGES) -> CompareResult:
+    """``ref`` None: the scenario's reference model. Metrics and the density figure cover
+    the selected edges (see ``Run.edges``); the network figures and the heat map every edge."""
     models = run.models(models)
     if ref is None and run.reference not in models:
         raise UserError(f"the scenario's reference model {run.reference!r} is not among the compared models "
@@ -99,20 +129,29 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
     ref = ref or run.reference
     if ref not in models:
         raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
-    edges = run.edges(edges)
-    aggregated = run.aggregated(models, edges, agg)
+    selection = run.edges(edges, ref, top)
+    every_edge = run.aggregated(models, run.all_edges, agg)
+    aggregated = every_edge[every_edge["edge"].isin(selection.edges)]
     metrics = analysis.density_metrics(aggregated, ref, threshold)
+    per_edge = analysis.density_metrics(every_edge, ref, threshold)[["model", "edge", "rmse", "bias", "peak"]]
+    network = analysis.network_metrics(every_edge, ref)
     travel = analysis.route_travel_times(read_trips(run, models))
     out = run.folder / f"compare-{agg:g}s"
     out.mkdir(exist_ok=True)
     metrics.insert(0, "reference", ref)
     metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
     (out / "metrics.md").write_text(markdown_table(metrics))
+    per_edge.to_csv(out / "edge_errors.csv", index=False, float_format="%.3f")
+    network.to_csv(out / "network.csv", index=False, float_format="%.3f")
+    (out / "network.md").write_text(markdown_table(network))
     travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
-    title = (f"{run.manifest['scenario']}: {agg / 60:g}-minute link density, reference {ref} "
-             f"(preset {run.manifest['preset']}, seed {run.manifest['seed']})")
-    figures = plots.density_evolution(aggregated, edges, models, ref, threshold, title, out / "density")
-    return CompareResult(out, metrics, travel, figures)
+    where = f"{run.manifest['scenario']} (preset {run.manifest['preset']}, seed {run.manifest['seed']})"
+    title = f"{where}: {agg / 60:g}-minute link density, reference {ref}; edges: {selection.reason}"
+    figures = plots.density_evolution(aggregated, selection.edges, models, ref, threshold, title, out / "density")
+    order = analysis.edges_by_density(every_edge, [ref])
+    heat_title = f"{where}: {agg / 60:g}-minute density of every edge, and its difference to {ref}"
+    heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
+    return CompareResult(out, metrics, network, travel, selection, figures, heatmaps)
 
 
 def read_trips(run: Run, models) -> pd.DataFrame:
@@ -130,20 +169,22 @@ def read_trips(run: Run, models) -> pd.DataFrame:
 class FdResult:
     folder: Path
     metrics: pd.DataFrame
+    selection: EdgeSelection
     figures: list[Path]
 
 
 def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.FundamentalDiagram]:
     import sumolib
 
-    lift = load_preset(preset, run.manifest["scenario"]).for_scenario(run.manifest["scenario"]).lift
+    scenario, kind = run.manifest["scenario"], run.manifest.get("kind")
+    lift = load_preset(preset, scenario, kind).for_scenario(scenario, kind).lift
     if lift is None:
         raise UserError(f"preset {preset!r} has no lift parameters (tau_f, tau_j) to build the FD from")
-    length, min_gap = vehicle_dimensions(run.scenario_dir / f"{run.manifest['scenario']}.rou.xml")
+    effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
     net = sumolib.net.readNet(str(run.net))
     return {
         e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), net.getEdge(e).getLaneNumber(),
-                                       length + min_gap, lift.tau_f, lift.tau_j)
+                                       effective_length, lift.tau_f, lift.tau_j)
         for e in edges
     }
 
@@ -154,7 +195,8 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
     models = run.models(models)
     if ref in models:
         models = [ref, *(m for m in models if m != ref)]
-    edges = run.edges(edges)
+    selection = run.edges(edges, ref)
+    edges = selection.edges
     preset = preset or run.manifest["preset"]
     fds = fundamental_diagrams(run, edges, preset)
     states = run.aggregated(models, edges, agg)
@@ -179,4 +221,4 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
     reference = f", reference {ref}" if ref in models else ""
     title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset}{reference})"
     figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
-    return FdResult(out, metrics, figures)
+    return FdResult(out, metrics, selection, figures)

@@ -79,9 +79,13 @@ def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: flo
 
 
 def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path):
-    """Per edge one panel: the FD envelope and each model's (k, q) states."""
-    fig, axes = plt.subplots(1, len(edges), figsize=(4.6 * len(edges), 4.0), squeeze=False)
-    for ax, edge in zip(axes[0], edges):
+    """Per edge one panel (up to four in a row): the FD envelope and each model's (k, q) states."""
+    cols = min(len(edges), 4)
+    rows = math.ceil(len(edges) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows + 0.6), squeeze=False)
+    for ax in axes.flat[len(edges):]:
+        ax.set_visible(False)
+    for ax, edge in zip(axes.flat, edges):
         fd = fds[edge]
         k = np.linspace(0, fd.jam_density, 400)
         ax.plot(k, fd.flow(k), color="black", lw=1.8, label="FD (LWR)")
@@ -96,10 +100,56 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
         ax.set_ylim(0, max(fd.capacity * 1.35, states["flow"].max() * 1.05 if len(states) else 0))
         ax.grid(alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.02))
-    fig.suptitle(title, y=1.09, fontsize=11)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 1 - 0.7 / fig.get_figheight()))
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False,
+               bbox_to_anchor=(0.5, 1 - 0.25 / fig.get_figheight()))
+    fig.suptitle(title, y=1.0, fontsize=11)
     return save(fig, stem)
+
+
+def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title: str, stem: Path):
+    """Edge x time density, one row per model (reference first): the density on one shared
+    colour scale, and beside it the difference to the reference (red: denser than it)."""
+    models = [ref, *(m for m in models if m != ref)]
+    begins = np.sort(agg["begin"].unique())
+    matrices = {}
+    for model in models:
+        wide = agg[agg["model"] == model].pivot_table(index="edge", columns="begin", values="density")
+        matrices[model] = wide.reindex(index=order, columns=begins).to_numpy()
+    vmax = max(float(np.nanpercentile(m, 99.5)) for m in matrices.values()) or 1.0
+    dmax = max((float(np.nanpercentile(np.abs(matrices[m] - matrices[ref]), 99.5)) for m in models[1:]),
+               default=1.0) or 1.0
+    n = len(order)
+    panel_h = min(5.0, 1.6 + 0.012 * n)
+    fig, axes = plt.subplots(len(models), 2, figsize=(13, panel_h * len(models) + 0.8), squeeze=False,
+                             sharex=True, sharey=True, layout="constrained")
+    span = (begins[0] / 60.0, (begins[-1] + (begins[1] - begins[0] if len(begins) > 1 else 60.0)) / 60.0)
+    extent = (span[0], span[1], n - 0.5, -0.5)
+    for row, model in enumerate(models):
+        left, right = axes[row]
+        im = left.imshow(matrices[model], aspect="auto", interpolation="nearest", cmap="magma_r",
+                         vmin=0, vmax=vmax, extent=extent)
+        left.set_title(model + (" (reference)" if model == ref else ""), loc="left", fontsize=10, fontweight="bold")
+        if model == ref:
+            right.set_visible(False)
+            continue
+        dm = right.imshow(matrices[model] - matrices[ref], aspect="auto", interpolation="nearest", cmap="RdBu_r",
+                          vmin=-dmax, vmax=dmax, extent=extent)
+        right.set_title(f"{model} - {ref}", loc="left", fontsize=10)
+    step = max(1, math.ceil(n / 30))
+    for ax in axes[:, 0]:
+        ax.set_yticks(range(0, n, step))
+        ax.set_yticklabels(order[::step], fontsize=6 if n > 15 else 8)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (min)")
+    axes[-1][1].xaxis.set_tick_params(labelbottom=True)
+    fig.colorbar(im, ax=axes[:, 0].tolist(), label="density (veh/km)", shrink=0.6, aspect=40)
+    if len(models) > 1:
+        fig.colorbar(dm, ax=axes[:, 1].tolist(), label=f"difference to {ref} (veh/km)", shrink=0.6, aspect=40)
+    labelled = f", one in {step} labelled" if step > 1 else ""
+    fig.supylabel(f"{n} edges, by decreasing mean {ref} density{labelled}", fontsize=10)
+    fig.suptitle(title, fontsize=11)
+    return save(fig, stem, formats=("png",))
 
 
 def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Path):

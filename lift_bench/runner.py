@@ -20,9 +20,11 @@ import pandas as pd
 from . import __version__, measures, store, workers
 from .config import PACKAGE_ROOT, ModelParams, Scenario, load_preset, load_scenario, with_overrides
 from .errors import UserError
-from .models import BASE_PERIOD, EDGEDATA, MODELS, runner
+from .models import BASE_PERIOD, EDGEDATA, MODELS, check, notes, runner
 from .models.sumo_run import console_to
 from .scenarios import BuiltScenario, build
+from .scenarios.common import read_build_info
+from .scenarios.routes import vehicle_mix
 
 
 class ModelRunError(Exception):
@@ -55,8 +57,8 @@ def make_request(
         raise UserError(f"--models: unknown model {unknown[0]!r} (choose from {', '.join(MODELS)})")
     if len(set(chosen)) != len(chosen):
         raise UserError("--models: a model is named twice")
-    p = load_preset(preset, sc.name)
-    params = p.for_scenario(sc.name)
+    p = load_preset(preset, sc.name, sc.kind)
+    params = p.for_scenario(sc.name, sc.kind)
     if sigma is not None:
         if not 0 <= sigma <= 1:
             raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
@@ -70,11 +72,21 @@ def execute(request: RunRequest, show_progress: bool = True) -> Path:
     run_id = store.new_run_id(sc.seed)
     with store.staged_run(request.out_root, sc.name, run_id) as run:
         built = build(sc, run.staging / "scenario")
+        check_models(built, request)
         stats = run_models(built, request, run.staging, show_progress)
         table = collect_series(built, request.models, run.staging, request.horizon)
         measures.write_table(table, run.staging / store.TABLE)
-        store.write_manifest(run.staging, manifest(request, run.final.name, stats))
+        store.write_manifest(run.staging, manifest(request, built, run.final.name, stats))
     return run.final
+
+
+def check_models(built: BuiltScenario, request: RunRequest) -> None:
+    """Every model's input check, before any model runs (a UserError names the model)."""
+    for model in request.models:
+        try:
+            check(model, built, request.params)
+        except UserError as exc:
+            raise UserError(f"model {model}: {exc}") from None
 
 
 def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, horizon: float) -> pd.DataFrame:
@@ -102,6 +114,8 @@ def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_pro
         for m, result in pending.items():
             try:
                 stats[m] = result.get()
+            except UserError as exc:
+                raise UserError(f"model {m}: {exc}") from None
             except Exception as exc:
                 raise ModelRunError(f"model {m} failed: {type(exc).__name__}: {exc}") from None
     return stats
@@ -147,12 +161,20 @@ class _ProgressDisplay:
             pass
 
 
-def manifest(request: RunRequest, run_id: str, stats: dict) -> dict:
+def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict) -> dict:
+    """``notes``: what a reader must know to read the results (vehicle types, what lift and
+    lwr leave out on this network); ``vehicle_types`` with the one size lift and lwr use."""
     sc = request.scenario
+    mix = vehicle_mix(built.routes)
     return {
         "run_id": run_id,
         "scenario": sc.name,
+        "kind": sc.kind,
         "scenario_source": sc.source,
+        "vehicles": mix.vehicles,
+        "vehicle_types": {t.id: {"length": t.length, "min_gap": t.min_gap, "vehicles": t.vehicles} for t in mix.types},
+        "effective_length": round(mix.effective_length, 6),
+        "notes": read_build_info(built.folder)["notes"] + notes(request.models, built),
         "seed": sc.seed,
         "horizon_s": request.horizon,
         "base_period_s": BASE_PERIOD,

@@ -2,7 +2,9 @@
 
 ``run(built, params, horizon, out, progress)`` simulates a built scenario until ``horizon``
 seconds and writes, into folder ``out``, SUMO-schema ``edgedata.xml`` at BASE_PERIOD and
-``tripinfo.xml``; ``progress(t)`` is called with the simulated time as it advances.
+``tripinfo.xml``; ``progress(t)`` is called with the simulated time as it advances. A
+module may have ``check(built, params)``, run before any model starts, that raises a
+UserError for input the model cannot run on (SUMO's models check their own input).
 """
 
 from __future__ import annotations
@@ -28,3 +30,19 @@ MODELS = tuple(_RUNNERS)
 def runner(name: str):
     module, func = _RUNNERS[name].split(":")
     return getattr(importlib.import_module(f"{__name__}.{module}"), func)
+
+
+def check(name: str, built, params) -> None:
+    """The model's own input check, if it has one."""
+    module = importlib.import_module(f"{__name__}.{_RUNNERS[name].split(':')[0]}")
+    if hasattr(module, "check"):
+        module.check(built, params)
+
+
+def notes(models, built) -> list[str]:
+    """What the chosen models leave out on this network (see ``lift.unmodelled``)."""
+    if not {"lift", "lwr"} & set(models):
+        return []
+    from .lift.unmodelled import notes as unmodelled
+
+    return unmodelled(built.net)

@@ -1,8 +1,8 @@
 """Runner adapter for our LIFT engine: built scenario in, SUMO-schema outputs out.
 
 Reads the network from the built ``.net.xml`` (sumolib), the departures from
-``departures.csv`` and the vehicle length and minGap from the route file's vType, so it runs
-on any SUMO network that comes with those two files.
+``departures.csv`` and the vehicle size from the route file's vTypes (their demand-weighted
+mean, see ``scenarios.routes.VehicleMix``), so it runs on any SUMO network.
 """
 
 from __future__ import annotations
@@ -10,16 +10,13 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-import sumolib
-
 from ..config import LiftParams, ModelParams
 from ..errors import UserError
 from ..scenarios import BuiltScenario
+from ..scenarios.routes import vehicle_mix
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import Departure, Engine, read_network
 from .lift.output import write_outputs
-
-SUMO_DEFAULT_VTYPE = (5.0, 2.5)  # length, minGap of SUMO's default passenger car
 
 
 def read_departures(path: Path) -> list[Departure]:
@@ -27,27 +24,28 @@ def read_departures(path: Path) -> list[Departure]:
         return [Departure(row["id"], float(row["depart"]), tuple(row["edges"].split())) for row in csv.DictReader(fh)]
 
 
-def vehicle_dimensions(routes: Path) -> tuple[float, float]:
-    """(length, minGap) of the single vType in a route file (SUMO's defaults if none)."""
-    vtypes = list(sumolib.xml.parse_fast(str(routes), "vType", ["id", "length", "minGap"]))
-    if len(vtypes) > 1:
-        raise UserError(f"{routes.name}: LIFT needs one vehicle type, found {len(vtypes)}")
-    if not vtypes:
-        return SUMO_DEFAULT_VTYPE
-    return float(vtypes[0].length), float(vtypes[0].minGap)
+def lift_params(params: ModelParams, model: str = "lift") -> LiftParams:
+    if params.lift is None:
+        used = "" if model == "lift" else f" ({model} uses its fundamental diagram)"
+        raise UserError(f"the parameter preset has no 'lift' section for this scenario{used}")
+    return params.lift
+
+
+def check(built: BuiltScenario, params: ModelParams) -> None:
+    """Everything that can make a LIFT run fail on its input, checked before any model runs."""
+    p = lift_params(params)
+    read_network(built.net, vehicle_mix(built.routes).effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
 
 
 def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None):
-    length, min_gap = vehicle_dimensions(built.routes)
-    network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green, p.stop_offset)
+    mix = vehicle_mix(built.routes)
+    network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
     engine = Engine(network, read_departures(built.departures), p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends)
-    return network, engine.run(horizon, progress), length
+    return network, engine.run(horizon, progress), mix.length
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
-    if params.lift is None:
-        raise UserError("the parameter preset has no 'lift' section for this scenario")
     out.mkdir(parents=True, exist_ok=True)
-    network, result, vehicle_length = simulate(built, params.lift, horizon, progress)
+    network, result, vehicle_length = simulate(built, lift_params(params), horizon, progress)
     write_outputs(out, result, network, BASE_PERIOD, vehicle_length, EDGEDATA, TRIPINFO)

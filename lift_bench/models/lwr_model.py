@@ -11,26 +11,30 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..config import ModelParams
-from ..errors import UserError
 from ..scenarios import BuiltScenario
+from ..scenarios.routes import vehicle_mix
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import read_network
-from .lift_model import read_departures, vehicle_dimensions
+from .lift_model import lift_params, read_departures
 from .lwr import LwrEngine
 from .lwr.engine import time_step
 from .lwr.output import write_outputs
 
 
+def check(built: BuiltScenario, params: ModelParams) -> None:
+    """Everything that can make an lwr run fail on its input, checked before any model runs."""
+    p = lift_params(params, "lwr")
+    read_network(built.net, vehicle_mix(built.routes).effective_length, p.tau_j, p.yellow_is_green)
+
+
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
-    p = params.lift
-    if p is None:
-        raise UserError("the parameter preset has no 'lift' section for this scenario (lwr uses its FD)")
-    length, min_gap = vehicle_dimensions(built.routes)
-    network = read_network(built.net, length + min_gap, p.tau_j, p.yellow_is_green)
+    p = lift_params(params, "lwr")
+    mix = vehicle_mix(built.routes)
+    network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD)
     engine = LwrEngine(network, read_departures(built.departures), p.tau_f, dt, horizon,
                        built.signals_at_route_ends)
-    return network, engine.run(progress), length
+    return network, engine.run(progress), mix.length
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:

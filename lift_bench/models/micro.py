@@ -1,8 +1,9 @@
 """SUMO's microscopic simulation (Krauss) with the paper's settings.
 
 Step 0.25 s, action step 1 s with the ballistic update set explicitly. Driver imperfection
-``sigma`` and the Krauss ``tau`` come from the preset and are set on the vType through
-libsumo, so the scenario's route file stays model-neutral. ``micro_options`` and
+``sigma`` and the Krauss ``tau`` come from the preset and are set on every vehicle type
+through libsumo (a user's own types too: the preset, not the route file, parameterises the
+model), so the scenario's route file stays model-neutral. ``micro_options`` and
 ``micro_setup`` are shared with the calibration experiments, which must drive exactly the
 vehicles the benchmark drives.
 """
@@ -15,9 +16,6 @@ from ..config import MicroParams, ModelParams
 from ..scenarios import BuiltScenario
 from .sumo_run import Progress, run_sumo
 
-VTYPE = "car"
-
-
 def micro_options(p: MicroParams) -> list[str]:
     return [
         "--step-method.ballistic", "true",
@@ -28,9 +26,10 @@ def micro_options(p: MicroParams) -> list[str]:
 
 def micro_setup(p: MicroParams):
     def setup(libsumo) -> None:
-        libsumo.vehicletype.setImperfection(VTYPE, p.sigma)
-        libsumo.vehicletype.setTau(VTYPE, p.tau)
-        libsumo.vehicletype.setActionStepLength(VTYPE, p.action_step, True)
+        for vtype in libsumo.vehicletype.getIDList():
+            libsumo.vehicletype.setImperfection(vtype, p.sigma)
+            libsumo.vehicletype.setTau(vtype, p.tau)
+            libsumo.vehicletype.setActionStepLength(vtype, p.action_step, True)
 
     return setup
 

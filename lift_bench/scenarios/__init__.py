@@ -1,7 +1,8 @@
-"""Built-in scenarios: one module per layout kind, each turning a config into a SUMO network.
+"""Scenarios: one module per kind, each writing a SUMO network and a route file.
 
-``build`` adds what all scenarios share: the seeded departures, the route file, the
-departures table and the build record.
+``corridor`` and ``lanedrop`` write plain XML for netconvert and their own Poisson
+departures; ``grid`` and ``sumo`` end in SUMO's duarouter. ``build`` adds what every kind
+shares: ``departures.csv`` derived from the route file, and the build record.
 """
 
 from __future__ import annotations
@@ -11,10 +12,14 @@ import tempfile
 from pathlib import Path
 
 from ..config import Scenario
-from . import corridor, lanedrop
-from .common import BuiltScenario, write_build_info, write_demand
+from ..errors import UserError
+from . import corridor, grid, lanedrop, sumo
+from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
+from .routes import mix_of, read_vehicles, write_departures
 
 NETWORK_BUILDERS = {"corridor": corridor.build_network, "lanedrop": lanedrop.build_network}
+# kinds whose builder writes net and routes itself and returns each vehicle's route group
+ROUTED_BUILDERS = {"grid": grid.build, "sumo": sumo.build}
 
 
 def build(scenario: Scenario, folder: Path) -> BuiltScenario:
@@ -23,9 +28,21 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
     folder.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
     try:
-        NETWORK_BUILDERS[scenario.kind](scenario, tmp)
-        departures = write_demand(scenario, tmp)
-        write_build_info(scenario, tmp, len(departures))
+        if scenario.kind in NETWORK_BUILDERS:
+            NETWORK_BUILDERS[scenario.kind](scenario, tmp)
+            write_demand(scenario, tmp)
+            groups = {}
+        else:
+            groups = ROUTED_BUILDERS[scenario.kind](scenario, tmp)
+        built = BuiltScenario(scenario.name, tmp, scenario.horizon, scenario.seed, scenario.signals_at_route_ends)
+        check_observed_edges(scenario, built.net)
+        vehicles, vtypes = read_vehicles(built.routes, groups)
+        if not vehicles:
+            raise UserError(f"{scenario.source}: demand: no vehicle departs before the horizon "
+                            f"({scenario.horizon:g} s)")
+        write_departures(vehicles, built.departures)
+        note = mix_of(vehicles, vtypes).note()
+        write_build_info(scenario, tmp, len(vehicles), [note] if note else [])
         if folder.exists():
             shutil.rmtree(folder)
         tmp.rename(folder)

@@ -2,13 +2,12 @@
 
 A build folder holds the plain XML inputs, ``<name>.net.xml``, ``<name>.rou.xml`` with one
 ``<vehicle>`` per departure, ``departures.csv`` (the same departures for engines that do not
-read SUMO routes) and ``build.json``. Every file is a pure function of the scenario config:
+read SUMO routes, see ``routes``) and ``build.json``. Every file is a pure function of the scenario config:
 no dates, no unordered iteration, so a rebuild is byte-identical.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import zlib
 from dataclasses import dataclass
@@ -122,18 +121,13 @@ def poisson_departures(scenario: Scenario, first_edge_lanes: dict[str, int]) -> 
     return departures
 
 
-def write_demand(scenario: Scenario, folder: Path) -> list[Departure]:
-    """Write the route file and departures.csv for ``scenario`` into a folder with its net."""
+def write_demand(scenario: Scenario, folder: Path) -> None:
+    """Write the route file of a corridor or lanedrop ``scenario`` into a folder with its net."""
     net = sumolib.net.readNet(str(folder / f"{scenario.name}.net.xml"))
     for name, route in scenario.demand.routes.items():
         _check_route(net, name, route.edges)
-    for edge_id in scenario.observed_edges:
-        if not net.hasEdge(edge_id):
-            raise UserError(f"{scenario.source}: observed_edges: edge {edge_id!r} is not in the network")
     lanes = {r.edges[0]: net.getEdge(r.edges[0]).getLaneNumber() for r in scenario.demand.routes.values()}
     departures = poisson_departures(scenario, lanes)
-    if not departures:
-        raise UserError(f"{scenario.source}: demand: no vehicle departs before the horizon")
     lines = [vtype_element(scenario)]
     lines += [element("route", id=n, edges=" ".join(r.edges)) for n, r in scenario.demand.routes.items()]
     lines += [
@@ -144,12 +138,6 @@ def write_demand(scenario: Scenario, folder: Path) -> list[Departure]:
         for d in departures
     ]
     write_xml(folder / f"{scenario.name}.rou.xml", "routes", lines)
-    with open(folder / "departures.csv", "w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(["id", "route", "depart", "depart_lane", "edges"])
-        for d in departures:
-            writer.writerow([d.id, d.route, f"{d.depart:.2f}", d.lane, " ".join(scenario.demand.routes[d.route].edges)])
-    return departures
 
 
 def vtype_element(scenario: Scenario) -> str:
@@ -170,7 +158,15 @@ def _check_route(net, name: str, edges: tuple[str, ...]) -> None:
             raise UserError(f"demand.routes.{name}.edges: no connection from {a} to {b}")
 
 
-def write_build_info(scenario: Scenario, folder: Path, vehicles: int) -> None:
+def check_observed_edges(scenario: Scenario, net_file: Path) -> None:
+    net = sumolib.net.readNet(str(net_file))
+    for edge_id in scenario.observed_edges:
+        if not net.hasEdge(edge_id):
+            raise UserError(f"{scenario.source}: observed_edges: edge {edge_id!r} is not in the network")
+
+
+def write_build_info(scenario: Scenario, folder: Path, vehicles: int, notes: list[str]) -> None:
+    """``notes``: what a reader of the results must know about this build (vehicle types)."""
     info = {
         "scenario": scenario.name,
         "kind": scenario.kind,
@@ -179,5 +175,10 @@ def write_build_info(scenario: Scenario, folder: Path, vehicles: int) -> None:
         "horizon": scenario.horizon,
         "vehicles": vehicles,
         "signals_at_route_ends": scenario.signals_at_route_ends,
+        "notes": notes,
     }
     (folder / "build.json").write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+
+
+def read_build_info(folder: Path) -> dict:
+    return json.loads((folder / "build.json").read_text())

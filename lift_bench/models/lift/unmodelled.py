@@ -1,0 +1,65 @@
+"""What LIFT and lwr leave out on a given network, in words a results reader can act on.
+
+Both serve every movement as soon as its signal is green and the next link has room, and
+merge competing movements first come, first served (LIFT) or by capacity shares (lwr).
+SUMO's models make some movements yield: permissive greens (``g``, e.g. a left turn
+through oncoming traffic) and minor links at unsignalized junctions. Both also run every
+signal's first program as fixed-time, where SUMO may run it actuated.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import sumolib
+
+PERMISSIVE = "g"
+MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
+EXAMPLES = 3
+
+
+def notes(net_file: Path) -> list[str]:
+    net = sumolib.net.readNet(str(net_file), withPrograms=True)
+    out = []
+    yielding = _yielding_movements(net)
+    if yielding:
+        junctions = {j for _, _, j in yielding}
+        shown = ", ".join(f"{a}->{b} at {j}" for a, b, j in yielding[:EXAMPLES])
+        out.append(
+            f"{len(yielding)} movement(s) at {len(junctions)} junction(s) yield in SUMO (permissive 'g' "
+            f"greens or minor links, e.g. {shown}): lift and lwr have no yielding and serve them as "
+            "unhindered, so a difference on these links is a model limitation, not a bug"
+        )
+    actuated = sorted(t.getID() for t in net.getTrafficLights() if _program(t).getType() != "static")
+    if actuated:
+        out.append(
+            f"{len(actuated)} traffic light(s) are not fixed-time ({', '.join(actuated[:EXAMPLES])}"
+            f"{', ...' if len(actuated) > EXAMPLES else ''}): lift and lwr run their default program "
+            "as fixed-time, SUMO's models run it as written"
+        )
+    return out
+
+
+def _program(tls):
+    programs = tls.getPrograms()
+    return programs[sorted(programs)[0]]
+
+
+def _yielding_movements(net) -> list[tuple[str, str, str]]:
+    """(from, to, junction) of every movement none of whose lanes may always go unhindered:
+    at a signal, some phase gives all its connections only a permissive green; elsewhere,
+    all its connections are minor links."""
+    states = {t.getID(): [p.state for p in _program(t).getPhases()] for t in net.getTrafficLights()
+              if t.getPrograms()}
+    found = []
+    for edge in sorted(net.getEdges(withInternal=False), key=lambda e: e.getID()):
+        for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
+            tls = connections[0].getTLSID()
+            if tls:
+                phases = states.get(tls, [])
+                yields = any(all(s[c.getTLLinkIndex()] == PERMISSIVE for c in connections) for s in phases)
+            else:
+                yields = all(c.getState() in MINOR_STATES for c in connections)
+            if yields:
+                found.append((edge.getID(), target.getID(), edge.getToNode().getID()))
+    return found

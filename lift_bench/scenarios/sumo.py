@@ -1,0 +1,139 @@
+"""Scenario kind ``sumo``: a user's own network and demand, made self-contained.
+
+The net is copied into the build folder; the route files (and additional files, for the
+vehicle types they may define) are copied into ``inputs/``. SUMO's own ``duarouter``
+expands trips, flows, route and type distributions into one explicit ``<vehicle>`` per
+departure with its route written out, seeded, so every model drives the same vehicles.
+Vehicles departing at or after the horizon are dropped, as every model would never
+insert them.
+"""
+
+from __future__ import annotations
+
+import gzip
+import shutil
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import sumolib
+
+from ..config import Scenario, SumoFiles
+from ..errors import UserError
+from ..sumo_tools import run_tool
+
+INPUTS = "inputs"
+
+
+def build(scenario: Scenario, folder: Path) -> dict[str, str]:
+    """Copy and expand ``scenario``'s files into ``folder``; return each vehicle's route group."""
+    files: SumoFiles = scenario.layout
+    net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
+    inputs = folder / INPUTS
+    inputs.mkdir()
+    routes = [_copy(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
+    additional = [_copy(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
+    return expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
+                         files.begin, scenario.horizon)
+
+
+def copy_net(source: Path, target: Path) -> Path:
+    """Copy a (possibly gzipped) net and check that it is a road network."""
+    opener = gzip.open if source.suffix == ".gz" else open
+    with opener(source, "rb") as src, open(target, "wb") as dst:
+        shutil.copyfileobj(src, dst)
+    try:
+        net = sumolib.net.readNet(str(target))
+    except Exception as exc:  # sumolib passes on the XML parser's errors
+        raise UserError(f"{source.name}: not a readable SUMO network ({type(exc).__name__}: {exc})") from None
+    if not net.getEdges(withInternal=False):
+        raise UserError(f"{source.name}: the network has no normal edges")
+    return target
+
+
+def _copy(source: Path, folder: Path, stem: str) -> Path:
+    """Copy under a fixed name (``routes0.rou.xml``): user names may hold commas or spaces,
+    which SUMO's file lists cannot take."""
+    target = folder / (stem + ".xml" + (".gz" if source.suffix == ".gz" else ""))
+    shutil.copyfile(source, target)
+    return target
+
+
+def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Path, seed: int,
+                  begin: float, horizon: float) -> dict[str, str]:
+    """Write ``out`` with one explicit vehicle per departure in [begin, horizon); return
+    the route group of every vehicle that came from a flow or a named route (distribution).
+
+    All files are in ``out``'s folder (or below it) and passed by relative path: a user's
+    folder names may hold commas, which SUMO takes as list separators."""
+    labels = _input_groups(routes)
+    args = [
+        "--net-file", net.name,
+        "--route-files", ",".join(str(p.relative_to(out.parent)) for p in routes),
+        "--output-file", out.name,
+        "--alternatives-output", out.with_suffix(".alt.xml").name,
+        "--begin", f"{begin:g}",
+        "--end", f"{horizon:g}",
+        "--seed", str(seed),
+        "--unsorted-input", "true",
+        "--no-step-log", "true",
+        "--no-warnings", "true",
+    ]
+    if additional:
+        args += ["--additional-files", ",".join(str(p.relative_to(out.parent)) for p in additional)]
+    run_tool("duarouter", args, cwd=out.parent)
+    out.with_suffix(".alt.xml").unlink(missing_ok=True)
+    _keep_before(out, horizon)
+    return {vid: group for vid, group in _expanded_groups(out, labels)}
+
+
+def _input_groups(routes: list[Path]) -> dict[str, str]:
+    """Flow ids (their vehicles are ``<flow>.<n>``) and vehicles' named routes."""
+    groups = {}
+    for path in routes:
+        try:
+            for _, el in ET.iterparse(gzip.open(path) if path.suffix == ".gz" else path):
+                if el.tag == "flow":
+                    groups[("flow", el.get("id"))] = el.get("id")
+                elif el.tag in ("vehicle", "trip") and el.get("route"):
+                    groups[("vehicle", el.get("id"))] = el.get("route")
+        except ET.ParseError as exc:
+            raise UserError(f"{path.name}: not valid XML ({exc})") from None
+    return groups
+
+
+def _expanded_groups(out: Path, groups: dict):
+    for _, el in ET.iterparse(out):
+        if el.tag != "vehicle":
+            continue
+        vid = el.get("id")
+        group = groups.get(("vehicle", vid)) or groups.get(("flow", vid.rpartition(".")[0]))
+        if group:
+            yield vid, group
+        el.clear()
+
+
+def _keep_before(path: Path, horizon: float) -> None:
+    """Drop vehicles departing at or after the horizon and SUMO's header comment, and put
+    every vType first: duarouter writes each before its first vehicle, SUMO loads routes
+    in steps, and the micro model sets its preset on every type at the start."""
+    tree = ET.parse(path)
+    root = tree.getroot()
+    root.attrib.clear()  # the schema location: SUMO does not need it
+    vtypes = [el for el in root if el.tag == "vType"]
+    for el in vtypes:
+        root.remove(el)
+    root[:0] = vtypes
+    for el in list(root):
+        if el.tag != "vehicle":
+            continue
+        try:
+            depart = float(el.get("depart", ""))
+        except ValueError:
+            raise UserError(f"vehicle {el.get('id')!r}: depart={el.get('depart')!r}: liftbench needs "
+                            "numeric departure times") from None
+        if depart >= horizon:
+            root.remove(el)
+    ET.indent(tree, space="    ")
+    tree.write(path, encoding="UTF-8", xml_declaration=True)
+    with open(path, "a") as fh:
+        fh.write("\n")
