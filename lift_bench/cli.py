@@ -60,7 +60,7 @@ def user_errors(func):
 @app.command()
 @user_errors
 def build(
-    scenario: str = typer.Argument(..., help="Built-in scenario name (corridor, lanedrop) or a scenario YAML path."),
+    scenario: str = typer.Argument(..., help="Built-in scenario (corridor, lanedrop, grid), a scenario YAML or a .sumocfg."),
     out: Optional[Path] = typer.Option(None, help="Output folder [default: scenarios/generated/<name>]."),
     seed: Optional[int] = typer.Option(None, help="Override the scenario's seed."),
     horizon: Optional[float] = typer.Option(None, help="Override the horizon (s): departures after it are cut."),
@@ -69,7 +69,7 @@ def build(
     from .config import SCENARIO_DIR, load_scenario, with_overrides
     from .scenarios import build as build_scenario
 
-    sc = with_overrides(load_scenario(scenario), seed, horizon)
+    sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
     built = build_scenario(sc, out or SCENARIO_DIR / "generated" / sc.name)
     typer.echo(f"built {sc.name} (seed {sc.seed}) in {built.folder}")
 
@@ -77,7 +77,7 @@ def build(
 @app.command()
 @user_errors
 def run(
-    scenario: str = typer.Argument(..., help="Built-in scenario name (corridor, lanedrop) or a scenario YAML path."),
+    scenario: str = typer.Argument(..., help="Built-in scenario (corridor, lanedrop, grid), a scenario YAML or a .sumocfg."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all: micro,meso,meso-ltm,lift,lwr]."),
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     seed: Optional[int] = typer.Option(None, help="Departure seed [default: the scenario's]."),
@@ -117,15 +117,19 @@ def bench(
 
 
 def _run_folder(target: Optional[str], default: str) -> Path:
+    from .config import scenario_name
     from .store import resolve_run
 
+    path = Path(target or default)
+    if not (path / "manifest.json").is_file():
+        target = scenario_name(target or default)
     return resolve_run(target, default, RESULTS)
 
 
 @app.command()
 @user_errors
 def compare(
-    target: Optional[str] = typer.Argument(None, help="Scenario name (its latest run) or a run folder [default: corridor]."),
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder [default: corridor]."),
     agg: float = typer.Option(300, help="Aggregation period (s), a multiple of the 60 s base period."),
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models to compare [default: all in the run]."),
@@ -153,7 +157,7 @@ def compare(
 @app.command()
 @user_errors
 def fd(
-    target: Optional[str] = typer.Argument(None, help="Scenario name (its latest run) or a run folder [default: lanedrop]."),
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder [default: lanedrop]."),
     agg: float = typer.Option(60, help="Aggregation period (s) of the traffic states, a multiple of 60 s."),
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
     params: Optional[str] = typer.Option(None, help="Preset whose LIFT tau_f, tau_j build the FD [default: the run's]."),
@@ -173,7 +177,7 @@ def fd(
 @app.command()
 @user_errors
 def report(
-    scenario: str = typer.Argument("corridor", help="Scenario name."),
+    scenario: str = typer.Argument("corridor", help="Scenario name, scenario YAML or .sumocfg."),
     agg: float = typer.Option(300, help="Aggregation period (s) of the density comparison."),
     fd_agg: float = typer.Option(60, help="Aggregation period (s) of the FD states."),
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),

@@ -302,11 +302,12 @@ class _ScenarioFile:
 _COMMON_KEYS = {f.name for f in dataclasses.fields(_ScenarioFile)}
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Scenario:
     """Load a built-in scenario by name (``corridor``), any scenario YAML by path, or a
-    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file)."""
+    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file). ``horizon`` (the
+    command line's) stands in for a file that has none; ``with_overrides`` applies it."""
     if Path(name_or_path).suffix == ".sumocfg":
-        return _from_sumocfg(Path(name_or_path))
+        return _from_sumocfg(Path(name_or_path), horizon)
     path = _resolve(name_or_path, SCENARIO_DIR, "scenario")
     raw = schema.read_yaml(path)
     if not isinstance(raw, dict):
@@ -316,21 +317,22 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     common = dict(name=top.name, kind=top.kind, seed=top.seed, source=path.name,
                   observed_edges=top.observed_edges, reference=top.reference,
                   signals_at_route_ends=top.signals_at_route_ends)
+    given = top.horizon or horizon
     if top.kind == "sumo":
         files = _sumo_files(schema.build(_SumoBody, body, path.name), path.parent, path.name)
-        return Scenario(horizon=_horizon(top.horizon, files, path.name), vehicle=None, demand=None,
+        return Scenario(horizon=_horizon(given, files, path.name), vehicle=None, demand=None,
                         layout=files, **common)
-    if top.horizon is None:
+    if given is None:
         raise ConfigError(f"{path.name}: horizon: is required")
     if top.kind == "grid":
         grid = schema.build(_GridBody, body, path.name)
-        return Scenario(horizon=top.horizon, vehicle=grid.vehicle, demand=grid.demand, layout=grid.layout, **common)
+        return Scenario(horizon=given, vehicle=grid.vehicle, demand=grid.demand, layout=grid.layout, **common)
     layout_raw = body.pop("layout", None)
     if layout_raw is None:
         raise ConfigError(f"{path.name}: layout: is required")
     builtin = schema.build(_BuiltinBody, body, path.name)
     layout = schema.build(LAYOUTS[top.kind], layout_raw, path.name, "layout")
-    return Scenario(horizon=top.horizon, vehicle=builtin.vehicle, demand=builtin.demand, layout=layout, **common)
+    return Scenario(horizon=given, vehicle=builtin.vehicle, demand=builtin.demand, layout=layout, **common)
 
 
 def _existing(path: str, base: Path, source: str, key: str) -> Path:
@@ -385,12 +387,12 @@ def _seconds(value: str, source: str, key: str) -> float:
         raise ConfigError(f"{source}: {key}: {value!r} is not a time") from None
 
 
-def _from_sumocfg(path: Path) -> Scenario:
+def _from_sumocfg(path: Path, horizon: float | None) -> Scenario:
     if not path.is_file():
         raise ConfigError(f"{path}: no such SUMO configuration file")
     files = _read_sumocfg(path)
     return Scenario(name=_scenario_name(path.name.removesuffix(".sumocfg")), kind="sumo",
-                    horizon=_horizon(None, files, path.name), seed=0,
+                    horizon=_horizon(horizon, files, path.name), seed=0,
                     vehicle=None, demand=None, layout=files, source=path.name)
 
 
@@ -402,10 +404,19 @@ def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
     if given is not None:
         return given
     if files.end is None:
-        raise ConfigError(f"{source}: horizon: is required (the configuration has no end time)")
+        raise ConfigError(f"{source}: horizon: is required (the configuration has no end time; or give --horizon)")
     if files.end <= 0:
         raise ConfigError(f"{source}: end: {files.end:g} s must be > 0")
     return files.end
+
+
+SCENARIO_SUFFIXES = (".yaml", ".yml", ".sumocfg")
+
+
+def scenario_name(target: str) -> str:
+    """The scenario a command-line target names: a scenario file's ``name``, else ``target``
+    itself (a built-in scenario, or one whose runs are in the results folder)."""
+    return load_scenario(target).name if Path(target).suffix in SCENARIO_SUFFIXES else target
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float | None = None) -> Scenario:

@@ -12,12 +12,14 @@ from pathlib import Path
 import yaml
 
 from . import analysis, store
+from .config import scenario_name
 from .evaluate import Run, markdown_table, compare, fd
 from .runner import execute, make_request
 
 
 def ensure_run(scenario: str, root: Path, show_progress: bool) -> Path:
-    latest = root / scenario / store.LATEST
+    """The latest run of ``scenario`` (a name or a scenario file), made if there is none."""
+    latest = root / scenario_name(scenario) / store.LATEST
     if (latest / store.MANIFEST).is_file():
         return latest.resolve()
     return execute(make_request(scenario, None, None, None, "paper", root), show_progress)
@@ -53,12 +55,17 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         *[f"| {k} | {v['wall_time_s']:.2f} | {v['peak_rss_mib']:.0f} |" for k, v in m["model_stats"].items()],
         "",
     ]
+    notes = m.get("notes") or []
+    if notes:
+        lines += ["## What to know before reading the numbers", "", *[f"- {n}" for n in notes], ""]
     if cmp is not None:
         lines += [
             f"## Link density against {ref} ({agg / 60:g}-minute aggregation)",
             "",
             f"Reference: `{ref}`, {REFERENCE_WORDS.get(ref, f'the {ref} model')}"
             + (" (the scenario's reference)." if ref == run.reference else " (chosen with --ref)."),
+            "",
+            f"Edges shown: {cmp.selection.reason}.",
             "",
             f"![density]({rel(cmp.figures[0])})",
             "",
@@ -78,14 +85,24 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
                 markdown_table(table),
             ]
         lines += [
+            f"### The whole network ({cmp.network['edges'].iloc[0]} edges)",
+            "",
+            f"Per-edge density RMSE against {ref} (median, 90th percentile, max; veh/km), vehicle-hours (VHT) "
+            "and vehicle-kilometres (VKT) travelled, and the space-mean speed VKT / VHT.",
+            "",
+            markdown_table(cmp.network),
+            f"![heat map]({rel(cmp.heatmaps[0])})",
+            "",
             "### Mean travel time per route",
             "",
-            markdown_table(cmp.travel_times),
+            markdown_table(analysis.travel_time_summary(cmp.travel_times)),
         ]
     else:
         lines += [f"(No `{ref}` run in this folder: the comparison against it is left out.)", ""]
     lines += [
         f"## Traffic states against the fundamental diagram ({fd_agg:g}-s states)",
+        "",
+        f"Edges shown: {fdr.selection.reason}.",
         "",
         *[f"![{p.stem}]({rel(p)})" for p in fdr.figures if p.suffix == ".png"],
         "",

@@ -48,7 +48,7 @@ def make_request(
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
     if horizon is not None and (horizon <= 0 or horizon % BASE_PERIOD):
         raise UserError(f"--horizon {horizon:g}: must be a positive multiple of {BASE_PERIOD:g} s")
-    sc = with_overrides(load_scenario(scenario), seed, horizon)
+    sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
     if sc.horizon % BASE_PERIOD:
         raise UserError(f"{sc.source}: horizon: {sc.horizon:g} s is not a multiple of {BASE_PERIOD:g} s")
     chosen = tuple(models) if models else MODELS

@@ -8,7 +8,8 @@ from lift_bench.config import (
     ChainEdge, CorridorLayout, CorridorSignals, Demand, LanedropLayout, Phase, RouteDemand, Scenario, Vehicle,
 )
 from lift_bench.models.lift import read_network
-from lift_bench.scenarios import corridor, lanedrop
+from lift_bench.scenarios import BuiltScenario, corridor, lanedrop
+from lift_bench.scenarios.routes import read_vehicles, write_departures
 
 L_EFF = 7.5
 
@@ -103,3 +104,18 @@ def tee_net(folder: Path, cycle_states, speed: float = 12.5) -> Path:
     write_xml(folder / "t.tll.xml", "tlLogics", tll)
     return netconvert(folder, "t", {"node-files": "t.nod.xml", "edge-files": "t.edg.xml",
                                     "connection-files": "t.con.xml", "tllogic-files": "t.tll.xml"})
+
+
+def built_scenario(folder: Path, net: Path, departures, horizon: float, length: float = 5.0,
+                   min_gap: float = 2.5) -> BuiltScenario:
+    """A built scenario of our own on ``net``: a route file with one vehicle type and
+    one vehicle per departure (its route inline), and the departures table derived from it."""
+    name = net.name.removesuffix(".net.xml")
+    lines = [f'    <vType id="car" length="{length}" minGap="{min_gap}"/>']
+    for d in departures:
+        lines.append(f'    <vehicle id="{d.id}" type="car" depart="{d.depart:.2f}"><route edges="{" ".join(d.route)}"/></vehicle>')
+    routes = folder / f"{name}.rou.xml"
+    routes.write_text("<routes>\n" + "\n".join(lines) + "\n</routes>\n")
+    vehicles, _ = read_vehicles(routes)
+    write_departures(vehicles, folder / "departures.csv")
+    return BuiltScenario(name, folder, horizon, 0)

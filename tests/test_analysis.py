@@ -71,10 +71,40 @@ def test_density_metrics_without_congestion_and_without_reference():
 
 
 def test_route_travel_times():
-    trips = pd.DataFrame({"model": ["a", "a", "a"], "route": ["r", "r", "r"],
-                          "duration": [10.0, 20.0, 99.0], "finished": [True, True, False]})
-    (row,) = analysis.route_travel_times(trips).to_dict("records")
-    assert (row["trips"], row["mean_travel_time_s"], row["unfinished"]) == (2, 15.0, 1)
+    trips = pd.DataFrame({"model": ["a", "a", "a", "a"], "route": ["r", "r", "r", "s"],
+                          "duration": [10.0, 20.0, 99.0, 30.0], "finished": [True, True, False, True]})
+    rows = {r["route"]: r for r in analysis.route_travel_times(trips).to_dict("records")}
+    assert list(rows) == ["r", "s", analysis.ALL_ROUTES]
+    assert (rows["r"]["trips"], rows["r"]["mean_travel_time_s"], rows["r"]["unfinished"]) == (2, 15.0, 1)
+    everything = rows[analysis.ALL_ROUTES]
+    assert (everything["trips"], everything["mean_travel_time_s"], everything["unfinished"]) == (3, 20.0, 1)
+
+
+def test_travel_time_summary_keeps_only_totals_when_routes_are_many():
+    trips = pd.DataFrame({"model": "a", "route": [f"r{i}" for i in range(20)], "duration": 10.0, "finished": True})
+    travel = analysis.route_travel_times(trips)
+    assert len(analysis.travel_time_summary(travel, max_routes=30)) == 21
+    (row,) = analysis.travel_time_summary(travel, max_routes=12).to_dict("records")
+    assert row["route"] == analysis.ALL_ROUTES and row["trips"] == 20
+
+
+def test_network_metrics_by_hand():
+    # two edges of 1 km, one 60 s interval; ref spends 60 and 120 veh*s, model 60 and 60
+    rows = []
+    for model, sampled in (("ref", (60.0, 120.0)), ("m", (60.0, 60.0))):
+        for edge, s in zip(("e1", "e2"), sampled):
+            rows.append({"model": model, "edge": edge, "begin": 0.0, "end": 60.0, "length": 1000.0, "lanes": 1,
+                         "sampled_seconds": s, "distance": s * 10.0, "entered": 0, "left": 0})
+    agg = measures.with_edie_measures(pd.DataFrame(rows))
+    net = analysis.network_metrics(agg, "ref").set_index("model")
+    # densities: ref 1 and 2 veh/km, m 1 and 1: per-edge RMSE 0 and 1
+    assert net.loc["m", "rmse_median"] == pytest.approx(0.5)
+    assert net.loc["m", "rmse_max"] == pytest.approx(1.0)
+    assert net.loc["m", "rmse_p90"] == pytest.approx(0.9)
+    assert net.loc["ref", "vht_h"] == pytest.approx(180 / 3600)
+    assert net.loc["m", "vht_diff_pct"] == pytest.approx(-100 / 3)
+    assert net.loc["m", "mean_speed_kmh"] == pytest.approx(36.0)
+    assert analysis.edges_by_density(agg, ["ref"]) == ["e2", "e1"]
 
 
 def test_fd_envelope_by_hand():
@@ -102,14 +132,18 @@ def test_compare_end_to_end(corridor_run):
     proc = liftbench("compare", str(corridor_run), "--agg", "300")
     assert proc.returncode == 0, proc.stderr
     out = corridor_run / "compare-300s"
-    for name in ("density.png", "density.svg", "metrics.csv", "metrics.md", "travel_times.csv"):
+    for name in ("density.png", "density.svg", "metrics.csv", "metrics.md", "travel_times.csv", "heatmap.png",
+                 "network.csv", "edge_errors.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "metrics.csv")
     assert len(metrics) == 5 * 6  # models x the corridor's observed edges L1..L6
     assert set(metrics["model"]) == {"micro", "meso", "meso-ltm", "lift", "lwr"}
     assert "rmse" in proc.stdout and "L6" in proc.stdout
     travel = pd.read_csv(out / "travel_times.csv")
-    assert set(travel["route"]) == {"main", "minor"} and (travel["mean_travel_time_s"] > 0).all()
+    assert set(travel["route"]) == {"main", "minor", analysis.ALL_ROUTES} and (travel["mean_travel_time_s"] > 0).all()
+    network = pd.read_csv(out / "network.csv").set_index("model")
+    assert (network["edges"] == 8).all()  # L0..L6 and M: every edge, not only the observed ones
+    assert network.loc["micro", "rmse_max"] == 0 and network.loc["meso", "rmse_max"] > 0
 
 
 def test_fd_end_to_end(lanedrop_run):

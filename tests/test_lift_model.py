@@ -49,20 +49,15 @@ def test_lift_conserves_vehicles_on_the_corridor(corridor, tmp_path):
 def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
     """Any SUMO net with a departures table and a route file: here a 3x3 grid, 8 routes."""
     from lift_bench.config import LiftParams, ModelParams
-    from lift_bench.scenarios import BuiltScenario
+    from lift_bench.models.lift import Departure
 
-    from .lift_nets import grid_net, grid_routes
+    from .lift_nets import built_scenario, grid_net, grid_routes
 
     folder = tmp_path / "grid"
     net = grid_net(folder)
     routes = grid_routes(net)
-    (folder / "grid.rou.xml").write_text(
-        '<routes>\n    <vType id="car" length="4.5" minGap="2.0"/>\n</routes>\n'
-    )
-    rows = ["id,route,depart,depart_lane,edges"]
-    rows += [f"v{k},r{k % len(routes)},{2.5 * k:.2f},0,{' '.join(routes[k % len(routes)])}" for k in range(200)]
-    (folder / "departures.csv").write_text("\n".join(rows) + "\n")
-    built = BuiltScenario("grid", folder, 900.0, 0)
+    deps = [Departure(f"v{k}", 2.5 * k, routes[k % len(routes)]) for k in range(200)]
+    built = built_scenario(folder, net, deps, 900.0, length=4.5, min_gap=2.0)
     params = ModelParams(lift=LiftParams(tau_f=1.8, tau_j=1.0))
     lift_model.run(built, params, 900.0, tmp_path / "out", progress=lambda t: None)
     geometry = measures.edge_geometry(net)

@@ -11,24 +11,14 @@ from lift_bench.models import BASE_PERIOD, EDGEDATA, TRIPINFO, lwr_model
 from lift_bench.models.lift import Departure
 from lift_bench.models.lwr import LwrEngine
 from lift_bench.models.lwr.output import moskowitz
-from lift_bench.scenarios import BuiltScenario
 
-from .lift_nets import L_EFF, chain_net, corridor_net, grid_net, grid_routes, lift_network
+from .lift_nets import L_EFF, built_scenario, chain_net, corridor_net, grid_net, grid_routes, lift_network
 
 TAU_F, TAU_J = 1.67, 1.0
 
 
 def simulate(network, deps, horizon, dt=1.0, tau_f=TAU_F):
     return LwrEngine(network, deps, tau_f, dt, horizon).run()
-
-
-def built_scenario(folder, net, deps, horizon) -> BuiltScenario:
-    """A built scenario of our own: the net, a route file with the vehicle type, departures."""
-    (folder / f"{net.stem.split('.')[0]}.rou.xml").write_text(
-        '<routes>\n    <vType id="car" length="5.0" minGap="2.5"/>\n</routes>\n')
-    rows = ["id,route,depart,depart_lane,edges"] + [f"{d.id},r,{d.depart:.2f},0,{' '.join(d.route)}" for d in deps]
-    (folder / "departures.csv").write_text("\n".join(rows) + "\n")
-    return BuiltScenario(net.stem.split(".")[0], folder, horizon, 0)
 
 
 def test_free_flow_density_is_flow_over_speed(tmp_path):

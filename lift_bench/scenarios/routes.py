@@ -121,8 +121,6 @@ def read_vehicles(routes: Path, labels: dict[str, str] | None = None) -> tuple[l
             vtypes[el.get("id")] = _vtype(el, source)
         elif el.tag == "route" and el.get("id"):
             named[el.get("id")] = tuple(el.get("edges", "").split())
-        elif el.tag in ("person", "container", "personFlow", "containerFlow"):
-            raise UserError(f"{source}: {el.tag} {el.get('id')!r}: persons and containers are not supported")
         elif el.tag == "vehicle":
             vid = el.get("id")
             inline = el.find("route")

@@ -27,13 +27,17 @@ INPUTS = "inputs"
 def build(scenario: Scenario, folder: Path) -> dict[str, str]:
     """Copy and expand ``scenario``'s files into ``folder``; return each vehicle's route group."""
     files: SumoFiles = scenario.layout
+    groups = input_groups(files.routes)
     net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
     inputs = folder / INPUTS
     inputs.mkdir()
     routes = [_copy(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
     additional = [_copy(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
-    return expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
-                         files.begin, scenario.horizon)
+    try:
+        return expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
+                             files.begin, scenario.horizon, groups)
+    except UserError as exc:
+        raise UserError(f"{scenario.source}: routes: {exc}") from None
 
 
 def copy_net(source: Path, target: Path) -> Path:
@@ -59,13 +63,13 @@ def _copy(source: Path, folder: Path, stem: str) -> Path:
 
 
 def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Path, seed: int,
-                  begin: float, horizon: float) -> dict[str, str]:
+                  begin: float, horizon: float, groups: dict | None = None) -> dict[str, str]:
     """Write ``out`` with one explicit vehicle per departure in [begin, horizon); return
-    the route group of every vehicle that came from a flow or a named route (distribution).
+    the route group of every vehicle that came from a flow or a named route (distribution),
+    given the ``input_groups`` of the route files.
 
     All files are in ``out``'s folder (or below it) and passed by relative path: a user's
     folder names may hold commas, which SUMO takes as list separators."""
-    labels = _input_groups(routes)
     args = [
         "--net-file", net.name,
         "--route-files", ",".join(str(p.relative_to(out.parent)) for p in routes),
@@ -83,15 +87,18 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
     run_tool("duarouter", args, cwd=out.parent)
     out.with_suffix(".alt.xml").unlink(missing_ok=True)
     _keep_before(out, horizon)
-    return {vid: group for vid, group in _expanded_groups(out, labels)}
+    return {vid: group for vid, group in _expanded_groups(out, groups or {})}
 
 
-def _input_groups(routes: list[Path]) -> dict[str, str]:
-    """Flow ids (their vehicles are ``<flow>.<n>``) and vehicles' named routes."""
+def input_groups(routes: tuple[Path, ...]) -> dict:
+    """Flow ids (their vehicles are ``<flow>.<n>``) and vehicles' named routes, read from
+    the user's route files (so that an error names the user's file)."""
     groups = {}
     for path in routes:
         try:
             for _, el in ET.iterparse(gzip.open(path) if path.suffix == ".gz" else path):
+                if el.tag in ("person", "container", "personFlow", "containerFlow"):
+                    raise UserError(f"{path.name}: {el.tag} {el.get('id')!r}: persons and containers are not supported")
                 if el.tag == "flow":
                     groups[("flow", el.get("id"))] = el.get("id")
                 elif el.tag in ("vehicle", "trip") and el.get("route"):
