@@ -1,0 +1,270 @@
+"""Scenario kinds ``sumo`` (a user's own files) and ``grid`` (netgenerate), built for real."""
+
+from __future__ import annotations
+
+import json
+import os
+import textwrap
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import sumolib
+
+from lift_bench.config import load_preset, load_scenario
+from lift_bench.models.lift.unmodelled import notes
+from lift_bench.scenarios import build
+from lift_bench.scenarios.grid import departure_times, random_walk
+from lift_bench.scenarios.routes import vehicle_mix
+from lift_bench.sumo_tools import run_tool
+
+from .conftest import ROOT, liftbench
+
+ROUTES = """\
+<routes>
+    <vType id="car" length="5" minGap="2.5"/>
+    <vType id="truck" length="12" minGap="3" vClass="truck"/>
+    <vTypeDistribution id="mix">
+        <vType id="small" length="4" minGap="2.5" probability="0.5"/>
+        <vType id="large" length="6" minGap="2.5" probability="0.5"/>
+    </vTypeDistribution>
+    <route id="across" edges="A0B0 B0C0"/>
+    <routeDistribution id="either">
+        <route id="straight" edges="A1B1 B1C1" probability="0.5"/>
+        <route id="turn" edges="A1B1 B1B2" probability="0.5"/>
+    </routeDistribution>
+    <flow id="main" type="car" begin="0" end="300" vehsPerHour="360" route="across"/>
+    <flow id="heavy" type="truck" begin="0" end="300" number="5" from="C2B2" to="B2A2"/>
+    <vehicle id="picky" depart="10" type="mix" route="either"/>
+    <trip id="lone" depart="20" from="A0A1" to="C1C2"/>
+</routes>
+"""
+
+
+def grid_files(folder: Path, tls_layout: str = "incoming") -> Path:
+    """A 3x3 signalized netgenerate grid (no fringe edges) in ``folder``; the net's path."""
+    folder.mkdir(parents=True, exist_ok=True)
+    run_tool("netgenerate", [
+        "--grid", "--grid.number", "3", "--grid.length", "150", "--default-junction-type", "traffic_light",
+        "--tls.layout", tls_layout, "--no-turnarounds", "true", "--output-file", "net.xml",
+    ], cwd=folder)
+    return folder / "net.xml"
+
+
+@pytest.fixture(scope="module")
+def user_folder(tmp_path_factory) -> Path:
+    """A user's folder, named with a comma and a space, with a net, routes and a sumocfg."""
+    folder = tmp_path_factory.mktemp("user") / "my files, v2"
+    grid_files(folder)
+    (folder / "demand.rou.xml").write_text(ROUTES)
+    (folder / "my.sumocfg").write_text(textwrap.dedent("""\
+        <configuration>
+            <input><net-file value="net.xml"/><route-files value="demand.rou.xml"/></input>
+            <time><begin value="0"/><end value="600"/></time>
+        </configuration>
+    """))
+    (folder / "scenario.yaml").write_text(textwrap.dedent("""\
+        name: mine
+        kind: sumo
+        net: net.xml
+        routes: [demand.rou.xml]
+        horizon: 600
+        seed: 3
+    """))
+    return folder
+
+
+@pytest.fixture(scope="module")
+def built_mine(user_folder, tmp_path_factory):
+    return build(load_scenario(user_folder / "scenario.yaml"), tmp_path_factory.mktemp("b") / "mine")
+
+
+def test_sumocfg_and_yaml_name_the_same_files(user_folder):
+    from_cfg = load_scenario(user_folder / "my.sumocfg")
+    from_yaml = load_scenario(user_folder / "scenario.yaml")
+    assert (from_cfg.name, from_cfg.kind, from_cfg.horizon) == ("my", "sumo", 600.0)
+    assert from_cfg.layout.net == from_yaml.layout.net == (user_folder / "net.xml").resolve()
+    assert from_cfg.layout.routes == from_yaml.layout.routes
+
+
+def test_duarouter_expands_every_kind_of_demand(built_mine):
+    deps = pd.read_csv(built_mine.departures)
+    # 360 veh/h for 300 s is 30 vehicles, 5 trucks, one vehicle, one trip
+    assert len(deps) == 30 + 5 + 1 + 1
+    groups = deps.groupby("route")["id"].count().to_dict()
+    assert groups == {"main": 30, "heavy": 5, "either": 1, "A0A1>C1C2": 1}
+    assert (deps[deps["route"] == "main"]["edges"] == "A0B0 B0C0").all()
+    picky = deps[deps["id"] == "picky"].iloc[0]
+    assert picky["type"] in ("small", "large")  # the distributions are drawn once, at build
+    assert picky["edges"] in ("A1B1 B1C1", "A1B1 B1B2")
+    assert deps["depart"].is_monotonic_increasing and (deps["depart"] < 600).all()
+    text = built_mine.routes.read_text()
+    assert "Distribution" not in text and "<flow" not in text and "<trip" not in text
+    assert sorted(p.name for p in (built_mine.folder / "inputs").iterdir()) == ["routes0.xml"]
+
+
+def test_vehicle_mix_is_demand_weighted(built_mine):
+    mix = vehicle_mix(built_mine.routes)
+    counts = {t.id: t.vehicles for t in mix.types}
+    drawn = "small" if "small" in counts else "large"
+    assert counts == {"car": 30, "truck": 5, drawn: 1, "DEFAULT_VEHTYPE": 1}  # the trip has no type
+    sizes = {t.id: t.effective_length for t in mix.types}
+    expected = sum(sizes[t] * n for t, n in counts.items()) / sum(counts.values())
+    assert mix.effective_length == pytest.approx(expected)
+    assert "warning" in mix.note()  # 7.5 m against 15 m
+
+
+def test_rebuild_is_byte_identical(user_folder, built_mine, tmp_path):
+    again = build(load_scenario(user_folder / "scenario.yaml"), tmp_path / "again")
+    files = sorted(p.relative_to(built_mine.folder) for p in built_mine.folder.rglob("*") if p.is_file())
+    assert files == sorted(p.relative_to(again.folder) for p in again.folder.rglob("*") if p.is_file())
+    for name in files:
+        assert (built_mine.folder / name).read_bytes() == (again.folder / name).read_bytes(), name
+
+
+def test_a_run_of_a_sumocfg_drives_every_departure_in_every_model(user_folder, tmp_path):
+    """As a new user: run, compare and report, naming the sumocfg, in a folder of one's own."""
+    cfg = str(user_folder / "my.sumocfg")
+    proc = liftbench("run", cfg, "--no-progress", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "results" / "my" / "latest").resolve()
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["kind"] == "sumo" and manifest["vehicles"] == 37
+    assert manifest["effective_length"] == pytest.approx(vehicle_mix(run / "scenario" / "my.rou.xml").effective_length)
+    assert any("vehicle types" in n for n in manifest["notes"]) and "note: " in proc.stderr
+    for model in manifest["models"]:
+        assert (run / model / "tripinfo.xml").read_text().count("<tripinfo ") == 37, model
+    proc = liftbench("compare", cfg, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "edges shown: the 12 of 24 edges with the largest mean micro density" in proc.stdout
+    assert "vht_h" in proc.stdout and (run / "compare-300s" / "heatmap.png").is_file()
+    proc = liftbench("report", cfg, "--no-progress", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    page = (tmp_path / "results" / "my" / "report.md").read_text()
+    assert "## What to know before reading the numbers" in page and "heat map" in page
+
+
+def test_permissive_greens_are_noted_and_protected_ones_are_not(tmp_path):
+    assert notes(grid_files(tmp_path / "i", "incoming")) == []
+    (note,) = notes(grid_files(tmp_path / "o", "opposites"))
+    assert "yield in SUMO" in note and "lift and lwr have no yielding" in note
+
+
+def test_grid_departures_follow_the_profile_exactly():
+    import numpy as np
+
+    from lift_bench.config import GridDemand
+
+    demand = GridDemand(vehicles=101, interval=100.0, profile=[1.0, 2.0, 0.0, 1.0])
+    times = departure_times(demand, np.random.default_rng(0))
+    assert len(times) == 101
+    per_interval = np.bincount((times // 100).astype(int), minlength=4)
+    assert per_interval.tolist() == [25, 51, 0, 25]  # 25.25 / 50.5 / 0 / 25.25, largest remainder
+    assert (np.diff(times) >= 0).all()
+
+
+def test_random_walks_turn_with_the_shares(tmp_path):
+    import numpy as np
+
+    net = sumolib.net.readNet(str(grid_files(tmp_path)))
+    entry = net.getEdge("A0B0")
+    rng = np.random.default_rng(1)
+    straight = random_walk(entry, {"left": 0.0, "straight": 1.0, "right": 0.0}, rng)
+    assert straight == ["A0B0", "B0C0"]
+    for _ in range(50):
+        walk = random_walk(entry, {"left": 1.0, "straight": 1.0, "right": 1.0}, rng)
+        assert len(set(walk)) == len(walk)  # never back onto an edge it used
+        for a, b in zip(walk, walk[1:]):
+            assert net.getEdge(b) in net.getEdge(a).getOutgoing()
+
+
+def test_builtin_grid_runs_every_model_for_ten_minutes(tmp_path):
+    proc = liftbench("run", "grid", "--horizon", "600", "--out", str(tmp_path), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "grid" / "latest").resolve()
+    departures = len(pd.read_csv(run / "scenario" / "departures.csv"))
+    assert departures > 300
+    for model in ("micro", "meso", "meso-ltm", "lift", "lwr"):
+        assert (run / model / "tripinfo.xml").read_text().count("<tripinfo ") == departures, model
+    edges = pd.read_csv(run / "edges.csv")
+    assert edges["edge"].nunique() == 2 * 2 * 4 * 3 + 4 * 4 * 2  # 48 grid links, 32 entry and exit edges
+
+
+def test_presets_fall_back_to_the_kind_then_default(tmp_path):
+    paper = load_preset("paper")
+    assert paper.for_scenario("my-copy", "lanedrop") == paper.for_scenario("lanedrop")
+    assert paper.for_scenario("anything", "sumo") == paper.for_scenario("corridor")
+    copy = tmp_path / "copy.yaml"
+    copy.write_text((ROOT / "scenarios" / "lanedrop.yaml").read_text().replace("name: lanedrop", "name: mydrop"))
+    sc = load_scenario(copy)
+    assert (sc.name, sc.kind) == ("mydrop", "lanedrop")
+
+
+def short_net(folder: Path) -> Path:
+    """A 5 m edge between two 100 m edges: shorter than one vehicle."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder.mkdir(parents=True, exist_ok=True)
+    xs = {"a": 0.0, "b": 100.0, "c": 105.0, "d": 205.0}
+    write_xml(folder / "s.nod.xml", "nodes", [element("node", id=n, x=x, y=0.0) for n, x in xs.items()])
+    write_xml(folder / "s.edg.xml", "edges", [
+        element("edge", id=e, from_=f, to=t, numLanes=1, speed=13.9)
+        for e, f, t in (("AB", "a", "b"), ("BC", "b", "c"), ("CD", "c", "d"))
+    ])
+    return netconvert(folder, "s", {"node-files": "s.nod.xml", "edge-files": "s.edg.xml"})
+
+
+BAD_ROUTE = '<routes><vehicle id="v" depart="1"><route edges="{edges}"/></vehicle></routes>'
+
+
+@pytest.mark.parametrize("case, files, expected", [
+    ("missing net", {"s.yaml": "name: b\nkind: sumo\nnet: nope.net.xml\nroutes: [r.xml]\nhorizon: 600\n"},
+     "net: nope.net.xml: no such file"),
+    ("unknown edge", {"r.xml": BAD_ROUTE.format(edges="A0B0 NOPE")},
+     "The edge 'NOPE' within the route for vehicle 'v' is not known"),
+    ("sumocfg without routes", {"s.sumocfg": '<configuration><input><net-file value="net.xml"/></input>'
+                                             '<time><end value="600"/></time></configuration>'},
+     "the configuration has no routes"),
+    ("net without normal edges", {"net.xml": '<net version="1.20"><location netOffset="0,0" convBoundary="0,0,1,1"'
+                                             ' origBoundary="0,0,1,1" projParameter="!"/></net>'},
+     "the network has no normal edges"),
+    ("departs after the horizon", {"r.xml": '<routes><vehicle id="v" depart="900"><route edges="A0B0"/></vehicle>'
+                                            '</routes>'},
+     "no vehicle departs before the horizon"),
+    ("edge shorter than a vehicle", {"short": None}, "shorter than one vehicle"),
+    ("unknown vehicle type", {"r.xml": '<routes><vehicle id="v" depart="1" type="bus"><route edges="A0B0"/>'
+                                       '</vehicle></routes>'},
+     "The vehicle type 'bus' for vehicle 'v' is not known"),
+    ("truncated route file", {"r.xml": '<routes><vehicle id="v" depart="1">'}, "r.xml: not valid XML"),
+    ("persons", {"r.xml": '<routes><person id="p" depart="1"><walk edges="A0B0"/></person></routes>'},
+     "persons and containers are not supported"),
+    ("sumocfg and net", {"s.yaml": "name: b\nkind: sumo\nsumocfg: s.sumocfg\nnet: net.xml\nhorizon: 600\n"},
+     "give either sumocfg or net and routes"),
+    ("no end and no horizon", {"s.sumocfg": '<configuration><input><net-file value="net.xml"/><route-files '
+                                            'value="r.xml"/></input></configuration>'},
+     "horizon: is required"),
+    ("rail vehicles", {"r.xml": '<routes><vType id="t" vClass="rail"/><vehicle id="v" depart="1" type="t">'
+                                '<route edges="A0B0"/></vehicle></routes>'},
+     "vClass 'rail' is not road traffic"),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected):
+    grid_files(tmp_path)
+    (tmp_path / "r.xml").write_text(BAD_ROUTE.format(edges="A0B0 B0C0"))
+    target = tmp_path / "s.yaml"
+    target.write_text("name: b\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nhorizon: 600\n")
+    for name, text in files.items():
+        if name == "short":
+            os.replace(short_net(tmp_path / "short"), tmp_path / "net.xml")
+            (tmp_path / "r.xml").write_text(BAD_ROUTE.format(edges="AB BC CD"))
+            continue
+        (tmp_path / name).write_text(text)
+        if name.endswith(".sumocfg"):
+            target = tmp_path / name
+    args = ["run", str(target), "--out", str(tmp_path / "results"), "--no-progress"]
+    if case != "no end and no horizon":
+        args += ["--models", "micro,lift"] if case == "edge shorter than a vehicle" else []
+    proc = liftbench(*args)
+    assert proc.returncode == 2, (case, proc.stdout, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and expected in lines[0], (case, proc.stderr)
+    assert list((tmp_path / "results").glob("*/*/manifest.json")) == []
