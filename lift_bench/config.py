@@ -222,6 +222,7 @@ class SumoFiles:
     additional: tuple[Path, ...] = ()
     begin: float = 0.0  # departures before it are dropped, as SUMO drops them
     end: float | None = None
+    seed: int | None = None  # the sumocfg's random seed, if it sets one
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -374,8 +375,12 @@ def _read_sumocfg(path: Path) -> SumoFiles:
         raise ConfigError(f"{path.name}: route-files: the configuration has no routes (no vehicle would drive)")
     begin = _seconds(options.get("begin", "0"), path.name, "begin")
     end = options.get("end")
+    seed = options.get("seed")
+    if seed is not None and not (seed.isdigit() and int(seed) < 2**31):
+        raise ConfigError(f"{path.name}: seed: {seed!r} must be an integer in [0, 2^31)")
     return SumoFiles(sumocfg=path.resolve(), net=nets[0], routes=routes, additional=files("additional-files"),
-                     begin=begin, end=None if end is None else _seconds(end, path.name, "end"))
+                     begin=begin, end=None if end is None else _seconds(end, path.name, "end"),
+                     seed=None if seed is None else int(seed))
 
 
 def _seconds(value: str, source: str, key: str) -> float:
@@ -392,7 +397,7 @@ def _from_sumocfg(path: Path, horizon: float | None) -> Scenario:
         raise ConfigError(f"{path}: no such SUMO configuration file")
     files = _read_sumocfg(path)
     return Scenario(name=_scenario_name(path.name.removesuffix(".sumocfg")), kind="sumo",
-                    horizon=_horizon(horizon, files, path.name), seed=0,
+                    horizon=_horizon(horizon, files, path.name), seed=files.seed or 0,
                     vehicle=None, demand=None, layout=files, source=path.name)
 
 

@@ -79,11 +79,12 @@ def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: flo
 
 
 def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path):
-    """Per edge one panel (up to four in a row): the FD envelope and each model's (k, q) states."""
-    cols = min(len(edges), 4)
-    rows = math.ceil(len(edges) / cols)
+    """Per edge one panel (three or four in a row): the FD envelope and each model's (k, q) states."""
+    n = len(edges)
+    cols = n if n <= 4 else (3 if n % 3 == 0 and n <= 9 else 4)
+    rows = math.ceil(n / cols)
     fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows + 0.6), squeeze=False)
-    for ax in axes.flat[len(edges):]:
+    for ax in axes.flat[n:]:
         ax.set_visible(False)
     for ax, edge in zip(axes.flat, edges):
         fd = fds[edge]

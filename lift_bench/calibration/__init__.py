@@ -35,15 +35,21 @@ class Calibration:
     experiment: Experiment
 
 
+CALIBRATED_KINDS = ("corridor", "lanedrop")  # the kinds ``experiments`` builds a test network for
+
+
 def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles: int | None = None,
               out: Path | None = None, figure_dir: Path = Path("results") / "calibration",
               base_preset: str = "paper") -> Calibration:
     sc = load_scenario(scenario)
+    if sc.kind not in CALIBRATED_KINDS:
+        raise UserError(f"calibrate: scenario kind {sc.kind!r} has no micro test network to calibrate on "
+                        f"(kinds: {', '.join(CALIBRATED_KINDS)}); its runs use the preset's default section")
     if seeds < 1:
         raise UserError(f"--seeds {seeds}: must be >= 1")
     if sigma is not None and not 0 <= sigma <= 1:
         raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
-    base = load_preset(base_preset).for_scenario(sc.name)
+    base = load_preset(base_preset).for_scenario(sc.name, sc.kind)
     micro = dataclasses.replace(base.micro, sigma=sigma) if sigma is not None else base.micro
     base = dataclasses.replace(base, micro=micro)
     exp = experiment_for(sc, cycles)
@@ -86,7 +92,7 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
     figure_dir.mkdir(parents=True, exist_ok=True)
     figure = calibration_fit(greens, measured, params.lift, green, yellow, f"{sc.name}: micro calibration",
                              figure_dir / "calibration")[0]
-    return Calibration(sc.name, measured, params, load_preset(base_preset).for_scenario(sc.name), reasons,
+    return Calibration(sc.name, measured, params, load_preset(base_preset).for_scenario(sc.name, sc.kind), reasons,
                        preset_path, figure, exp)
 
 
