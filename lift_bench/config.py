@@ -143,7 +143,7 @@ class LanedropLayout:
         return None
 
 
-GRID_TLS_LAYOUTS = ("incoming", "opposites", "alternateOneWay")
+GRID_TLS_LAYOUTS = ("incoming", "opposites")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -256,7 +256,6 @@ class _SumoBody:
 
 
 LAYOUTS = {"corridor": CorridorLayout, "lanedrop": LanedropLayout, "grid": GridLayout, "sumo": SumoFiles}
-KINDS = tuple(LAYOUTS)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -132,16 +132,16 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
     selection = run.edges(edges, ref, top)
     every_edge = run.aggregated(models, run.all_edges, agg)
     aggregated = every_edge[every_edge["edge"].isin(selection.edges)]
-    metrics = analysis.density_metrics(aggregated, ref, threshold)
-    per_edge = analysis.density_metrics(every_edge, ref, threshold)[["model", "edge", "rmse", "bias", "peak"]]
-    network = analysis.network_metrics(every_edge, ref)
+    per_edge = analysis.density_metrics(every_edge, ref, threshold)
+    metrics = per_edge[per_edge["edge"].isin(selection.edges)].reset_index(drop=True)
+    network = analysis.network_metrics(every_edge, ref, per_edge)
     travel = analysis.route_travel_times(read_trips(run, models))
     out = run.folder / f"compare-{agg:g}s"
     out.mkdir(exist_ok=True)
     metrics.insert(0, "reference", ref)
     metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
     (out / "metrics.md").write_text(markdown_table(metrics))
-    per_edge.to_csv(out / "edge_errors.csv", index=False, float_format="%.3f")
+    per_edge[["model", "edge", "rmse", "bias", "peak"]].to_csv(out / "edge_errors.csv", index=False, float_format="%.3f")
     network.to_csv(out / "network.csv", index=False, float_format="%.3f")
     (out / "network.md").write_text(markdown_table(network))
     travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")

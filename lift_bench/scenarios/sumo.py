@@ -55,7 +55,7 @@ def copy_net(source: Path, target: Path) -> Path:
 
 
 def _copy(source: Path, folder: Path, stem: str) -> Path:
-    """Copy under a fixed name (``routes0.rou.xml``): user names may hold commas or spaces,
+    """Copy under a fixed name (``routes0.xml``): user names may hold commas or spaces,
     which SUMO's file lists cannot take."""
     target = folder / (stem + ".xml" + (".gz" if source.suffix == ".gz" else ""))
     shutil.copyfile(source, target)
