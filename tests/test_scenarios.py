@@ -145,3 +145,11 @@ def test_horizon_cuts_departures(tmp_path):
     cut = pd.read_csv(short.departures)
     assert cut["depart"].max() < 600
     pd.testing.assert_frame_equal(cut, full[full["depart"] < 600].reset_index(drop=True))
+
+
+def test_the_paper_scenarios_have_nothing_lift_leaves_out(corridor, lanedrop):
+    """No yielding movement, no actuated signal: LIFT models all of both paper networks
+    (the lane drop's merge has a major link, the corridor's minor street its own green)."""
+    from lift_bench.models.lift.unmodelled import notes
+
+    assert notes(corridor.net) == [] and notes(lanedrop.net) == []

@@ -41,12 +41,13 @@ ROUTES = """\
 """
 
 
-def grid_files(folder: Path, tls_layout: str = "incoming") -> Path:
+def grid_files(folder: Path, tls_layout: str = "incoming", tls_type: str = "static") -> Path:
     """A 3x3 signalized netgenerate grid (no fringe edges) in ``folder``; the net's path."""
     folder.mkdir(parents=True, exist_ok=True)
     run_tool("netgenerate", [
         "--grid", "--grid.number", "3", "--grid.length", "150", "--default-junction-type", "traffic_light",
-        "--tls.layout", tls_layout, "--no-turnarounds", "true", "--output-file", "net.xml",
+        "--tls.layout", tls_layout, "--tls.default-type", tls_type, "--no-turnarounds", "true",
+        "--output-file", "net.xml",
     ], cwd=folder)
     return folder / "net.xml"
 
@@ -148,6 +149,11 @@ def test_permissive_greens_are_noted_and_protected_ones_are_not(tmp_path):
     assert notes(grid_files(tmp_path / "i", "incoming")) == []
     (note,) = notes(grid_files(tmp_path / "o", "opposites"))
     assert "yield in SUMO" in note and "lift and lwr have no yielding" in note
+
+
+def test_actuated_signals_are_noted(tmp_path):
+    (note,) = notes(grid_files(tmp_path, tls_type="actuated"))
+    assert "9 traffic light(s) are not fixed-time" in note and "as fixed-time" in note
 
 
 def test_grid_departures_follow_the_profile_exactly():
