@@ -24,7 +24,6 @@ from .models import BASE_PERIOD, EDGEDATA, MODELS, check, notes, runner
 from .models.sumo_run import console_to
 from .scenarios import BuiltScenario, build
 from .scenarios.common import read_build_info
-from .scenarios.routes import vehicle_mix
 
 
 class ModelRunError(Exception):
@@ -165,7 +164,7 @@ def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict
     """``notes``: what a reader must know to read the results (vehicle types, what lift and
     lwr leave out on this network); ``vehicle_types`` with the one size lift and lwr use."""
     sc = request.scenario
-    mix = vehicle_mix(built.routes)
+    mix = built.vehicle_mix
     return {
         "run_id": run_id,
         "scenario": sc.name,

@@ -13,7 +13,6 @@ from pathlib import Path
 from ..config import LiftParams, ModelParams
 from ..errors import UserError
 from ..scenarios import BuiltScenario
-from ..scenarios.routes import vehicle_mix
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import Departure, Engine, read_network
 from .lift.output import write_outputs
@@ -34,11 +33,11 @@ def lift_params(params: ModelParams, model: str = "lift") -> LiftParams:
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make a LIFT run fail on its input, checked before any model runs."""
     p = lift_params(params)
-    read_network(built.net, vehicle_mix(built.routes).effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
+    read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
 
 
 def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None):
-    mix = vehicle_mix(built.routes)
+    mix = built.vehicle_mix
     network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
     engine = Engine(network, read_departures(built.departures), p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends)

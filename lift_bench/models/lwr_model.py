@@ -12,7 +12,6 @@ from pathlib import Path
 
 from ..config import ModelParams
 from ..scenarios import BuiltScenario
-from ..scenarios.routes import vehicle_mix
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import read_network
 from .lift_model import lift_params, read_departures
@@ -24,12 +23,12 @@ from .lwr.output import write_outputs
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make an lwr run fail on its input, checked before any model runs."""
     p = lift_params(params, "lwr")
-    read_network(built.net, vehicle_mix(built.routes).effective_length, p.tau_j, p.yellow_is_green)
+    read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green)
 
 
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
     p = lift_params(params, "lwr")
-    mix = vehicle_mix(built.routes)
+    mix = built.vehicle_mix
     network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD)
     engine = LwrEngine(network, read_departures(built.departures), p.tau_f, dt, horizon,

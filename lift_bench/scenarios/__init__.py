@@ -7,6 +7,7 @@ shares: ``departures.csv`` derived from the route file, and the build record.
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 import tempfile
 from pathlib import Path
@@ -49,7 +50,7 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    return BuiltScenario(scenario.name, folder, scenario.horizon, scenario.seed, scenario.signals_at_route_ends)
+    return dataclasses.replace(built, folder=folder)
 
 
 __all__ = ["BuiltScenario", "build"]

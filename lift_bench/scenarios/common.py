@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import zlib
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ import sumolib
 from ..config import Scenario
 from ..errors import UserError
 from ..sumo_tools import run_tool, strip_header
+from .routes import VehicleMix, vehicle_mix
 
 
 @dataclass(frozen=True)
@@ -31,7 +33,12 @@ class Departure:
 
 @dataclass(frozen=True)
 class BuiltScenario:
-    """Paths of a built scenario; everything a model run needs."""
+    """Paths of a built scenario; everything a model run needs.
+
+    ``vehicle_mix`` is read from the route file once per object and travels with it to
+    the worker processes (a cached property lives in the pickled ``__dict__``), so the
+    checks, the manifest and the LIFT and lwr runs do not each parse the route file.
+    """
 
     name: str
     folder: Path
@@ -50,6 +57,10 @@ class BuiltScenario:
     @property
     def departures(self) -> Path:
         return self.folder / "departures.csv"
+
+    @cached_property
+    def vehicle_mix(self) -> VehicleMix:
+        return vehicle_mix(self.routes)
 
 
 def fmt(value) -> str:
