@@ -16,10 +16,10 @@ from ..config import Scenario
 from ..errors import UserError
 from . import corridor, grid, lanedrop, sumo
 from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
-from .routes import mix_of, read_vehicles, write_departures
+from .routes import RouteGroups, mix_of, read_vehicles, write_departures
 
 NETWORK_BUILDERS = {"corridor": corridor.build_network, "lanedrop": lanedrop.build_network}
-# kinds whose builder writes net and routes itself and returns each vehicle's route group
+# kinds whose builder writes net and routes itself and returns the inputs' route groups
 ROUTED_BUILDERS = {"grid": grid.build, "sumo": sumo.build}
 
 
@@ -32,7 +32,7 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
         if scenario.kind in NETWORK_BUILDERS:
             NETWORK_BUILDERS[scenario.kind](scenario, tmp)
             write_demand(scenario, tmp)
-            groups = {}
+            groups = RouteGroups()
         else:
             groups = ROUTED_BUILDERS[scenario.kind](scenario, tmp)
         built = BuiltScenario(scenario.name, tmp, scenario.horizon, scenario.seed, scenario.signals_at_route_ends)

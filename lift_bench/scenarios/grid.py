@@ -20,17 +20,19 @@ from ..errors import UserError
 from ..sumo_tools import run_tool, strip_header
 from . import sumo
 from .common import element, vtype_element, write_xml
+from .routes import RouteGroups
 
 TURNS = {"l": "left", "L": "left", "s": "straight", "r": "right", "R": "right"}
 
 
-def build(scenario: Scenario, folder: Path) -> dict[str, str]:
+def build(scenario: Scenario, folder: Path) -> RouteGroups:
+    """Net and expanded routes into ``folder``; no route groups (each walk is its own)."""
     net = build_network(scenario.layout, folder / f"{scenario.name}.net.xml")
     inputs = folder / sumo.INPUTS
     inputs.mkdir()
     walks = write_walks(scenario, sumolib.net.readNet(str(net)), inputs / "walks.rou.xml")
-    return sumo.expand_routes(net, [walks], [], folder / f"{scenario.name}.rou.xml", scenario.seed, 0.0,
-                              scenario.horizon)
+    sumo.expand_routes(net, [walks], [], folder / f"{scenario.name}.rou.xml", scenario.seed, 0.0, scenario.horizon)
+    return RouteGroups()
 
 
 def build_network(layout: GridLayout, net: Path) -> Path:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import csv
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..errors import UserError
@@ -34,6 +34,20 @@ class RouteVehicle:
     edges: tuple[str, ...]
     route: str  # the group travel times are reported for (see ``write_departures``)
     depart_lane: str
+
+
+@dataclass(frozen=True)
+class RouteGroups:
+    """What the user's route files said about a vehicle's group, which an expanded route
+    file no longer says: the flow it came from (SUMO names a flow's vehicles
+    ``<flow>.<n>``) or the named route (or route distribution) it referenced."""
+
+    flows: frozenset[str] = frozenset()
+    named: dict[str, str] = field(default_factory=dict)  # vehicle id -> route id
+
+    def of(self, vehicle_id: str) -> str | None:
+        flow = vehicle_id.rpartition(".")[0]
+        return self.named.get(vehicle_id) or (flow if flow in self.flows else None)
 
 
 @dataclass(frozen=True)
@@ -109,11 +123,10 @@ def _vtype(element, source: str) -> tuple[float, float]:
     return _float(element, "length", default_length, source), _float(element, "minGap", default_gap, source)
 
 
-def read_vehicles(routes: Path, labels: dict[str, str] | None = None) -> tuple[list[RouteVehicle], dict]:
+def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[list[RouteVehicle], dict]:
     """The vehicles of a built route file in file order, and its vTypes (id -> (length,
-    minGap)). A vehicle's ``route`` group is ``labels[id]``, else its named route, else
-    ``first>last`` edge."""
-    labels = labels or {}
+    minGap)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
+    else ``first>last`` edge."""
     source = routes.name
     named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5)}, []
     for _, el in ET.iterparse(routes, events=("end",)):
@@ -135,7 +148,7 @@ def read_vehicles(routes: Path, labels: dict[str, str] | None = None) -> tuple[l
             vtype = el.get("type", DEFAULT_VTYPE)
             if vtype not in vtypes:
                 raise UserError(f"{source}: vehicle {vid!r}: vType {vtype!r} is not defined")
-            route = labels.get(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
+            route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
                                          el.get("departLane", "")))
             el.clear()

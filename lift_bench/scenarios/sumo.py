@@ -20,12 +20,13 @@ import sumolib
 from ..config import Scenario, SumoFiles
 from ..errors import UserError
 from ..sumo_tools import run_tool
+from .routes import RouteGroups
 
 INPUTS = "inputs"
 
 
-def build(scenario: Scenario, folder: Path) -> dict[str, str]:
-    """Copy and expand ``scenario``'s files into ``folder``; return each vehicle's route group."""
+def build(scenario: Scenario, folder: Path) -> RouteGroups:
+    """Copy and expand ``scenario``'s files into ``folder``; return the inputs' route groups."""
     files: SumoFiles = scenario.layout
     groups = input_groups(files.routes)
     net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
@@ -34,10 +35,11 @@ def build(scenario: Scenario, folder: Path) -> dict[str, str]:
     routes = [_copy(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
     additional = [_copy(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
     try:
-        return expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
-                             files.begin, scenario.horizon, groups)
+        expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
+                      files.begin, scenario.horizon)
     except UserError as exc:
         raise UserError(f"{scenario.source}: routes: {exc}") from None
+    return groups
 
 
 def copy_net(source: Path, target: Path) -> Path:
@@ -63,10 +65,8 @@ def _copy(source: Path, folder: Path, stem: str) -> Path:
 
 
 def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Path, seed: int,
-                  begin: float, horizon: float, groups: dict | None = None) -> dict[str, str]:
-    """Write ``out`` with one explicit vehicle per departure in [begin, horizon); return
-    the route group of every vehicle that came from a flow or a named route (distribution),
-    given the ``input_groups`` of the route files.
+                  begin: float, horizon: float) -> None:
+    """Write ``out`` with one explicit vehicle per departure in [begin, horizon).
 
     All files are in ``out``'s folder (or below it) and passed by relative path: a user's
     folder names may hold commas, which SUMO takes as list separators."""
@@ -87,36 +87,24 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
     run_tool("duarouter", args, cwd=out.parent)
     out.with_suffix(".alt.xml").unlink(missing_ok=True)
     _keep_before(out, horizon)
-    return {vid: group for vid, group in _expanded_groups(out, groups or {})}
 
 
-def input_groups(routes: tuple[Path, ...]) -> dict:
-    """Flow ids (their vehicles are ``<flow>.<n>``) and vehicles' named routes, read from
-    the user's route files (so that an error names the user's file)."""
-    groups = {}
+def input_groups(routes: tuple[Path, ...]) -> RouteGroups:
+    """Flow ids and vehicles' named routes, read from the user's route files (so that an
+    error names the user's file)."""
+    flows, named = set(), {}
     for path in routes:
         try:
             for _, el in ET.iterparse(gzip.open(path) if path.suffix == ".gz" else path):
                 if el.tag in ("person", "container", "personFlow", "containerFlow"):
                     raise UserError(f"{path.name}: {el.tag} {el.get('id')!r}: persons and containers are not supported")
                 if el.tag == "flow":
-                    groups[("flow", el.get("id"))] = el.get("id")
+                    flows.add(el.get("id"))
                 elif el.tag in ("vehicle", "trip") and el.get("route"):
-                    groups[("vehicle", el.get("id"))] = el.get("route")
+                    named[el.get("id")] = el.get("route")
         except ET.ParseError as exc:
             raise UserError(f"{path.name}: not valid XML ({exc})") from None
-    return groups
-
-
-def _expanded_groups(out: Path, groups: dict):
-    for _, el in ET.iterparse(out):
-        if el.tag != "vehicle":
-            continue
-        vid = el.get("id")
-        group = groups.get(("vehicle", vid)) or groups.get(("flow", vid.rpartition(".")[0]))
-        if group:
-            yield vid, group
-        el.clear()
+    return RouteGroups(frozenset(flows), named)
 
 
 def _keep_before(path: Path, horizon: float) -> None:
