@@ -108,15 +108,21 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
                    route_end_signals=route_end_signals)
 
 
+def first_program(tls):
+    """The program LIFT and lwr run for a traffic light: its first by id, as fixed-time
+    (None if it has none)."""
+    programs = tls.getPrograms()
+    return programs[sorted(programs)[0]] if programs else None
+
+
 def _programs(net) -> dict[str, tuple[list[tuple[float, str]], float]]:
     programs = {}
     for tls in net.getTrafficLights():
-        progs = tls.getPrograms()
-        if not progs:
+        chosen = first_program(tls)
+        if chosen is None:
             continue
-        program = progs[sorted(progs)[0]]
-        phases = [(float(p.duration), p.state) for p in program.getPhases()]
-        programs[tls.getID()] = (phases, float(program.getOffset()))
+        phases = [(float(p.duration), p.state) for p in chosen.getPhases()]
+        programs[tls.getID()] = (phases, float(chosen.getOffset()))
     return programs
 
 

@@ -13,6 +13,8 @@ from pathlib import Path
 
 import sumolib
 
+from .network import first_program
+
 PERMISSIVE = "g"
 MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
 EXAMPLES = 3
@@ -20,8 +22,10 @@ EXAMPLES = 3
 
 def notes(net_file: Path) -> list[str]:
     net = sumolib.net.readNet(str(net_file), withPrograms=True)
+    programs = {t.getID(): first_program(t) for t in net.getTrafficLights()}
+    programs = {tls: p for tls, p in programs.items() if p is not None}
     out = []
-    yielding = _yielding_movements(net)
+    yielding = _yielding_movements(net, programs)
     if yielding:
         junctions = {j for _, _, j in yielding}
         shown = ", ".join(f"{a}->{b} at {j}" for a, b, j in yielding[:EXAMPLES])
@@ -30,7 +34,7 @@ def notes(net_file: Path) -> list[str]:
             f"greens or minor links, e.g. {shown}): lift and lwr have no yielding and serve them as "
             "unhindered, so a difference on these links is a model limitation, not a bug"
         )
-    actuated = sorted(t.getID() for t in net.getTrafficLights() if _program(t).getType() != "static")
+    actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
             f"{len(actuated)} traffic light(s) are not fixed-time ({', '.join(actuated[:EXAMPLES])}"
@@ -40,17 +44,11 @@ def notes(net_file: Path) -> list[str]:
     return out
 
 
-def _program(tls):
-    programs = tls.getPrograms()
-    return programs[sorted(programs)[0]]
-
-
-def _yielding_movements(net) -> list[tuple[str, str, str]]:
+def _yielding_movements(net, programs: dict) -> list[tuple[str, str, str]]:
     """(from, to, junction) of every movement none of whose lanes may always go unhindered:
-    at a signal, some phase gives all its connections only a permissive green; elsewhere,
-    all its connections are minor links."""
-    states = {t.getID(): [p.state for p in _program(t).getPhases()] for t in net.getTrafficLights()
-              if t.getPrograms()}
+    at a signal, some phase of the program LIFT runs (``programs``) gives all its
+    connections only a permissive green; elsewhere, all its connections are minor links."""
+    states = {tls: [p.state for p in prog.getPhases()] for tls, prog in programs.items()}
     found = []
     for edge in sorted(net.getEdges(withInternal=False), key=lambda e: e.getID()):
         for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
