@@ -92,14 +92,12 @@ NETWORK_COLUMNS = ["model", "edges", "rmse_median", "rmse_p90", "rmse_max", "vht
                    "vkt_km", "mean_speed_kmh"]
 
 
-def network_metrics(agg: pd.DataFrame, ref: str, per_edge: pd.DataFrame | None = None) -> pd.DataFrame:
+def network_metrics(agg: pd.DataFrame, per_edge: pd.DataFrame, ref: str) -> pd.DataFrame:
     """Per model, over every edge of ``agg``: the distribution of per-edge density RMSE
-    against ``ref`` (median, 90th percentile, max; veh/km), vehicle-hours and
-    vehicle-kilometres travelled (Edie's totals: sampled seconds and distance), VHT
-    relative to ``ref`` and the network's space-mean speed VKT / VHT. ``per_edge``: the
-    ``density_metrics`` of ``agg`` against ``ref``, if already computed."""
-    if per_edge is None:
-        per_edge = density_metrics(agg, ref, np.inf)
+    against ``ref`` (median, 90th percentile, max; veh/km; ``per_edge`` is
+    ``density_metrics(agg, ref, ...)``), vehicle-hours and vehicle-kilometres travelled
+    (Edie's totals: sampled seconds and distance), VHT relative to ``ref`` and the
+    network's space-mean speed VKT / VHT."""
     totals = agg.groupby("model", sort=False)[["sampled_seconds", "distance"]].sum()
     ref_vht = totals.loc[ref, "sampled_seconds"] / 3600.0
     rows = []

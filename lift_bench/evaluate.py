@@ -134,7 +134,7 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
     aggregated = every_edge[every_edge["edge"].isin(selection.edges)]
     per_edge = analysis.density_metrics(every_edge, ref, threshold)
     metrics = per_edge[per_edge["edge"].isin(selection.edges)].reset_index(drop=True)
-    network = analysis.network_metrics(every_edge, ref, per_edge)
+    network = analysis.network_metrics(every_edge, per_edge, ref)
     travel = analysis.route_travel_times(read_trips(run, models))
     out = run.folder / f"compare-{agg:g}s"
     out.mkdir(exist_ok=True)

@@ -96,7 +96,7 @@ def test_network_metrics_by_hand():
             rows.append({"model": model, "edge": edge, "begin": 0.0, "end": 60.0, "length": 1000.0, "lanes": 1,
                          "sampled_seconds": s, "distance": s * 10.0, "entered": 0, "left": 0})
     agg = measures.with_edie_measures(pd.DataFrame(rows))
-    net = analysis.network_metrics(agg, "ref").set_index("model")
+    net = analysis.network_metrics(agg, analysis.density_metrics(agg, "ref", 60), "ref").set_index("model")
     # densities: ref 1 and 2 veh/km, m 1 and 1: per-edge RMSE 0 and 1
     assert net.loc["m", "rmse_median"] == pytest.approx(0.5)
     assert net.loc["m", "rmse_max"] == pytest.approx(1.0)
