@@ -14,7 +14,8 @@ from pathlib import Path
 import pandas as pd
 
 from . import analysis, measures, plots, store
-from .config import REFERENCE_MODELS, load_preset
+from .config import REFERENCE_MODELS
+from .presets import load_preset
 from .errors import UserError
 from .models import TRIPINFO
 from .scenarios.routes import vehicle_mix

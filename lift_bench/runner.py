@@ -18,7 +18,8 @@ from pathlib import Path
 import pandas as pd
 
 from . import __version__, measures, store, workers
-from .config import PACKAGE_ROOT, ModelParams, Scenario, load_preset, load_scenario, with_overrides
+from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
+from .presets import ModelParams, load_preset
 from .errors import UserError
 from .models import BASE_PERIOD, EDGEDATA, MODELS, check, notes, runner
 from .models.sumo_run import console_to

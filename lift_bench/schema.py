@@ -84,6 +84,20 @@ def read_yaml(path: Path) -> Any:
         raise ConfigError(f"{path}: not valid YAML{where}") from None
 
 
+def find_yaml(name_or_path: str | Path, folder: Path, what: str) -> Path:
+    """A YAML file given by path, or a built-in one by name (``folder/<name>.yaml``)."""
+    path = Path(name_or_path)
+    if path.suffix in (".yaml", ".yml"):
+        if not path.is_file():
+            raise ConfigError(f"{path}: no such {what} file")
+        return path
+    candidate = folder / f"{name_or_path}.yaml"
+    if not candidate.is_file():
+        known = ", ".join(sorted(p.stem for p in folder.glob("*.yaml"))) or "none"
+        raise ConfigError(f"unknown {what} {str(name_or_path)!r} (built-in: {known})")
+    return candidate
+
+
 def build(cls: type, data: Any, source: str, key: str = "") -> Any:
     """Return ``cls`` built from ``data``; raise ConfigError naming ``source`` and the key."""
     return _convert(cls, data, source, key)

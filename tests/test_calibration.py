@@ -8,7 +8,7 @@ import yaml
 
 from lift_bench.calibration import estimators as est
 from lift_bench.calibration.derive import derive, measure
-from lift_bench.config import load_preset
+from lift_bench.presets import load_preset
 
 from .conftest import liftbench
 

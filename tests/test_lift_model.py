@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from lift_bench import measures
-from lift_bench.config import load_preset, load_scenario
+from lift_bench.config import load_scenario
+from lift_bench.presets import load_preset
 from lift_bench.models import BASE_PERIOD, EDGEDATA, lift_model
 from lift_bench.scenarios import build
 
@@ -48,7 +49,7 @@ def test_lift_conserves_vehicles_on_the_corridor(corridor, tmp_path):
 
 def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
     """Any SUMO net with a departures table and a route file: here a 3x3 grid, 8 routes."""
-    from lift_bench.config import LiftParams, ModelParams
+    from lift_bench.presets import LiftParams, ModelParams
     from lift_bench.models.lift import Departure
 
     from .lift_nets import built_scenario, grid_net, grid_routes

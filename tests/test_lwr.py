@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lift_bench import measures
-from lift_bench.config import LiftParams, ModelParams
+from lift_bench.presets import LiftParams, ModelParams
 from lift_bench.models import BASE_PERIOD, EDGEDATA, TRIPINFO, lwr_model
 from lift_bench.models.lift import Departure
 from lift_bench.models.lwr import LwrEngine

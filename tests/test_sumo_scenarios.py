@@ -11,7 +11,8 @@ import pandas as pd
 import pytest
 import sumolib
 
-from lift_bench.config import load_preset, load_scenario
+from lift_bench.config import load_scenario
+from lift_bench.presets import load_preset
 from lift_bench.models.lift.unmodelled import notes
 from lift_bench.scenarios import build
 from lift_bench.scenarios.grid import departure_times, random_walk

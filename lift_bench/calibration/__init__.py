@@ -15,7 +15,8 @@ from pathlib import Path
 
 import yaml
 
-from ..config import CorridorLayout, ModelParams, PRESET_DIR, load_preset, load_scenario
+from ..config import CorridorLayout, load_scenario
+from ..presets import PRESET_DIR, ModelParams, load_preset
 from .. import workers
 from ..errors import UserError
 from ..sumo_tools import sumo_version

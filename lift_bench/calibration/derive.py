@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-from ..config import LiftParams, ModelParams
+from ..presets import LiftParams, ModelParams
 from . import estimators as est
 from .estimators import Estimate, Green
 

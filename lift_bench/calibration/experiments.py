@@ -16,7 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import CorridorLayout, MesoParams, MicroParams, Scenario
+from ..config import CorridorLayout, Scenario
+from ..presets import MesoParams, MicroParams
 from ..models.meso import meso_options
 from ..models.micro import micro_options, micro_setup
 from ..models.sumo_run import console_to, run_sumo

@@ -10,7 +10,7 @@ from __future__ import annotations
 import csv
 from pathlib import Path
 
-from ..config import LiftParams, ModelParams
+from ..presets import LiftParams, ModelParams
 from ..errors import UserError
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import ModelParams
+from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import read_network

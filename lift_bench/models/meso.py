@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import MesoParams, ModelParams
+from ..presets import MesoParams, ModelParams
 from ..scenarios import BuiltScenario
 from .sumo_run import Progress, run_sumo
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import MicroParams, ModelParams
+from ..presets import MicroParams, ModelParams
 from ..scenarios import BuiltScenario
 from .sumo_run import Progress, run_sumo
 

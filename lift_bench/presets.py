@@ -1,0 +1,129 @@
+"""Model parameter presets: how each model is parameterised, per scenario.
+
+A preset YAML (``configs/<preset>.yaml``) maps scenario names to model parameters, with an
+optional ``default`` section; a scenario uses its own section, else its kind's, else
+``default`` (``Preset.for_scenario``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from . import schema
+from .config import PACKAGE_ROOT
+from .schema import ConfigError, each, field, non_negative, positive
+
+PRESET_DIR = PACKAGE_ROOT / "configs"
+
+
+@dataclass(frozen=True, kw_only=True)
+class MicroParams:
+    """SUMO micro (Krauss). ``sigma`` 0 removes driver imperfection, as in the paper."""
+
+    step: float = field(0.25, check=positive)
+    action_step: float = field(1.0, check=positive)
+    sigma: float = field(0.0, check=lambda s: None if 0 <= s <= 1 else "must be in [0, 1]")
+    tau: float = field(1.0, check=positive)
+
+
+@dataclass(frozen=True, kw_only=True)
+class MesoParams:
+    """SUMO MESO (Eissfeldt). ``tau*`` are SUMO's net time gaps in seconds."""
+
+    step: float = field(0.25, check=positive)
+    edgelength: float = field(150.0, check=positive)
+    tauff: float = field(1.13, check=positive)
+    taufj: float = field(1.13, check=positive)
+    taujf: float = field(1.73, check=positive)
+    taujj: float = field(1.4, check=positive)
+    jam_threshold: float = field(-1.0)
+    junction_control: bool = field(True)
+    tls_penalty: float = field(0.0, check=non_negative)
+    multi_queue: bool = field(True)
+    lane_queue: bool = field(True)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LiftParams:
+    """Our LIFT engine: minimum headway, unit backward-space travel time, start-up reaction.
+
+    Storage per lane is L / l_eff (``stop_offset`` None), real-valued: every standing
+    vehicle, the first included, takes l_eff, and the fraction is room the receiving
+    condition uses. In SUMO micro the first one stops ``stop_offset`` (about 1 m) before the
+    stop line and needs no gap ahead, and a vehicle counts on the link once its front is on
+    it, so a lane holds floor((L - stop_offset) / l_eff) + 1: 15 instead of 14.67 on a 110 m
+    link. ``calibrate`` measures it.
+    """
+
+    tau_f: float = field(check=positive)
+    tau_j: float = field(check=positive)
+    reaction: float = field(1.0, check=non_negative)
+    dt: float = field(0.25, check=non_negative, doc="step; 0 = exact continuous-time events")
+    yellow_is_green: bool = field(False)
+    stop_offset: float | None = field(
+        None, check=non_negative,
+        doc="front of the first standing vehicle to the stop line (m); None: the paper's storage rule",
+    )
+    tau_turn: float | None = field(
+        None, check=positive,
+        doc="minimum exit headway (s) on movements whose SUMO direction is not straight; None: tau_f",
+    )
+    startup_headways: list[float] = field(
+        [], check=each(positive),
+        doc="exit headways (s) of the 2nd, 3rd, ... vehicle of a queue that started at a red; then tau_f",
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class LwrParams:
+    """The exact kinematic-wave reference. Its fundamental diagram is LIFT's (tau_f, tau_j
+    and the vehicle length of the ``lift`` section), so only the time step is its own."""
+
+    max_step: float = field(1.0, check=positive, doc="largest time step (s); also capped by the shortest free travel time")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ModelParams:
+    micro: MicroParams = field(MicroParams())
+    meso: MesoParams = field(MesoParams())
+    lift: LiftParams | None = field(None)
+    lwr: LwrParams = field(LwrParams())
+
+
+@dataclass(frozen=True, kw_only=True)
+class Preset:
+    name: str
+    source: str
+    by_scenario: dict[str, ModelParams]
+    provenance: dict | None = None  # how a generated preset was made (calibrate writes it)
+
+    def for_scenario(self, scenario: str, kind: str | None = None) -> ModelParams:
+        """The scenario's own section, else its kind's (a renamed copy of a built-in
+        scenario), else ``default``."""
+        for key in (scenario, kind, "default"):
+            if key in self.by_scenario:
+                return self.by_scenario[key]
+        known = ", ".join(self.by_scenario)
+        raise ConfigError(f"{self.source}: no parameters for scenario {scenario!r} (has: {known})")
+
+
+def load_preset(name_or_path: str | Path, scenario: str | None = None, kind: str | None = None) -> Preset:
+    """Load a preset by name (``paper``), by path, or, for ``scenario`` (else its ``kind``),
+    the preset ``configs/<scenario>-<name>.yaml`` that ``calibrate`` writes (``--params
+    calibrated``)."""
+    specific = [PRESET_DIR / f"{key}-{name_or_path}.yaml" for key in (scenario, kind) if key]
+    specific = [p for p in specific if p.is_file()]
+    if specific and Path(name_or_path).suffix not in (".yaml", ".yml"):
+        path = specific[0]
+    else:
+        path = schema.find_yaml(name_or_path, PRESET_DIR, "parameter preset")
+    raw = schema.read_yaml(path)
+    if not isinstance(raw, dict) or not raw:
+        raise ConfigError(f"{path.name}: <top level>: must map scenario names to model parameters")
+    provenance = raw.get("provenance")
+    if provenance is not None and not isinstance(provenance, dict):
+        raise ConfigError(f"{path.name}: provenance: must be a mapping")
+    body = {k: v for k, v in raw.items() if k != "provenance"}
+    by_scenario = schema.build(dict[str, ModelParams], body, path.name)
+    return Preset(name=path.stem, source=path.name, by_scenario=by_scenario, provenance=provenance)
