@@ -120,10 +120,7 @@ def _run_folder(target: Optional[str], default: str) -> Path:
     from .config import scenario_name
     from .store import resolve_run
 
-    path = Path(target or default)
-    if not (path / "manifest.json").is_file():
-        target = scenario_name(target or default)
-    return resolve_run(target, default, RESULTS)
+    return resolve_run(scenario_name(target or default), default, RESULTS)
 
 
 @app.command()

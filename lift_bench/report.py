@@ -75,8 +75,7 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
             markdown_table(cmp.metrics.drop(columns="reference")),
         ]
         for other in run.references(ref)[1:]:
-            edges = list(dict.fromkeys(cmp.metrics["edge"]))
-            table = analysis.density_metrics(run.aggregated(models, edges, agg), other, threshold)
+            table = analysis.density_metrics(run.aggregated(models, cmp.selection.edges, agg), other, threshold)
             lines += [
                 f"### The same against {other}",
                 "",
