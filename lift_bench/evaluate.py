@@ -19,6 +19,7 @@ from .presets import load_preset
 from .errors import UserError
 from .models import TRIPINFO
 from .scenarios.routes import vehicle_mix
+from .sumo_tools import road_lanes
 
 
 TOP_EDGES = 12
@@ -184,7 +185,7 @@ def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.Fun
     effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
     net = sumolib.net.readNet(str(run.net))
     return {
-        e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), net.getEdge(e).getLaneNumber(),
+        e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), road_lanes(net.getEdge(e)),
                                        effective_length, lift.tau_f, lift.tau_j)
         for e in edges
     }

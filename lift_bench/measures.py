@@ -20,6 +20,7 @@ import pandas as pd
 import sumolib
 
 from .errors import UserError
+from .sumo_tools import road_edges, road_lanes
 
 COLUMNS = [
     "model", "edge", "begin", "end", "length", "lanes", "density", "flow", "speed",
@@ -29,9 +30,9 @@ _SUMMED = ["sampled_seconds", "distance", "entered", "left"]
 
 
 def edge_geometry(net_file: Path) -> pd.DataFrame:
-    """Length and lane count of every normal (non-internal) edge of a SUMO network."""
+    """Length and car lanes of every road edge of a SUMO network (``sumo_tools.road_edges``)."""
     net = sumolib.net.readNet(str(net_file))
-    rows = [(e.getID(), e.getLength(), e.getLaneNumber()) for e in net.getEdges(withInternal=False)]
+    rows = [(e.getID(), e.getLength(), road_lanes(e)) for e in road_edges(net)]
     return pd.DataFrame(rows, columns=["edge", "length", "lanes"])
 
 

@@ -44,3 +44,31 @@ def strip_header(path: Path) -> None:
     body = rest if sep else text
     stripped = _HEADER_COMMENT.sub("", body.lstrip(), count=1) if body.lstrip().startswith("<!--") else body
     path.write_text((head + sep + "\n" if sep else "") + stripped.lstrip())
+
+
+# --- what of a network carries cars ------------------------------------------------------
+# Every model drives road vehicles, so a network's sidewalks, bike lanes, footpaths and
+# pedestrian areas (netconvert's --sidewalks.guess, any OSM import) are not part of it: they
+# would count as lanes (doubling a link's storage and capacity) or as links no car can use.
+ROAD_CLASS = "passenger"
+
+
+def road_lanes(edge) -> int:
+    """Lanes of a sumolib edge that cars may use."""
+    return sum(1 for lane in edge.getLanes() if lane.allows(ROAD_CLASS))
+
+
+def road_edges(net) -> list:
+    """Normal (not internal, crossing or walking-area) edges with at least one car lane."""
+    return [e for e in net.getEdges(withInternal=False) if e.getFunction() == "" and road_lanes(e)]
+
+
+def road_movements(edge) -> list:
+    """(target edge, connections) for every road edge ``edge`` leads to, by target id, with
+    only the connections from its car lanes."""
+    out = []
+    for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
+        cars = [c for c in connections if c.getFromLane().allows(ROAD_CLASS) and c.getToLane().allows(ROAD_CLASS)]
+        if cars and target.getFunction() == "" and road_lanes(target):
+            out.append((target, cars))
+    return out

@@ -42,12 +42,13 @@ ROUTES = """\
 """
 
 
-def grid_files(folder: Path, tls_layout: str = "incoming", tls_type: str = "static") -> Path:
+def grid_files(folder: Path, tls_layout: str = "incoming", tls_type: str = "static", sidewalks: bool = False) -> Path:
     """A 3x3 signalized netgenerate grid (no fringe edges) in ``folder``; the net's path."""
     folder.mkdir(parents=True, exist_ok=True)
     run_tool("netgenerate", [
         "--grid", "--grid.number", "3", "--grid.length", "150", "--default-junction-type", "traffic_light",
         "--tls.layout", tls_layout, "--tls.default-type", tls_type, "--no-turnarounds", "true",
+        "--sidewalks.guess", str(sidewalks).lower(), "--crossings.guess", str(sidewalks).lower(),
         "--output-file", "net.xml",
     ], cwd=folder)
     return folder / "net.xml"
@@ -275,3 +276,22 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and expected in lines[0], (case, proc.stderr)
     assert list((tmp_path / "results").glob("*/*/manifest.json")) == []
+
+
+def test_sidewalks_are_not_lanes_and_walking_areas_not_links(tmp_path):
+    """A net with sidewalks and crossings (as OSM imports have): every model runs, and
+    LIFT, lwr and the measures count only the car lane of each edge."""
+    from lift_bench.models.lift import read_network
+
+    net = grid_files(tmp_path, sidewalks=True)
+    assert {e.getLaneNumber() for e in sumolib.net.readNet(str(net)).getEdges(withInternal=False)} == {2}
+    network = read_network(net, 7.5, 1.0, False)
+    assert len(network.links) == 24 and {spec.lanes for spec in network.links.values()} == {1}
+    assert all(not b.startswith(":") for _, b in network.movements)
+    (tmp_path / "r.xml").write_text('<routes><flow id="f" begin="0" end="600" vehsPerHour="600" '
+                                    'from="A0B0" to="B0C0"/></routes>')
+    (tmp_path / "s.yaml").write_text("name: walk\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nhorizon: 600\n")
+    proc = liftbench("run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "res"), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    edges = pd.read_csv(tmp_path / "res" / "walk" / "latest" / "edges.csv")
+    assert edges["edge"].nunique() == 24 and set(edges["lanes"]) == {1}

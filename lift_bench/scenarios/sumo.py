@@ -19,7 +19,7 @@ import sumolib
 
 from ..config import Scenario, SumoFiles
 from ..errors import UserError
-from ..sumo_tools import run_tool
+from ..sumo_tools import road_edges, run_tool
 from .routes import RouteGroups
 
 INPUTS = "inputs"
@@ -51,8 +51,8 @@ def copy_net(source: Path, target: Path) -> Path:
         net = sumolib.net.readNet(str(target))
     except Exception as exc:  # sumolib passes on the XML parser's errors
         raise UserError(f"{source.name}: not a readable SUMO network ({type(exc).__name__}: {exc})") from None
-    if not net.getEdges(withInternal=False):
-        raise UserError(f"{source.name}: the network has no normal edges")
+    if not road_edges(net):
+        raise UserError(f"{source.name}: the network has no normal edges that cars may use")
     return target
 
 

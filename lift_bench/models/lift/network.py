@@ -14,6 +14,7 @@ from pathlib import Path
 import sumolib
 
 from ...errors import UserError
+from ...sumo_tools import road_edges, road_lanes, road_movements
 from .signals import Signal
 
 
@@ -66,15 +67,17 @@ def storage(length: float, lanes: int, effective_length: float, stop_offset: flo
 
 def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_is_green: bool,
                  stop_offset: float | None = None) -> Network:
-    """Read links, movements and signal plans from ``net_file``."""
+    """Read links (the net's road edges: their car lanes only), movements between them
+    and signal plans from ``net_file``."""
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
-    normal = [e for e in net.getEdges(withInternal=False)]
+    normal = road_edges(net)
+    roads = {e.getID() for e in normal}
     links = {}
     for order, edge in enumerate(sorted(normal, key=lambda e: e.getID())):
-        length, lanes = edge.getLength(), edge.getLaneNumber()
+        length, lanes = edge.getLength(), road_lanes(edge)
         # a queue head stands at a stop line only where a signal controls the link's exits;
         # across a plain join the queue runs on at jam spacing
-        connections = [c for cs in edge.getOutgoing().values() for c in cs]
+        connections = [c for _, cs in road_movements(edge) for c in cs]
         stop_line = bool(connections) and all(c.getTLSID() for c in connections)
         capacity = storage(length, lanes, effective_length, stop_offset if stop_line else None)
         if capacity < lanes - 1e-9:
@@ -85,13 +88,13 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
         links[edge.getID()] = LinkSpec(
             id=edge.getID(), order=order, length=length, lanes=lanes, speed=edge.getSpeed(),
             storage=capacity, space_tt=tau_j * length / effective_length,
-            predecessors=tuple(sorted(e.getID() for e in edge.getIncoming() if e.getFunction() == "")),
+            predecessors=tuple(sorted(e.getID() for e in edge.getIncoming() if e.getID() in roads)),
         )
     programs = _programs(net)
     movements, route_end_signals = {}, {}
     for edge in normal:
         signalized = []
-        for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
+        for target, connections in road_movements(edge):
             conn = min(connections, key=lambda c: c.getFromLane().getIndex())
             length, time = _internal_path(net, conn)
             signal = None

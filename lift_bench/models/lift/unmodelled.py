@@ -13,6 +13,7 @@ from pathlib import Path
 
 import sumolib
 
+from ...sumo_tools import road_edges, road_movements
 from .network import first_program
 
 PERMISSIVE = "g"
@@ -50,8 +51,8 @@ def _yielding_movements(net, programs: dict) -> list[tuple[str, str, str]]:
     connections only a permissive green; elsewhere, all its connections are minor links."""
     states = {tls: [p.state for p in prog.getPhases()] for tls, prog in programs.items()}
     found = []
-    for edge in sorted(net.getEdges(withInternal=False), key=lambda e: e.getID()):
-        for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
+    for edge in sorted(road_edges(net), key=lambda e: e.getID()):
+        for target, connections in road_movements(edge):
             tls = connections[0].getTLSID()
             if tls:
                 phases = states.get(tls, [])
