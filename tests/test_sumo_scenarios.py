@@ -295,3 +295,21 @@ def test_sidewalks_are_not_lanes_and_walking_areas_not_links(tmp_path):
     assert proc.returncode == 0, proc.stderr
     edges = pd.read_csv(tmp_path / "res" / "walk" / "latest" / "edges.csv")
     assert edges["edge"].nunique() == 24 and set(edges["lanes"]) == {1}
+
+
+def test_sumo_tripinfo_is_completed_with_vehicles_never_inserted(tmp_path):
+    """SUMO's meso leaves vehicles still waiting for insertion out of its tripinfo;
+    every model's tripinfo must hold every departure (here: 20 vehicles in 1 s on one
+    150 m lane, most cannot be inserted within 60 s)."""
+    grid_files(tmp_path)
+    flood = "".join(f'<vehicle id="v{k}" depart="{k * 0.05:.2f}"><route edges="A0B0 B0C0"/></vehicle>'
+                    for k in range(20))
+    (tmp_path / "r.xml").write_text(f"<routes>{flood}</routes>")
+    (tmp_path / "s.yaml").write_text("name: flood\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nhorizon: 60\n")
+    proc = liftbench("run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "res"), "--no-progress")
+    assert proc.returncode == 0, proc.stderr
+    run = tmp_path / "res" / "flood" / "latest"
+    for model in ("micro", "meso", "meso-ltm", "lift", "lwr"):
+        text = (run / model / "tripinfo.xml").read_text()
+        assert text.count("<tripinfo ") == 20, model
+    assert 'depart="-1.00"' in (run / "meso" / "tripinfo.xml").read_text()  # added, never inserted

@@ -22,6 +22,7 @@ from ..models.meso import meso_options
 from ..models.micro import micro_options, micro_setup
 from ..models.sumo_run import console_to, run_sumo
 from ..scenarios.common import BuiltScenario, element, netconvert, vtype_element, write_xml
+from ..scenarios.routes import read_vehicles, write_departures
 from .estimators import Green
 
 MOVING = 0.1  # m/s: a standing vehicle has started once it is faster than this
@@ -100,7 +101,9 @@ def build_experiment(scenario: Scenario, exp: Experiment, folder: Path, seed: in
     write_xml(folder / "detector.add.xml", "additional", [
         element("inductionLoop", id=DETECTOR, lane="A_0", pos=exp.approach - 0.1, period=horizon, file="detector.xml")
     ])
-    return BuiltScenario("exp", folder, horizon, seed)
+    built = BuiltScenario("exp", folder, horizon, seed)
+    write_departures(read_vehicles(built.routes)[0], built.departures)  # as every build has it
+    return built
 
 
 class _Observer:

@@ -20,7 +20,8 @@ from .lift.output import write_outputs
 
 def read_departures(path: Path) -> list[Departure]:
     with open(path, newline="") as fh:
-        return [Departure(row["id"], float(row["depart"]), tuple(row["edges"].split())) for row in csv.DictReader(fh)]
+        return [Departure(row["id"], float(row["depart"]), tuple(row["edges"].split()), row["type"])
+                for row in csv.DictReader(fh)]
 
 
 def lift_params(params: ModelParams, model: str = "lift") -> LiftParams:

@@ -1,7 +1,8 @@
 """Run one SUMO simulation through libsumo and write the outputs every model writes.
 
 Outputs in the model's folder: ``edgedata.xml`` (SUMO ``edgeData`` at the base period, all
-edges in every interval), ``tripinfo.xml`` (unfinished trips included) and ``sumo.log``.
+edges in every interval), ``tripinfo.xml`` (unfinished trips included, and vehicles SUMO
+never inserted, see ``tripinfo.complete``) and ``sumo.log``.
 libsumo holds one simulation per process: call this only in a worker process.
 """
 
@@ -15,7 +16,7 @@ from typing import Callable
 
 from ..scenarios import BuiltScenario
 from ..sumo_tools import binary
-from . import BASE_PERIOD, EDGEDATA, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, TRIPINFO, tripinfo
 
 Progress = Callable[[float], None]
 
@@ -99,3 +100,4 @@ def run_sumo(
                 progress(t)
     finally:
         libsumo.close()
+    tripinfo.complete(out / TRIPINFO, built.departures, horizon)

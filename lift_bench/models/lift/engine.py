@@ -32,6 +32,7 @@ class Departure:
     id: str
     depart: float
     route: tuple[str, ...]
+    vtype: str = "DEFAULT_VEHTYPE"  # only reported (tripinfo): the engine has one vehicle size
 
 
 @dataclass

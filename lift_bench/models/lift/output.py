@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
+from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
 from .trajectory import interval_sums
@@ -100,40 +100,6 @@ def _edge_element(lid, spec, row, period, vehicle_length) -> str:
     )
 
 
-@dataclass(frozen=True)
-class Trip:
-    """One vehicle's trip as tripinfo reports it (times in s; None: did not happen)."""
-
-    id: str
-    depart: float  # scheduled departure
-    inserted: float | None  # entered its first link
-    arrived: float | None  # left its last link
-    route_length: float
-    waiting: float
-    time_loss: float
-
-
-def write_tripinfo(path: Path, trips, horizon: float) -> None:
-    """One ``<tripinfo>`` per vehicle departing before the horizon; unfinished trips as
-    SUMO writes them (arrival -1, duration so far); vehicles never inserted get depart -1."""
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<tripinfos>"]
-    for trip in trips:
-        if trip.depart >= horizon:
-            continue
-        start = trip.inserted if trip.inserted is not None else -1.0
-        delay = (trip.inserted if trip.inserted is not None else horizon) - trip.depart
-        end = trip.arrived if trip.arrived is not None else horizon
-        duration = end - trip.inserted if trip.inserted is not None else -1.0
-        lines.append(
-            f'    <tripinfo id="{trip.id}" depart="{start:.2f}" departDelay="{delay:.2f}" '
-            f'arrival="{trip.arrived if trip.arrived is not None else -1.0:.2f}" duration="{duration:.2f}" '
-            f'routeLength="{trip.route_length:.2f}" waitingTime="{trip.waiting:.2f}" '
-            f'timeLoss="{trip.time_loss:.2f}" vType="car"/>'
-        )
-    lines.append("</tripinfos>")
-    path.write_text("\n".join(lines) + "\n")
-
-
 def route_length(network: Network, route) -> float:
     """Length of a route: its links and the internal lanes between them."""
     internal = sum(network.movements[(a, b)].internal_length for a, b in zip(route, route[1:]))
@@ -147,7 +113,7 @@ def lift_trips(result: LiftResult, network: Network, per_vehicle) -> list[Trip]:
         for v in visits:
             reached[v.vehicle] = max(reached[v.vehicle], v.leg + 1)
     return [
-        Trip(dep.id, dep.depart, result.entered[i], result.arrived[i],
+        Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i],
              route_length(network, dep.route[: reached[i]]) if reached[i] else 0.0, *per_vehicle[i])
         for i, dep in enumerate(result.departures)
     ]

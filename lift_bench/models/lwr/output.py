@@ -12,7 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..lift.network import Network
-from ..lift.output import Trip, route_length, write_edgedata, write_tripinfo
+from ..lift.output import route_length, write_edgedata
+from ..tripinfo import Trip, write_tripinfo
 from .engine import LinkCurves, LwrResult
 
 POINTS = 33  # points along a link for the distance integral (trapezoid rule)
@@ -64,7 +65,8 @@ def lwr_trips(result: LwrResult, network: Network) -> list[Trip]:
             network.movements[(a, b)].internal_time for a, b in zip(dep.route, dep.route[1:]))
         start, end = result.inserted[i], result.arrived[i]
         loss = (end if end is not None else result.horizon) - start - free if start is not None else 0.0
-        trips.append(Trip(dep.id, dep.depart, start, end, route_length(network, dep.route), 0.0, max(loss, 0.0)))
+        trips.append(Trip(dep.id, dep.vtype, dep.depart, start, end, route_length(network, dep.route), 0.0,
+                          max(loss, 0.0)))
     return trips
 
 
