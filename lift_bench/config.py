@@ -14,23 +14,39 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import schema
-from .schema import ConfigError, all_of, each, field, non_empty, non_negative, positive
+from .schema import ConfigError, all_of, at_most, each, field, non_empty, non_negative, positive, sumo_id
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = PACKAGE_ROOT / "scenarios"
 SIGNAL_STATES = set("GgyrsuoO")
 REFERENCE_MODELS = ("micro", "lwr")
 
+# Upper bounds on what a scenario may ask for. Each is far beyond any study we know of and
+# keeps a typo (a rate of 1e7 veh/h, a horizon of 600000000 s) from running for days or
+# filling the disk before anything fails.
+MAX_HORIZON = 7 * 86400.0  # s
+MAX_SEED = 2**31 - 1  # SUMO's --seed is a C int
+MAX_DEPARTURES = 2_000_000
+MAX_RATE = 36_000.0  # veh/h per route: ten a second
+MAX_LANES = 16
+MAX_LENGTH = 100_000.0  # m, any one edge
+MAX_SPEED = 100.0  # m/s
+MAX_VEHICLE = 50.0  # m, length or gap
+
+
+def _bounded(limit: float, why: str = ""):
+    return all_of(positive, at_most(limit, why))
+
 
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
     """The single vehicle type of a scenario (the paper has no speed heterogeneity)."""
 
-    length: float = field(5.0, check=positive)
-    min_gap: float = field(2.5, check=non_negative)
-    startup_delay: float = field(0.75, check=non_negative)
-    accel: float = field(2.6, check=positive)
-    decel: float = field(4.5, check=positive)
+    length: float = field(5.0, check=_bounded(MAX_VEHICLE))
+    min_gap: float = field(2.5, check=all_of(non_negative, at_most(MAX_VEHICLE)))
+    startup_delay: float = field(0.75, check=all_of(non_negative, at_most(60.0)))
+    accel: float = field(2.6, check=_bounded(20.0))
+    decel: float = field(4.5, check=_bounded(20.0))
 
     @property
     def effective_length(self) -> float:
@@ -41,24 +57,39 @@ class Vehicle:
 class RouteDemand:
     """One route and its piecewise-constant departure rates (veh/h per demand interval)."""
 
-    edges: list[str] = field(check=non_empty)
-    rates: list[float] = field(check=all_of(non_empty, each(non_negative)))
+    edges: list[str] = field(check=all_of(non_empty, each(sumo_id)))
+    rates: list[float] = field(check=all_of(non_empty, each(all_of(non_negative, at_most(MAX_RATE, " veh/h")))))
 
 
 @dataclass(frozen=True, kw_only=True)
 class Demand:
-    interval: float = field(900.0, check=positive, doc="length of one rate interval (s)")
+    interval: float = field(900.0, check=_bounded(MAX_HORIZON), doc="length of one rate interval (s)")
     routes: dict[str, RouteDemand] = field(check=non_empty)
 
     def validate(self) -> str | None:
+        for name in self.routes:
+            problem = sumo_id(name)
+            if problem:
+                return f"routes: route name {problem}"
         if all(sum(r.rates) == 0 for r in self.routes.values()):
             return "routes: every rate is zero: the demand is empty"
         return None
 
+    def expected_departures(self, horizon: float) -> float:
+        """Mean number of departures before ``horizon`` (the Poisson rates' integral)."""
+        total = 0.0
+        for route in self.routes.values():
+            for k, rate in enumerate(route.rates):
+                start = k * self.interval
+                if start >= horizon:
+                    break
+                total += rate * (min(start + self.interval, horizon) - start) / 3600.0
+        return total
+
 
 @dataclass(frozen=True, kw_only=True)
 class Phase:
-    duration: float = field(check=positive)
+    duration: float = field(check=_bounded(3600.0))
     state: str = field(check=non_empty)
 
     def validate(self) -> str | None:
@@ -75,6 +106,10 @@ def _plan_problem(name: str, plan: tuple[Phase, ...], cycle: float, links: int) 
     for i, p in enumerate(plan):
         if len(p.state) != links:
             return f"{name}[{i}].state: {p.state!r} must have {links} character(s), one per movement"
+    for m in range(links):
+        if not any(p.state[m] in "Gg" for p in plan):
+            which = f"movement {m + 1} ({'main' if m == 0 else 'minor street'})" if links > 1 else "the movement"
+            return f"{name}: {which} is never green (G or g): its vehicles would wait forever"
     return None
 
 
@@ -106,13 +141,14 @@ class CorridorLayout:
     SUMO's insertion (the paper's LIFT code has such "external" links; see the README).
     """
 
-    links: int = field(6, check=lambda n: None if n >= 2 else "must be >= 2")
-    link_length: float = field(110.0, check=positive)
-    intersection_length: float = field(15.0, check=positive)
-    speed: float = field(12.5, check=positive)
-    minor_length: float = field(200.0, check=positive)
+    links: int = field(6, check=lambda n: None if 2 <= n <= 200 else "must be in [2, 200]")
+    link_length: float = field(110.0, check=_bounded(MAX_LENGTH))
+    intersection_length: float = field(15.0, check=_bounded(1000.0))
+    speed: float = field(12.5, check=_bounded(MAX_SPEED))
+    minor_length: float = field(200.0, check=_bounded(MAX_LENGTH))
     minor_junction: int = field(3, check=positive, doc="index i of the junction J_i it joins")
-    entry_length: float = field(0.0, check=non_negative, doc="entry edge L0 before L1 (0: none)")
+    entry_length: float = field(0.0, check=all_of(non_negative, at_most(MAX_LENGTH)),
+                                doc="entry edge L0 before L1 (0: none)")
     signals: CorridorSignals = field()
 
     def validate(self) -> str | None:
@@ -123,16 +159,16 @@ class CorridorLayout:
 
 @dataclass(frozen=True, kw_only=True)
 class ChainEdge:
-    id: str = field(check=non_empty)
-    length: float = field(check=positive)
-    lanes: int = field(check=positive)
+    id: str = field(check=sumo_id)
+    length: float = field(check=_bounded(MAX_LENGTH))
+    lanes: int = field(check=_bounded(MAX_LANES))
 
 
 @dataclass(frozen=True, kw_only=True)
 class LanedropLayout:
     """A straight unsignalized motorway: a chain of edges whose lane count may drop."""
 
-    speed: float = field(35.0, check=positive)
+    speed: float = field(35.0, check=_bounded(MAX_SPEED))
     edges: list[ChainEdge] = field(check=lambda e: None if len(e) >= 2 else "needs >= 2 edges")
 
     def validate(self) -> str | None:
@@ -156,9 +192,9 @@ class GridSignals:
 
     layout: str = field("incoming", check=lambda v: None if v in GRID_TLS_LAYOUTS else
                         f"must be one of {', '.join(GRID_TLS_LAYOUTS)}")
-    green: float = field(20.0, check=positive, doc="green of each phase (s)")
-    yellow: float = field(3.0, check=positive)
-    all_red: float = field(0.0, check=non_negative)
+    green: float = field(20.0, check=_bounded(600.0), doc="green of each phase (s)")
+    yellow: float = field(3.0, check=_bounded(60.0))
+    all_red: float = field(0.0, check=all_of(non_negative, at_most(600.0)))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -166,11 +202,11 @@ class GridLayout:
     """A ``netgenerate`` grid of ``size`` x ``size`` signalized junctions, each fringe
     junction with an entry and an exit edge of ``attach_length``."""
 
-    size: int = field(4, check=lambda n: None if n >= 2 else "must be >= 2")
-    link_length: float = field(200.0, check=positive)
-    attach_length: float = field(200.0, check=positive)
-    lanes: int = field(1, check=positive)
-    speed: float = field(13.89, check=positive)
+    size: int = field(4, check=lambda n: None if 2 <= n <= 40 else "must be in [2, 40]")
+    link_length: float = field(200.0, check=_bounded(MAX_LENGTH))
+    attach_length: float = field(200.0, check=_bounded(MAX_LENGTH))
+    lanes: int = field(1, check=_bounded(MAX_LANES))
+    speed: float = field(13.89, check=_bounded(MAX_SPEED))
     signals: GridSignals = field(GridSignals())
 
 
@@ -196,8 +232,8 @@ class GridDemand:
     junction offers, never back onto an edge it used), until it leaves the grid.
     """
 
-    vehicles: int = field(check=positive)
-    interval: float = field(600.0, check=positive)
+    vehicles: int = field(check=_bounded(MAX_DEPARTURES))
+    interval: float = field(600.0, check=_bounded(MAX_HORIZON))
     profile: list[float] = field([1.0], check=all_of(non_empty, each(non_negative)))
     turns: TurnShares = field(TurnShares())
 
@@ -283,12 +319,12 @@ class Scenario:
 class _ScenarioFile:
     """The keys every scenario kind has; the rest of the file is the kind's body."""
 
-    name: str = field(check=all_of(non_empty, lambda n: None if re.fullmatch(r"[A-Za-z0-9_.-]+", n)
-                                   and n not in (".", "..") else "must be letters, digits, '_', '-' or '.'"))
+    name: str = field(check=lambda n: None if re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}", n) else
+                      "must be 1 to 100 letters, digits, '_', '-' or '.', not starting with '.' or '-'")
     kind: str = field(check=lambda k: None if k in LAYOUTS else f"must be one of {', '.join(LAYOUTS)}")
-    horizon: float | None = field(None, check=positive, doc="simulated seconds (kind sumo: the sumocfg's end)")
-    seed: int = field(0, check=non_negative)
-    observed_edges: list[str] = field([], doc="edges that compare and fd show by default")
+    horizon: float | None = field(None, check=_bounded(MAX_HORIZON), doc="simulated seconds (kind sumo: the sumocfg's end)")
+    seed: int = field(0, check=all_of(non_negative, at_most(MAX_SEED)))
+    observed_edges: list[str] = field([], check=each(sumo_id), doc="edges that compare and fd show by default")
     reference: str = field("micro", check=lambda m: None if m in REFERENCE_MODELS else
                            f"must be one of {', '.join(REFERENCE_MODELS)}",
                            doc="the model compare, fd and report judge the others against")
@@ -423,13 +459,26 @@ def scenario_name(target: str) -> str:
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float | None = None) -> Scenario:
-    """The scenario with a command line's --seed and --horizon applied (validated)."""
+    """The scenario with a command line's --seed and --horizon applied, checked as a whole."""
     if seed is not None:
-        if seed < 0:
-            raise ConfigError(f"--seed {seed}: must be >= 0")
+        if not 0 <= seed <= MAX_SEED:
+            raise ConfigError(f"--seed {seed}: must be in [0, {MAX_SEED}]")
         scenario = dataclasses.replace(scenario, seed=seed)
     if horizon is not None:
-        if horizon <= 0:
-            raise ConfigError(f"--horizon {horizon:g}: must be > 0")
+        if not 0 < horizon <= MAX_HORIZON:  # also refuses nan
+            raise ConfigError(f"--horizon {horizon:g}: must be in (0, {MAX_HORIZON:g}] s")
         scenario = dataclasses.replace(scenario, horizon=float(horizon))
+    return _checked(scenario)
+
+
+def _checked(scenario: Scenario) -> Scenario:
+    """What only the scenario as a whole can say: its horizon (a sumocfg's end) and the
+    number of departures its rates ask for before the horizon, both bounded."""
+    if not 0 < scenario.horizon <= MAX_HORIZON:
+        raise ConfigError(f"{scenario.source}: horizon: {scenario.horizon:g} s must be in (0, {MAX_HORIZON:g}]")
+    if isinstance(scenario.demand, Demand):
+        expected = scenario.demand.expected_departures(scenario.horizon)
+        if expected > MAX_DEPARTURES:
+            raise ConfigError(f"{scenario.source}: demand: the rates ask for {expected:.3g} departures before the "
+                              f"horizon, more than the {MAX_DEPARTURES:g} liftbench runs")
     return scenario

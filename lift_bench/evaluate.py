@@ -180,8 +180,6 @@ def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.Fun
 
     scenario, kind = run.manifest["scenario"], run.manifest.get("kind")
     lift = load_preset(preset, scenario, kind).for_scenario(scenario, kind).lift
-    if lift is None:
-        raise UserError(f"preset {preset!r} has no lift parameters (tau_f, tau_j) to build the FD from")
     effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
     net = sumolib.net.readNet(str(run.net))
     return {

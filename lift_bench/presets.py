@@ -12,34 +12,45 @@ from pathlib import Path
 
 from . import schema
 from .config import PACKAGE_ROOT
-from .schema import ConfigError, each, field, non_negative, positive
+from .schema import ConfigError, all_of, at_most, each, field, non_negative, positive
 
 PRESET_DIR = PACKAGE_ROOT / "configs"
+
+
+def _seconds(limit: float = 60.0, zero: bool = False):
+    """A time parameter: positive (or >= 0) and at most ``limit`` s."""
+    return all_of(non_negative if zero else positive, at_most(limit, " s"))
 
 
 @dataclass(frozen=True, kw_only=True)
 class MicroParams:
     """SUMO micro (Krauss). ``sigma`` 0 removes driver imperfection, as in the paper."""
 
-    step: float = field(0.25, check=positive)
-    action_step: float = field(1.0, check=positive)
+    step: float = field(0.25, check=_seconds(10.0))
+    action_step: float = field(1.0, check=_seconds(10.0))
     sigma: float = field(0.0, check=lambda s: None if 0 <= s <= 1 else "must be in [0, 1]")
-    tau: float = field(1.0, check=positive)
+    tau: float = field(1.0, check=_seconds())
+
+    def validate(self) -> str | None:
+        ratio = self.action_step / self.step
+        if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
+            return f"action_step: {self.action_step:g} s must be a multiple of step ({self.step:g} s)"
+        return None
 
 
 @dataclass(frozen=True, kw_only=True)
 class MesoParams:
     """SUMO MESO (Eissfeldt). ``tau*`` are SUMO's net time gaps in seconds."""
 
-    step: float = field(0.25, check=positive)
-    edgelength: float = field(150.0, check=positive)
-    tauff: float = field(1.13, check=positive)
-    taufj: float = field(1.13, check=positive)
-    taujf: float = field(1.73, check=positive)
-    taujj: float = field(1.4, check=positive)
-    jam_threshold: float = field(-1.0)
+    step: float = field(0.25, check=_seconds(10.0))
+    edgelength: float = field(150.0, check=all_of(positive, at_most(100_000.0, " m")))
+    tauff: float = field(1.13, check=_seconds())
+    taufj: float = field(1.13, check=_seconds())
+    taujf: float = field(1.73, check=_seconds())
+    taujj: float = field(1.4, check=_seconds())
+    jam_threshold: float = field(-1.0, check=at_most(1000.0))
     junction_control: bool = field(True)
-    tls_penalty: float = field(0.0, check=non_negative)
+    tls_penalty: float = field(0.0, check=lambda v: None if 0 <= v <= 1 else "must be in [0, 1]")
     multi_queue: bool = field(True)
     lane_queue: bool = field(True)
 
@@ -56,21 +67,21 @@ class LiftParams:
     link. ``calibrate`` measures it.
     """
 
-    tau_f: float = field(check=positive)
-    tau_j: float = field(check=positive)
-    reaction: float = field(1.0, check=non_negative)
-    dt: float = field(0.25, check=non_negative, doc="step; 0 = exact continuous-time events")
+    tau_f: float = field(check=_seconds())
+    tau_j: float = field(check=_seconds())
+    reaction: float = field(1.0, check=_seconds(zero=True))
+    dt: float = field(0.25, check=_seconds(10.0, zero=True), doc="step; 0 = exact continuous-time events")
     yellow_is_green: bool = field(False)
     stop_offset: float | None = field(
-        None, check=non_negative,
+        None, check=all_of(non_negative, at_most(50.0, " m")),
         doc="front of the first standing vehicle to the stop line (m); None: the paper's storage rule",
     )
     tau_turn: float | None = field(
-        None, check=positive,
+        None, check=_seconds(),
         doc="minimum exit headway (s) on movements whose SUMO direction is not straight; None: tau_f",
     )
     startup_headways: list[float] = field(
-        [], check=each(positive),
+        [], check=each(_seconds()),
         doc="exit headways (s) of the 2nd, 3rd, ... vehicle of a queue that started at a red; then tau_f",
     )
 
@@ -80,14 +91,18 @@ class LwrParams:
     """The exact kinematic-wave reference. Its fundamental diagram is LIFT's (tau_f, tau_j
     and the vehicle length of the ``lift`` section), so only the time step is its own."""
 
-    max_step: float = field(1.0, check=positive, doc="largest time step (s); also capped by the shortest free travel time")
+    max_step: float = field(1.0, check=_seconds(), doc="largest time step (s); also capped by the shortest free travel time")
 
 
 @dataclass(frozen=True, kw_only=True)
 class ModelParams:
-    micro: MicroParams = field(MicroParams())
-    meso: MesoParams = field(MesoParams())
-    lift: LiftParams | None = field(None)
+    """A scenario's parameters. micro, meso and lift are required: a missing section would
+    silently run SUMO's own defaults, which are not the paper's (meso-ltm uses ``meso``,
+    lwr the ``lift`` fundamental diagram); lwr's one setting has a default."""
+
+    micro: MicroParams = field()
+    meso: MesoParams = field()
+    lift: LiftParams = field()
     lwr: LwrParams = field(LwrParams())
 
 

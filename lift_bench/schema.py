@@ -9,6 +9,8 @@ returns an error message or None.
 from __future__ import annotations
 
 import dataclasses
+import math
+import re
 import types
 import typing
 from pathlib import Path
@@ -71,17 +73,56 @@ def field(default=dataclasses.MISSING, *, check: Check | None = None, doc: str =
     return dataclasses.field(default=default, metadata=meta)
 
 
+def at_most(limit: float, why: str = "") -> Check:
+    """An upper bound: a value above it is a typo or would run out of time or memory."""
+    return lambda value: None if value <= limit else f"must be <= {limit:g}{why}"
+
+
+# What SUMO accepts in an id (no spaces, quotes, '&', '<', '>', ',', ';', '|', '\\') and
+# nothing a file name or an XML attribute would need escaped; ':' starts internal ids.
+SUMO_ID = re.compile(r"[A-Za-z0-9_.#+-][A-Za-z0-9_.#+:-]*")
+
+
+def sumo_id(value: str) -> str | None:
+    if SUMO_ID.fullmatch(value):
+        return None
+    return f"{value!r} is not a valid SUMO id (letters, digits and _ . # + - :, not starting with ':')"
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """SafeLoader that refuses a key given twice in one mapping (PyYAML keeps the last)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if isinstance(key, typing.Hashable) and key in seen:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r}", key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
 def read_yaml(path: Path) -> Any:
     try:
-        text = Path(path).read_text()
+        data = Path(path).read_bytes()
     except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc.strerror}") from None
     try:
-        return yaml.safe_load(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ConfigError(f"{path}: not a UTF-8 text file (byte {exc.start})") from None
+    if "\0" in text:
+        raise ConfigError(f"{path}: not a text file (it holds NUL bytes)")
+    try:
+        return yaml.load(text, Loader=_StrictLoader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" (line {mark.line + 1})" if mark else ""
-        raise ConfigError(f"{path}: not valid YAML{where}") from None
+        problem = getattr(exc, "problem", None)
+        raise ConfigError(f"{path}: not valid YAML{where}{': ' + problem if problem else ''}") from None
+    except RecursionError:
+        raise ConfigError(f"{path}: not valid YAML: nested too deeply") from None
 
 
 def find_yaml(name_or_path: str | Path, folder: Path, what: str) -> Path:
@@ -133,6 +174,8 @@ def _convert(tp: Any, value: Any, source: str, key: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             _fail(source, key, f"must be a number, got {value!r}")
+        if not math.isfinite(value):
+            _fail(source, key, f"must be a finite number, got {value!r}")
         return float(value)
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
@@ -159,12 +202,12 @@ def _build_dataclass(cls: type, value: Any, source: str, key: str) -> Any:
     unknown = sorted(set(map(str, value)) - set(fields))
     if unknown:
         _fail(source, _join(key, unknown[0]), f"unknown key (allowed: {', '.join(fields)})")
-    kwargs = {}
+    kwargs, missing = {}, []
     for name, f in fields.items():
         sub = _join(key, name)
         if name not in value:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                _fail(source, sub, "is required")
+                missing.append(sub)
             continue
         converted = _convert(hints[name], value[name], source, sub)
         check = f.metadata.get("check")
@@ -175,6 +218,8 @@ def _build_dataclass(cls: type, value: Any, source: str, key: str) -> Any:
                     sub, msg = sub + msg.split(" ", 1)[0], msg.split(" ", 1)[1]
                 _fail(source, sub, msg)
         kwargs[name] = converted
+    if missing:  # after the given keys, so that a bad value is named before what is absent
+        _fail(source, missing[0], "is required")
     obj = cls(**kwargs)
     validate = getattr(obj, "validate", None)
     if validate is not None:

@@ -101,6 +101,11 @@ def test_invalid_yaml_names_line(tmp_path):
         ("corridor: {lwr: {max_step: 0}}", "corridor.lwr.max_step: must be > 0"),
         ("corridor: {meso: {junction_control: 1}}", "corridor.meso.junction_control: must be true or false"),
         ("[1, 2]", "must map scenario names"),
+        ("corridor: {micro: {}, lift: {tau_f: 1.6, tau_j: 1}}", "corridor.meso: is required"),
+        ("corridor: {micro: {}, meso: {}}", "corridor.lift: is required"),
+        ("corridor: {lift: {tau_f: .inf, tau_j: 1}}", "corridor.lift.tau_f: must be a finite number"),
+        ("corridor: {lift: {tau_f: 1.6, tau_j: 1}, lift: {tau_f: 2, tau_j: 1}}", "duplicate key 'lift'"),
+        ("corridor: {micro: {step: 0.25, action_step: 0.6}}", "corridor.micro.action_step: 0.6 s must be a multiple"),
     ],
 )
 def test_bad_preset(tmp_path, text, message):
@@ -111,7 +116,7 @@ def test_bad_preset(tmp_path, text, message):
 
 
 def test_preset_without_scenario_section(tmp_path):
-    preset = load_preset(write(tmp_path, "lanedrop: {}", "preset.yaml"))
+    preset = load_preset(write(tmp_path, "lanedrop: {micro: {}, meso: {}, lift: {tau_f: 1.2, tau_j: 1}}", "preset.yaml"))
     with pytest.raises(ConfigError, match="no parameters for scenario 'corridor'"):
         preset.for_scenario("corridor")
 
@@ -135,8 +140,8 @@ def test_builtin_configs_load():
         (["run", "corridor", "--params", "nosuchpreset"], "unknown parameter preset 'nosuchpreset'"),
         (["run", "corridor", "--sigma", "1.5"], "--sigma 1.5: must be in [0, 1]"),
         (["build", "BAD"], "bad.yaml: layout.link_length: must be > 0"),
-        (["build", "corridor", "--seed", "-3"], "--seed -3: must be >= 0"),
-        (["run", "corridor", "--seed", "-3"], "--seed -3: must be >= 0"),
+        (["build", "corridor", "--seed", "-3"], "--seed -3: must be in [0, 2147483647]"),
+        (["run", "corridor", "--seed", "-3"], "--seed -3: must be in [0, 2147483647]"),
     ],
 )
 def test_cli_bad_input_exits_2_with_one_line(tmp_path, args, message):

@@ -49,7 +49,7 @@ def test_lift_conserves_vehicles_on_the_corridor(corridor, tmp_path):
 
 def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
     """Any SUMO net with a departures table and a route file: here a 3x3 grid, 8 routes."""
-    from lift_bench.presets import LiftParams, ModelParams
+    from lift_bench.presets import LiftParams, MesoParams, MicroParams, ModelParams
     from lift_bench.models.lift import Departure
 
     from .lift_nets import built_scenario, grid_net, grid_routes
@@ -59,7 +59,7 @@ def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
     routes = grid_routes(net)
     deps = [Departure(f"v{k}", 2.5 * k, routes[k % len(routes)]) for k in range(200)]
     built = built_scenario(folder, net, deps, 900.0, length=4.5, min_gap=2.0)
-    params = ModelParams(lift=LiftParams(tau_f=1.8, tau_j=1.0))
+    params = ModelParams(micro=MicroParams(), meso=MesoParams(), lift=LiftParams(tau_f=1.8, tau_j=1.0))
     lift_model.run(built, params, 900.0, tmp_path / "out", progress=lambda t: None)
     geometry = measures.edge_geometry(net)
     series = measures.edge_series(measures.read_edgedata(tmp_path / "out" / EDGEDATA), geometry, "lift", BASE_PERIOD, 900.0)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from lift_bench import measures
-from lift_bench.presets import LiftParams, ModelParams
+from lift_bench.presets import LiftParams, MesoParams, MicroParams, ModelParams
 from lift_bench.models import BASE_PERIOD, EDGEDATA, TRIPINFO, lwr_model
 from lift_bench.models.lift import Departure
 from lift_bench.models.lwr import LwrEngine
@@ -27,7 +27,7 @@ def test_free_flow_density_is_flow_over_speed(tmp_path):
     net = chain_net(tmp_path, [("A", 500.0, 1), ("B", 500.0, 1)])
     deps = [Departure(f"v{k}", 0.5 + 4.0 * k, ("A", "B")) for k in range(450)]
     built = built_scenario(tmp_path, net, deps, 1800.0)
-    params = ModelParams(lift=LiftParams(tau_f=TAU_F, tau_j=TAU_J))
+    params = ModelParams(micro=MicroParams(), meso=MesoParams(), lift=LiftParams(tau_f=TAU_F, tau_j=TAU_J))
     lwr_model.run(built, params, 1800.0, tmp_path / "out", progress=lambda t: None)
     series = measures.edge_series(measures.read_edgedata(tmp_path / "out" / EDGEDATA),
                                   measures.edge_geometry(net), "lwr", BASE_PERIOD, 1800.0)

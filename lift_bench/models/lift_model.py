@@ -11,7 +11,6 @@ import csv
 from pathlib import Path
 
 from ..presets import LiftParams, ModelParams
-from ..errors import UserError
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import Departure, Engine, read_network
@@ -24,16 +23,9 @@ def read_departures(path: Path) -> list[Departure]:
                 for row in csv.DictReader(fh)]
 
 
-def lift_params(params: ModelParams, model: str = "lift") -> LiftParams:
-    if params.lift is None:
-        used = "" if model == "lift" else f" ({model} uses its fundamental diagram)"
-        raise UserError(f"the parameter preset has no 'lift' section for this scenario{used}")
-    return params.lift
-
-
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make a LIFT run fail on its input, checked before any model runs."""
-    p = lift_params(params)
+    p = params.lift
     read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
 
 
@@ -47,5 +39,5 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None)
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    network, result, vehicle_length = simulate(built, lift_params(params), horizon, progress)
+    network, result, vehicle_length = simulate(built, params.lift, horizon, progress)
     write_outputs(out, result, network, BASE_PERIOD, vehicle_length, EDGEDATA, TRIPINFO)

@@ -14,7 +14,7 @@ from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import read_network
-from .lift_model import lift_params, read_departures
+from .lift_model import read_departures
 from .lwr import LwrEngine
 from .lwr.engine import time_step
 from .lwr.output import write_outputs
@@ -22,12 +22,12 @@ from .lwr.output import write_outputs
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make an lwr run fail on its input, checked before any model runs."""
-    p = lift_params(params, "lwr")
+    p = params.lift
     read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green)
 
 
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
-    p = lift_params(params, "lwr")
+    p = params.lift
     mix = built.vehicle_mix
     network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD)
