@@ -15,11 +15,6 @@ from .scenarios import build
 from .workers import in_fresh_process
 
 
-class _NoProgress:
-    def put(self, item) -> None:
-        pass
-
-
 def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
     """Per model: best wall time over ``repeat`` runs (s) and peak RSS (MiB)."""
     stats: dict[str, dict] = {}
@@ -29,7 +24,7 @@ def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
         for model in request.models:
             runs = []
             for k in range(repeat):
-                args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}", _NoProgress())
+                args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}")
                 runs.append(in_fresh_process(run_one, *args))
             stats[model] = {
                 "wall_time_s": min(r["wall_time_s"] for r in runs),

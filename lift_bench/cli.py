@@ -3,12 +3,16 @@
 from __future__ import annotations
 
 import functools
+import signal
+import tempfile
+import time
+import traceback
 from pathlib import Path
 from typing import List, Optional
 
 import typer
 
-from .errors import UserError
+from .errors import ModelRunError, UserError
 
 app = typer.Typer(
     help=(
@@ -23,6 +27,19 @@ app = typer.Typer(
 RESULTS = Path("results")
 
 
+class _Terminated(KeyboardInterrupt):
+    """SIGTERM, handled like Ctrl-C: every ``finally`` and clean-up runs."""
+
+
+def _on_sigterm(signum, frame):
+    raise _Terminated()
+
+
+@app.callback()
+def _main() -> None:
+    signal.signal(signal.SIGTERM, _on_sigterm)
+
+
 def _comma_list(value: Optional[str]) -> Optional[List[str]]:
     if value is None:
         return None
@@ -33,13 +50,12 @@ def _comma_list(value: Optional[str]) -> Optional[List[str]]:
 
 
 def user_errors(func):
-    """Print a UserError, or a file that cannot be read or written, as one line on stderr
-    and exit 2; a model crash exits 1."""
+    """One line on stderr for every way a command can end badly: a UserError, or a file
+    that cannot be read or written, exit 2; a model crash exit 1; Ctrl-C or SIGTERM exit
+    130 or 143; any other exception (a bug) exit 1, its traceback in a log file it names."""
 
     @functools.wraps(func)
     def wrapper(*args, **kwargs):
-        from .runner import ModelRunError
-
         try:
             return func(*args, **kwargs)
         except UserError as exc:
@@ -48,13 +64,26 @@ def user_errors(func):
         except ModelRunError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(1) from None
+        except KeyboardInterrupt as exc:
+            terminated = isinstance(exc, _Terminated)
+            typer.echo(f"{'terminated' if terminated else 'interrupted'}: stopped, nothing of it kept", err=True)
+            raise typer.Exit(143 if terminated else 130) from None
         except OSError as exc:
             if exc.filename is None:
-                raise
+                _internal_error(exc)
             typer.echo(f"error: {exc.filename}: {exc.strerror}", err=True)
             raise typer.Exit(2) from None
+        except Exception as exc:  # noqa: BLE001 - a bug: one line, the traceback kept
+            _internal_error(exc)
 
     return wrapper
+
+
+def _internal_error(exc: Exception):
+    log = Path(tempfile.gettempdir()) / f"liftbench-error-{time.strftime('%Y%m%d-%H%M%S')}-{id(exc):x}.log"
+    log.write_text(traceback.format_exc())
+    typer.echo(f"error: internal error: {type(exc).__name__}: {exc} (traceback in {log})", err=True)
+    raise typer.Exit(1) from None
 
 
 @app.command()
@@ -67,9 +96,11 @@ def build(
 ):
     """Generate a scenario's SUMO files: plain XML, .net.xml (netconvert), routes, departures.csv."""
     from .config import SCENARIO_DIR, load_scenario, with_overrides
+    from .runner import check_out_root
     from .scenarios import build as build_scenario
 
     sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
+    check_out_root(out or SCENARIO_DIR)
     built = build_scenario(sc, out or SCENARIO_DIR / "generated" / sc.name)
     typer.echo(f"built {sc.name} (seed {sc.seed}) in {built.folder}")
 
@@ -210,3 +241,37 @@ def calibrate(
     for key, why in cal.reasons.items():
         typer.echo(f"{key}: {why}")
     typer.echo(f"preset: {cal.preset_path}\nfigure: {cal.figure}")
+
+
+@app.command()
+@user_errors
+def clean(
+    out: Path = typer.Option(RESULTS, help="Results root to clean."),
+):
+    """Remove failed runs (.failed-*) and the half-written folders of killed runs (.partial)."""
+    from .store import clean as clean_results
+
+    removed, kept = clean_results(out)
+    for path in removed:
+        typer.echo(f"removed {path}")
+    for path in kept:
+        typer.echo(f"kept {path} (its run is still going)")
+    typer.echo(f"{len(removed)} removed")
+
+
+def main() -> int:
+    """The ``liftbench`` entry point: the app, with usage errors (a missing argument, an
+    option that is not a number) in one line and exit code 2."""
+    try:
+        code = app(prog_name="liftbench", standalone_mode=False)
+    except typer.Abort:
+        typer.echo("interrupted: stopped, nothing of it kept", err=True)
+        return 130
+    except typer.TyperException as exc:  # typer's click: UsageError, BadParameter, ...
+        if not exc.format_message():  # no arguments at all: the help, already printed
+            return 0
+        ctx = getattr(exc, "ctx", None)
+        hint = f" (see: {ctx.command_path} --help)" if ctx is not None else ""
+        typer.echo(f"error: {exc.format_message()}{hint}", err=True)
+        return getattr(exc, "exit_code", 2)
+    return code if isinstance(code, int) else 0

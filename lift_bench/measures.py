@@ -12,6 +12,7 @@ speed (m/s), sampled_seconds (veh*s), distance (veh*m), entered, left.
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -86,8 +87,7 @@ def with_edie_measures(df: pd.DataFrame) -> pd.DataFrame:
 def aggregate(series: pd.DataFrame, period: float) -> pd.DataFrame:
     """Aggregate a tidy series to ``period`` seconds, a multiple of its own base period."""
     base = float((series["end"] - series["begin"]).max())
-    ratio = period / base
-    if period <= 0 or abs(ratio - round(ratio)) > 1e-9:
+    if not (math.isfinite(period) and period >= base) or abs(period / base - round(period / base)) > 1e-9:
         raise UserError(f"--agg {period:g}: must be a positive multiple of the base period {base:g} s")
     df = series.copy()
     df["begin"] = np.floor(df["begin"] / period) * period

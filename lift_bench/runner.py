@@ -1,14 +1,16 @@
-"""``liftbench run``: build a scenario once, run every model on it in worker processes, store.
+"""``liftbench run``: check everything, build the scenario once, run every model on it in
+worker processes, store.
 
-Each model runs in its own spawned process (libsumo holds one simulation per process), at
-most one per core, and reports its simulated time through a queue for the progress bars.
+Every check a user's input can fail (scenario, preset, options, each model's own
+``check``) runs before the first model starts. Each model runs in its own spawned process
+(libsumo holds one simulation per process), at most one per core, and reports its
+simulated time for the progress bars.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import platform
-import queue as queue_mod
 import resource
 import subprocess
 import time
@@ -20,15 +22,11 @@ import pandas as pd
 from . import __version__, measures, store, workers
 from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
 from .presets import ModelParams, load_preset
-from .errors import UserError
+from .errors import ModelRunError, UserError
 from .models import BASE_PERIOD, EDGEDATA, MODELS, check, notes, runner
 from .models.sumo_run import console_to
 from .scenarios import BuiltScenario, build
 from .scenarios.common import read_build_info
-
-
-class ModelRunError(Exception):
-    """A model crashed (not the user's input): reported in one line, exit code 1."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,8 +44,9 @@ def make_request(
     preset: str, out_root: Path, sigma: float | None = None,
 ) -> RunRequest:
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
-    if horizon is not None and (horizon <= 0 or horizon % BASE_PERIOD):
+    if horizon is not None and not (horizon > 0 and horizon % BASE_PERIOD == 0):  # nan and inf too
         raise UserError(f"--horizon {horizon:g}: must be a positive multiple of {BASE_PERIOD:g} s")
+    check_out_root(Path(out_root))
     sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
     if sc.horizon % BASE_PERIOD:
         raise UserError(f"{sc.source}: horizon: {sc.horizon:g} s is not a multiple of {BASE_PERIOD:g} s")
@@ -64,6 +63,12 @@ def make_request(
             raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
         params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
     return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root))
+
+
+def check_out_root(root: Path) -> None:
+    """SUMO splits its file-list options at commas, so no path it is given may hold one."""
+    if "," in str(root.resolve()):
+        raise UserError(f"--out {root}: SUMO cannot use a path with a comma ({root.resolve()})")
 
 
 def execute(request: RunRequest, show_progress: bool = True) -> Path:
@@ -100,35 +105,41 @@ def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, 
 
 def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> dict:
     """Run every requested model in parallel worker processes; return per-model stats."""
-    with workers.CONTEXT.Manager() as manager, workers.pool(len(request.models)) as pool:
-        progress_queue = manager.Queue()
-        pending = {
-            m: pool.apply_async(run_one, (m, built, request.params, request.horizon, folder / m, progress_queue))
-            for m in request.models
-        }
-        with _ProgressDisplay(request.models, request.horizon, show_progress) as display:
-            while not all(r.ready() for r in pending.values()):
-                display.drain(progress_queue, timeout=0.2)
-            display.drain(progress_queue, timeout=0)
-        stats = {}
-        for m, result in pending.items():
-            try:
-                stats[m] = result.get()
-            except UserError as exc:
-                raise UserError(f"model {m}: {exc}") from None
-            except Exception as exc:
-                raise ModelRunError(f"model {m} failed: {type(exc).__name__}: {exc}") from None
-    return stats
+    tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m)) for m in request.models}
+    with _ProgressDisplay(request.models, request.horizon, show_progress) as display:
+        return workers.run_tasks(tasks, display.update)
 
 
-def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress_queue) -> dict:
-    """Worker body: run one model, console output to ``console.log``; return wall time and memory."""
-    with console_to(out / "console.log"):
-        start = time.perf_counter()
-        runner(model)(built, params, horizon, out, lambda t: progress_queue.put((model, t)))
-        wall = time.perf_counter() - start
+def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path) -> dict:
+    """Worker body: run one model, console output to ``console.log``; return wall time and
+    memory. A failure comes back as one line: the model, the error, and SUMO's own last
+    error message (from ``sumo.log`` or the console), which the exception alone lacks."""
+    try:
+        with console_to(out / "console.log"):
+            start = time.perf_counter()
+            runner(model)(built, params, horizon, out, workers.report)
+            wall = time.perf_counter() - start
+    except UserError as exc:
+        raise UserError(f"model {model}: {exc}") from None
+    except Exception as exc:
+        cause = sumo_error(out)
+        raise ModelRunError(f"model {model} failed: {type(exc).__name__}: {exc}"
+                            + (f"; SUMO: {cause}" if cause else "")) from None
     peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return {"wall_time_s": round(wall, 3), "peak_rss_mib": round(peak_kib / 1024, 1)}
+
+
+def sumo_error(folder: Path) -> str | None:
+    """SUMO's last ``Error:`` line in a model folder's ``sumo.log`` or ``console.log``."""
+    for name in ("sumo.log", "console.log"):
+        try:
+            lines = (folder / name).read_text(errors="replace").splitlines()
+        except OSError:
+            continue
+        errors = [line.strip() for line in lines if line.lstrip().startswith("Error:")]
+        if errors:
+            return errors[-1][:300]
+    return None
 
 
 class _ProgressDisplay:
@@ -150,15 +161,8 @@ class _ProgressDisplay:
     def __exit__(self, *exc):
         return self.progress.__exit__(*exc)
 
-    def drain(self, q, timeout: float) -> None:
-        try:
-            model, t = q.get(timeout=timeout) if timeout else q.get_nowait()
-            self.progress.update(self.tasks[model], completed=t)
-            while True:
-                model, t = q.get_nowait()
-                self.progress.update(self.tasks[model], completed=t)
-        except queue_mod.Empty:
-            pass
+    def update(self, model: str, t: float) -> None:
+        self.progress.update(self.tasks[model], completed=t)
 
 
 def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict) -> dict:

@@ -2,27 +2,51 @@
 
 A run is written into a hidden ``.<run-id>.partial`` folder and renamed when complete, so a
 folder without the dot always holds a finished run (manifest.json and edges.csv included).
+A run that failed on something other than the user's input keeps its logs in a hidden
+``.failed-<run-id>`` folder, named in the error message. Run ids carry the start time to
+the millisecond and are reserved by an atomic mkdir, so runs started together never
+collide; ``latest`` moves, under a lock, only to a run newer than the one it names.
 """
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import re
 import shutil
+import traceback
 from contextlib import contextmanager
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .errors import UserError
+from . import staging
+from .errors import ModelRunError, UserError
+
+try:
+    import fcntl
+except ImportError:  # not on Windows: concurrent runs there may race for ``latest``
+    fcntl = None
 
 MANIFEST = "manifest.json"
 TABLE = "edges.csv"
 LATEST = "latest"
+PARTIAL = ".partial"
+FAILED = ".failed-"
+ERROR_LOG = "error.log"
+_RUN_ID = re.compile(r"(\d{8}-\d{6})(?:\.(\d{3}))?-s\d+(?:-(\d+))?")
 
 
 def new_run_id(seed: int) -> str:
-    return datetime.now(timezone.utc).strftime("%Y%m%d-%H%M%S") + f"-s{seed}"
+    now = datetime.now(timezone.utc)
+    return f"{now:%Y%m%d-%H%M%S}.{now.microsecond // 1000:03d}-s{seed}"
+
+
+def _start_key(name: str):
+    """Sort key of a run id by start time (None for a folder not named like one)."""
+    m = _RUN_ID.fullmatch(name)
+    return None if m is None else (m[1], m[2] or "000", int(m[3] or 0))
 
 
 @dataclass
@@ -31,37 +55,148 @@ class StagedRun:
     final: Path
 
 
+def confined(root: Path, *parts: str) -> Path:
+    """``root/parts``, refused if it would resolve outside ``root`` (a name with ``..``, a
+    symlink pointing elsewhere)."""
+    root = Path(root)
+    path = root.joinpath(*parts)
+    if not path.resolve().is_relative_to(root.resolve()):
+        raise UserError(f"{'/'.join(parts)}: would be written outside {root}")
+    return path
+
+
 @contextmanager
 def staged_run(root: Path, scenario: str, run_id: str):
-    """Yield a StagedRun; on success its staging folder becomes ``final`` and ``latest``."""
-    parent = Path(root) / scenario
+    """Yield a StagedRun; on success its staging folder becomes ``final`` (and ``latest``
+    if it is the newest). On the user's error or an interrupt nothing is kept; on any
+    other failure the folder becomes ``.failed-<run-id>`` with ``error.log``, and the
+    error (a ModelRunError) names it."""
+    parent = confined(root, scenario)
     parent.mkdir(parents=True, exist_ok=True)
-    final = parent / run_id
-    suffix = 1
-    while final.exists():
-        final = parent / f"{run_id}-{suffix}"
-        suffix += 1
-    staging = parent / f".{final.name}.partial"
-    staging.mkdir()
+    staging.remove_stale(Path(root), f"*/.*{PARTIAL}")  # killed runs' leftovers, of any scenario
+    folder, final = _reserve(parent, run_id)
     try:
-        yield StagedRun(staging, final)
-    except BaseException:
-        shutil.rmtree(staging, ignore_errors=True)
+        yield StagedRun(folder, final)
+    except (UserError, KeyboardInterrupt, SystemExit):
+        shutil.rmtree(folder, ignore_errors=True)
         raise
-    staging.rename(final)
-    link = parent / f".{LATEST}.tmp"
-    if link.is_symlink() or link.exists():
-        link.unlink()
-    link.symlink_to(final.name)
-    os.replace(link, parent / LATEST)
+    except BaseException as exc:
+        kept = _keep_failed(folder, parent, final.name)
+        raise ModelRunError(f"{describe(exc)} ({f'logs kept in {kept}' if kept else 'its folder was removed'})") from None
+    staging.release(folder)
+    _publish(folder, final)
+
+
+def describe(exc: BaseException) -> str:
+    return str(exc) if isinstance(exc, ModelRunError) else f"internal error: {type(exc).__name__}: {exc}"
+
+
+def _reserve(parent: Path, run_id: str) -> tuple[Path, Path]:
+    for suffix in range(10_000):
+        name = run_id if suffix == 0 else f"{run_id}-{suffix}"
+        if (parent / name).exists():
+            continue
+        try:
+            return staging.make(parent, f".{name}{PARTIAL}"), parent / name
+        except FileExistsError:
+            continue
+    raise ModelRunError(f"{parent}: no free run id for {run_id}")
+
+
+def _keep_failed(folder: Path, parent: Path, name: str) -> Path | None:
+    failed = parent / f"{FAILED}{name}"
+    try:
+        (folder / ERROR_LOG).write_text(traceback.format_exc())
+        staging.release(folder)
+        folder.rename(failed)
+    except OSError:  # the folder went away under the run
+        return None
+    return failed
+
+
+@contextmanager
+def _locked(parent: Path):
+    if fcntl is None:
+        yield
+        return
+    with open(parent / ".lock", "a") as fh:
+        fcntl.flock(fh, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(fh, fcntl.LOCK_UN)
+
+
+def _publish(folder: Path, final: Path) -> None:
+    parent = final.parent
+    with _locked(parent):
+        folder.rename(final)
+        link = parent / LATEST
+        current = os.readlink(link) if link.is_symlink() else None
+        if current and (parent / current / MANIFEST).is_file():
+            mine, theirs = _start_key(final.name), _start_key(current)
+            if mine is not None and theirs is not None and theirs > mine:
+                return  # a newer run finished first: latest stays with it
+        tmp = parent / f".{LATEST}.{os.getpid()}.tmp"
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(final.name)
+        os.replace(tmp, link)
+
+
+def clean(root: Path) -> tuple[list[Path], list[Path]]:
+    """Remove failed runs and the staging folders of killed runs under ``root``; return
+    (removed, kept: staging folders of runs that are still going)."""
+    removed, kept = [], []
+    removed = staging.remove_stale(Path(root), f"*/.*{PARTIAL}")
+    kept = sorted(p for p in Path(root).glob(f"*/.*{PARTIAL}") if p.is_dir())
+    for failed in sorted(Path(root).glob(f"*/{FAILED}*")):
+        shutil.rmtree(failed, ignore_errors=True)
+        removed.append(failed)
+    return removed, kept
 
 
 def write_manifest(folder: Path, manifest: dict) -> None:
-    (folder / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True) + "\n")
+    """Strict JSON: a NaN or infinity is a bug upstream, never written as ``Infinity``."""
+    (folder / MANIFEST).write_text(json.dumps(manifest, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+# manifest keys the analysis reads, and what each must be
+_MANIFEST_KEYS = {
+    "scenario": str, "models": list, "horizon_s": (int, float), "base_period_s": (int, float),
+}
+_OPTIONAL_KEYS = {"observed_edges": list, "reference": str, "kind": str, "notes": list, "run_id": str}
+
+
+def _not_json(constant: str):
+    raise ValueError(f"{constant} is not JSON")
 
 
 def read_manifest(run_dir: Path) -> dict:
-    return json.loads((run_dir / MANIFEST).read_text())
+    """The run's manifest, checked: strict JSON, the keys the analysis reads, their types."""
+    path = Path(run_dir) / MANIFEST
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"), parse_constant=_not_json)
+    except (ValueError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: not a valid manifest: {exc}") from None
+    if not isinstance(manifest, dict):
+        raise UserError(f"{path}: not a valid manifest: not a JSON object")
+    for key, kind in {**_MANIFEST_KEYS, **_OPTIONAL_KEYS}.items():
+        if key not in manifest:
+            if key in _MANIFEST_KEYS:
+                raise UserError(f"{path}: {key}: missing")
+            continue
+        value = manifest[key]
+        if not isinstance(value, kind) or isinstance(value, bool):
+            raise UserError(f"{path}: {key}: {value!r} has the wrong type")
+    models = manifest["models"]
+    if not models or not all(isinstance(m, str) for m in models) or len(set(models)) != len(models):
+        raise UserError(f"{path}: models: must be a non-empty list of distinct model names")
+    if not all(isinstance(e, str) for e in manifest.get("observed_edges", [])):
+        raise UserError(f"{path}: observed_edges: must be a list of edge ids")
+    for key in ("horizon_s", "base_period_s"):
+        if not (math.isfinite(manifest[key]) and manifest[key] > 0):
+            raise UserError(f"{path}: {key}: {manifest[key]!r} must be a positive number")
+    return manifest
 
 
 def resolve_run(target: str | None, default_scenario: str, root: Path) -> Path:

@@ -1,23 +1,119 @@
 """Worker processes for simulations: libsumo holds one simulation per process.
 
-Workers are spawned (not forked) and used for one task each, so a simulation never shares
-a process, its memory peak or its libsumo state with another.
+Each task runs in its own spawned (not forked) process, at most one per core, so a
+simulation never shares a process, its memory peak or its libsumo state with another.
+Unlike ``multiprocessing.Pool``, whose caller waits forever for a task whose worker died,
+a worker that dies (a crash, the OOM killer) is an error naming its task. Workers ignore
+Ctrl-C (the parent ends them, so a Ctrl-C prints one line, not one traceback per worker)
+and end themselves when their parent dies, even by SIGKILL, instead of simulating on for
+nobody. A task's exception comes back as it was raised when it can be pickled, else
+(libsumo's carry SWIG objects) as a ModelRunError with its type and message.
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import pickle
+import queue as queue_mod
+import signal
+import threading
+import time
+from typing import Any, Callable, Hashable
+
+from .errors import ModelRunError
 
 CONTEXT = mp.get_context("spawn")
+PARENT_CHECK_S = 0.5
+LAST_WORDS_S = 2.0  # how long a finished worker's result may take to arrive
+
+_channel = None  # in a worker: (queue, task key), for ``report``
 
 
-def pool(tasks: int):
-    """A pool of at most one worker per core (and per task), each used for one task."""
-    return CONTEXT.Pool(max(1, min(tasks, os.cpu_count() or 1)), maxtasksperchild=1)
+def report(value: Any) -> None:
+    """From inside a task: send ``value`` to the parent's ``on_message`` (a no-op outside)."""
+    if _channel is not None:
+        _channel[0].put(("message", _channel[1], value))
+
+
+def _watch_parent(parent: int) -> None:
+    while os.getppid() == parent:
+        time.sleep(PARENT_CHECK_S)
+    os._exit(1)
+
+
+def _portable(exc: BaseException) -> BaseException:
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        return ModelRunError(f"{type(exc).__name__}: {exc}")
+
+
+def _child(key, func, args, channel, parent: int) -> None:
+    global _channel
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=_watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
+    _channel = (channel, key)
+    try:
+        channel.put(("done", key, func(*args)))
+    except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
+        channel.put(("error", key, _portable(exc)))
+
+
+def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callable | None = None,
+              limit: int | None = None) -> dict:
+    """Run ``func(*args)`` of every task, each in a fresh process, at most ``limit`` (the
+    cores) at once; return {key: result}. The first failure is raised (remaining workers
+    are ended); so is an interrupt. ``on_message(key, value)`` receives ``report`` calls."""
+    channel = CONTEXT.Queue()
+    pending = list(tasks.items())
+    limit = max(1, min(len(pending), limit or os.cpu_count() or 1))
+    running: dict = {}
+    ended: dict = {}  # key -> when its process was first seen dead without a result
+    results: dict = {}
+    try:
+        while pending or running:
+            while pending and len(running) < limit:
+                key, (func, args) = pending.pop(0)
+                process = CONTEXT.Process(target=_child, args=(key, func, args, channel, os.getpid()), daemon=True)
+                process.start()
+                running[key] = process
+            try:
+                kind, key, value = channel.get(timeout=0.2)
+            except queue_mod.Empty:
+                _check_alive(running, ended)
+                continue
+            if kind == "message":
+                if on_message is not None:
+                    on_message(key, value)
+                continue
+            running.pop(key).join()
+            if kind == "error":
+                raise value
+            results[key] = value
+    finally:
+        for process in running.values():
+            if process.is_alive():
+                process.terminate()
+        for process in running.values():
+            process.join()
+        channel.close()
+    return results
+
+
+def _check_alive(running: dict, ended: dict) -> None:
+    now = time.monotonic()
+    for key, process in running.items():
+        if process.is_alive():
+            continue
+        first = ended.setdefault(key, now)
+        if now - first > LAST_WORDS_S:
+            code = process.exitcode
+            how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+            raise ModelRunError(f"{key}: its worker process died ({how}) without a result")
 
 
 def in_fresh_process(func, *args):
     """``func(*args)`` in a new worker process; its result (or its exception) comes back."""
-    with pool(1) as p:
-        return p.apply(func, args)
+    return run_tasks({func.__name__: (func, args)})[func.__name__]

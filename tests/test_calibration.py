@@ -128,7 +128,8 @@ def test_calibrate_motorway_bottleneck(tmp_path):
 
 
 @pytest.mark.parametrize("args,message", [(["--seeds", "0"], "--seeds 0: must be >= 1"),
-                                          (["--sigma", "2"], "--sigma 2: must be in [0, 1]")])
+                                          (["--sigma", "2"], "--sigma 2: must be in [0, 1]"),
+                                              (["--cycles", "0"], "--cycles 0: must be in [1, 1000]")])
 def test_calibrate_bad_input(tmp_path, args, message):
     proc = liftbench("calibrate", "corridor", *args, "--out", str(tmp_path / "p.yaml"))
     assert proc.returncode == 2 and message in proc.stderr

@@ -98,14 +98,22 @@ def test_model_subset_and_seed(tmp_path):
 
 
 def test_failed_run_leaves_nothing_that_looks_complete(tmp_path):
+    from lift_bench.errors import ModelRunError, UserError
+
     with store.staged_run(tmp_path, "corridor", "first") as ok:
         (ok.staging / "manifest.json").write_text("{}")
-    with pytest.raises(RuntimeError):
+    with pytest.raises(ModelRunError, match=r"RuntimeError: model crashed \(logs kept in .*\.failed-second\)"):
         with store.staged_run(tmp_path, "corridor", "second") as failed:
             (failed.staging / "edges.csv").write_text("half")
             raise RuntimeError("model crashed")
-    assert sorted(p.name for p in (tmp_path / "corridor").iterdir()) == ["first", "latest"]
-    assert (tmp_path / "corridor" / "latest").resolve().name == "first"
+    with pytest.raises(UserError):
+        with store.staged_run(tmp_path, "corridor", "third"):
+            raise UserError("bad input: nothing to keep")
+    folder = tmp_path / "corridor"
+    assert sorted(p.name for p in folder.iterdir() if p.name != ".lock") == [".failed-second", "first", "latest"]
+    assert (folder / "latest").resolve().name == "first"
+    assert "RuntimeError: model crashed" in (folder / ".failed-second" / store.ERROR_LOG).read_text()
+    assert [p.name for p in store.clean(tmp_path)[0]] == [".failed-second"]
 
 
 def test_resolve_run_errors(tmp_path):

@@ -48,6 +48,8 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
                         f"(kinds: {', '.join(CALIBRATED_KINDS)}); its runs use the preset's default section")
     if seeds < 1:
         raise UserError(f"--seeds {seeds}: must be >= 1")
+    if cycles is not None and not 1 <= cycles <= 1000:
+        raise UserError(f"--cycles {cycles}: must be in [1, 1000]")
     if sigma is not None and not 0 <= sigma <= 1:
         raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
     base = load_preset(base_preset).for_scenario(sc.name, sc.kind)
@@ -56,9 +58,9 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
     exp = experiment_for(sc, cycles)
     seed_list = [sc.seed + k for k in range(seeds)]
     with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
-        with workers.pool(seeds) as pool:
-            jobs = [pool.apply_async(run_experiment, (sc, micro, exp, Path(tmp) / f"seed{s}", s)) for s in seed_list]
-            greens = [g for job in jobs for g in job.get()]
+        tasks = {f"micro seed {s}": (run_experiment, (sc, micro, exp, Path(tmp) / f"seed{s}", s)) for s in seed_list}
+        results = workers.run_tasks(tasks)
+        greens = [g for key in tasks for g in results[key]]
     if not any(g.crossings for g in greens):
         raise UserError("calibration: no vehicle crossed the stop line in the micro test network")
     measured = measure(greens, exp.skip)

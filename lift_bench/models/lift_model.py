@@ -13,7 +13,7 @@ from pathlib import Path
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
-from .lift import Departure, Engine, read_network
+from .lift import Departure, Engine, check_signals, read_network
 from .lift.output import write_outputs
 
 
@@ -24,9 +24,18 @@ def read_departures(path: Path) -> list[Departure]:
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
-    """Everything that can make a LIFT run fail on its input, checked before any model runs."""
+    """Everything that can make a LIFT run fail on its input, checked before any model runs:
+    links that store a vehicle, and a usable green on every signalized movement a route takes."""
     p = params.lift
-    read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
+    network = read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
+    check_signals(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends,
+                  built.net.name)
+
+
+def route_set(departures: Path) -> set[tuple[str, ...]]:
+    """The distinct routes of ``departures.csv``."""
+    with open(departures, newline="") as fh:
+        return {tuple(row["edges"].split()) for row in csv.DictReader(fh)}
 
 
 def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None):

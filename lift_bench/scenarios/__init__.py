@@ -8,11 +8,13 @@ shares: ``departures.csv`` derived from the route file, and the build record.
 from __future__ import annotations
 
 import dataclasses
+import os
 import shutil
-import tempfile
+import time
 from pathlib import Path
 
-from ..config import Scenario
+from .. import staging
+from ..config import MAX_DEPARTURES, Scenario
 from ..errors import UserError
 from . import corridor, grid, lanedrop, sumo
 from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
@@ -24,10 +26,12 @@ ROUTED_BUILDERS = {"grid": grid.build, "sumo": sumo.build}
 
 
 def build(scenario: Scenario, folder: Path) -> BuiltScenario:
-    """Build ``scenario`` into ``folder`` (replaced as a whole; never left half-written)."""
+    """Build ``scenario`` into ``folder`` (replaced as a whole; never left half-written:
+    the build goes to a hidden sibling, which a killed build leaves to the next to remove)."""
     folder = Path(folder)
     folder.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    staging.remove_stale(folder.parent, f".{folder.name}.*.building")
+    tmp = staging.make(folder.parent, f".{folder.name}.{os.getpid()}-{time.monotonic_ns()}.building")
     try:
         if scenario.kind in NETWORK_BUILDERS:
             NETWORK_BUILDERS[scenario.kind](scenario, tmp)
@@ -41,9 +45,13 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
         if not vehicles:
             raise UserError(f"{scenario.source}: demand: no vehicle departs before the horizon "
                             f"({scenario.horizon:g} s)")
+        if len(vehicles) > MAX_DEPARTURES:
+            raise UserError(f"{scenario.source}: demand: {len(vehicles)} departures before the horizon, more "
+                            f"than the {MAX_DEPARTURES} liftbench runs")
         write_departures(vehicles, built.departures)
         note = mix_of(vehicles, vtypes).note()
         write_build_info(scenario, tmp, len(vehicles), [note] if note else [])
+        staging.release(tmp)
         if folder.exists():
             shutil.rmtree(folder)
         tmp.rename(folder)

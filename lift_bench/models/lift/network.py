@@ -111,6 +111,34 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
                    route_end_signals=route_end_signals)
 
 
+def check_signals(network: Network, routes, reaction: float, dt: float, signals_at_route_ends: bool,
+                  source: str) -> None:
+    """Refuse a signal that can never let a vehicle of ``routes`` go: one that is never
+    green for a movement a route takes, or whose greens are all too short for the start-up
+    ``reaction`` plus one step ``dt``. Without this check those vehicles would wait
+    forever, or the engine would search the signal's future for a usable green."""
+    used = {}
+    for route in routes:
+        for a, b in zip(route, route[1:]):
+            if (a, b) not in used:
+                movement = network.movements.get((a, b))
+                if movement is None:
+                    raise UserError(f"{source}: a route goes from {a} to {b}, which the network does not connect")
+                used[(a, b)] = movement.signal
+        if signals_at_route_ends and route[-1] in network.route_end_signals:
+            used.setdefault((route[-1], None), network.route_end_signals[route[-1]])
+    for (a, b), signal in sorted(used.items(), key=lambda kv: (kv[0][0], kv[0][1] or "")):
+        if signal is None:
+            continue
+        where = f"the movement {a} -> {b}" if b else f"the end of edge {a}"
+        longest = signal.longest_green()
+        if longest <= 0:
+            raise UserError(f"{source}: {where} is never green: its vehicles would wait forever")
+        if longest <= reaction + dt:
+            raise UserError(f"{source}: {where} has no green longer than the start-up reaction plus one step "
+                            f"({longest:g} s <= {reaction:g} + {dt:g} s): a stopped vehicle could never leave")
+
+
 def first_program(tls):
     """The program LIFT and lwr run for a traffic light: its first by id, as fixed-time
     (None if it has none)."""

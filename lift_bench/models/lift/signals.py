@@ -87,6 +87,13 @@ class Signal:
             return on
         return math.inf
 
+    def longest_green(self) -> float:
+        """The longest merged green window (a green across the cycle boundary counts once)."""
+        lengths = [end - start for start, end in self.windows]
+        if len(self.windows) > 1 and self.windows[0][0] == 0.0 and self.windows[-1][1] == self.cycle:
+            lengths.append(lengths.pop(0) + lengths.pop())
+        return max(lengths, default=0.0)
+
     def is_green(self, t: float) -> bool:
         pos = (t - self.offset) % self.cycle
         return any(start <= pos < end for start, end in self.windows)
