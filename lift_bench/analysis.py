@@ -66,19 +66,21 @@ ALL_ROUTES = "(all)"
 
 
 def route_travel_times(trips: pd.DataFrame) -> pd.DataFrame:
-    """Per (model, route), then per model over all routes (route ``(all)``): finished
-    trips, their mean travel time (s), unfinished trips.
+    """Per (model, route), then per model over all routes (route ``(all)``): vehicles
+    (every departure: the same in every model), finished trips, their mean travel time
+    (s), unfinished trips (never inserted or still on the way at the horizon).
 
     ``trips`` has columns model, route, duration, finished.
     """
     trips = trips.assign(finished_duration=trips["duration"].where(trips["finished"]))
     both = pd.concat([trips, trips.assign(route=ALL_ROUTES)], ignore_index=True)
     out = both.groupby(["model", "route"], sort=False).agg(
-        trips=("finished", "sum"),
+        vehicles=("finished", "size"),
+        finished=("finished", "sum"),
         mean_travel_time_s=("finished_duration", "mean"),
         unfinished=("finished", lambda f: int((~f).sum())),
     )
-    return out.reset_index().astype({"trips": int, "unfinished": int})
+    return out.reset_index().astype({"vehicles": int, "finished": int, "unfinished": int})
 
 
 def travel_time_summary(travel: pd.DataFrame, max_routes: int = 12) -> pd.DataFrame:

@@ -7,6 +7,7 @@ fd_metrics.csv/.md).
 
 from __future__ import annotations
 
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
@@ -39,7 +40,10 @@ class Run:
 
     @classmethod
     def load(cls, folder: Path) -> "Run":
-        return cls(folder, store.read_manifest(folder), measures.read_table(folder / store.TABLE))
+        manifest = store.read_manifest(folder)
+        table = measures.read_table(folder / store.TABLE, manifest["models"], manifest["horizon_s"],
+                                    manifest["base_period_s"])
+        return cls(folder, manifest, table)
 
     @property
     def reference(self) -> str:
@@ -157,14 +161,39 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
 
 
 def read_trips(run: Run, models) -> pd.DataFrame:
-    """model, route, duration, finished for every trip in each model's tripinfo."""
-    routes = pd.read_csv(run.scenario_dir / "departures.csv", usecols=["id", "route"]).set_index("id")["route"]
+    """model, route, duration, finished for every trip in each model's tripinfo.
+
+    Every model's tripinfo must list every departure exactly once (vehicles never
+    inserted as unfinished, see ``models.tripinfo``), so the travel-time tables compare
+    one population; a file that does not is damaged, and an error names it."""
+    path = run.scenario_dir / "departures.csv"
+    try:
+        routes = pd.read_csv(path, usecols=["id", "route"], dtype=str).set_index("id")["route"]
+    except (OSError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise UserError(f"{path}: not a readable departures table: {str(exc).splitlines()[0]}") from None
     rows = []
     for model in models:
-        for trip in ET.parse(run.folder / model / TRIPINFO).getroot().iter("tripinfo"):
-            arrival = float(trip.get("arrival", -1))
-            rows.append((model, routes.get(trip.get("id"), "?"), float(trip.get("duration", -1)), arrival >= 0))
+        trips = _trips(run.folder / model / TRIPINFO)
+        ids = [t[0] for t in trips]
+        if len(set(ids)) != len(ids) or set(ids) != set(routes.index):
+            raise UserError(f"{run.folder / model / TRIPINFO}: lists {len(set(ids))} distinct vehicles "
+                            f"({len(ids)} rows), not the {len(routes)} departures of departures.csv")
+        rows += [(model, routes[vid], duration, finished) for vid, duration, finished in trips]
     return pd.DataFrame(rows, columns=["model", "route", "duration", "finished"])
+
+
+def _trips(path: Path) -> list[tuple[str, float, bool]]:
+    """(id, duration, finished) of each ``<tripinfo>``; a damaged file is a UserError."""
+    try:
+        trips = []
+        for trip in ET.parse(path).getroot().iter("tripinfo"):
+            duration, arrival = float(trip.get("duration", "-1")), float(trip.get("arrival", "-1"))
+            if not math.isfinite(duration) or not math.isfinite(arrival):
+                raise ValueError(f"trip {trip.get('id')}: duration or arrival is not a number")
+            trips.append((trip.get("id"), duration, arrival >= 0))
+        return trips
+    except (OSError, ET.ParseError, ValueError) as exc:
+        raise UserError(f"{path}: not a readable tripinfo file: {exc}") from None
 
 
 @dataclass(frozen=True)
@@ -180,8 +209,12 @@ def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.Fun
 
     scenario, kind = run.manifest["scenario"], run.manifest.get("kind")
     lift = load_preset(preset, scenario, kind).for_scenario(scenario, kind).lift
-    effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
-    net = sumolib.net.readNet(str(run.net))
+    try:
+        effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
+        net = sumolib.net.readNet(str(run.net))
+    except Exception as exc:  # sumolib and the XML parser raise their own types
+        raise UserError(f"{run.scenario_dir}: the run's network or routes cannot be read "
+                        f"({type(exc).__name__}: {exc})") from None
     return {
         e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), road_lanes(net.getEdge(e)),
                                        effective_length, lift.tau_f, lift.tau_j)

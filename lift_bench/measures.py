@@ -99,8 +99,67 @@ def aggregate(series: pd.DataFrame, period: float) -> pd.DataFrame:
     return with_edie_measures(agg)[COLUMNS]
 
 
-def read_table(path: Path) -> pd.DataFrame:
-    return pd.read_csv(path)
+_TEXT = ["model", "edge"]
+_NUMBERS = [c for c in COLUMNS if c not in _TEXT]
+
+
+def read_table(path: Path, models: list[str], horizon: float, base: float) -> pd.DataFrame:
+    """A run's ``edges.csv``, checked against what a run writes: these columns, numbers
+    that are finite and >= 0, one row per (model, edge, interval), every interval of every
+    model's edges from 0 to ``horizon`` (a truncated file would lose a model silently,
+    duplicated rows would double densities), and densities that agree with time spent."""
+    try:
+        df = pd.read_csv(path, dtype={c: str for c in _TEXT}, keep_default_na=False, na_values={})
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        raise UserError(f"{path}: not a readable table: {str(exc).splitlines()[0]}") from None
+    problem = table_problem(df, models, horizon, base)
+    if problem:
+        raise UserError(f"{path}: {problem}")
+    return df
+
+
+def table_problem(df: pd.DataFrame, models: list[str], horizon: float, base: float) -> str | None:
+    """What is wrong with an edge table (None if nothing)."""
+    missing = [c for c in COLUMNS if c not in df.columns]
+    if missing:
+        return f"column {missing[0]!r} is missing (columns: {', '.join(COLUMNS)})"
+    for column in _NUMBERS:
+        values = pd.to_numeric(df[column], errors="coerce")
+        bad = ~np.isfinite(values) | (values < 0)
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            return f"row {row + 2}, column {column}: {df[column].iloc[row]!r} is not a number >= 0"
+        df[column] = values
+    if (df["length"] <= 0).any() or (df["lanes"] < 1).any():
+        return "an edge has no length or no lane"
+    if (df["edge"] == "").any() or (df["model"] == "").any():
+        return "a row has no model or no edge"
+    extra = sorted(set(df["model"]) - set(models))
+    if extra:
+        return f"model {extra[0]!r} is not in the manifest's models ({', '.join(models)})"
+    duplicated = df.duplicated(["model", "edge", "begin"])
+    if duplicated.any():
+        row = df[duplicated].iloc[0]
+        return f"{row['model']} {row['edge']} at {row['begin']:g} s appears twice"
+    periods = math.ceil(horizon / base - 1e-9)
+    edges = set(df["edge"])
+    for model in models:
+        rows = df[df["model"] == model]
+        if len(rows) != periods * len(edges) or set(rows["edge"]) != edges:
+            return (f"model {model} has {len(rows)} rows, not one per edge and {base:g}-s interval "
+                    f"({len(edges)} x {periods}): the file is incomplete")
+    expected_begin = np.floor(df["begin"] / base + 1e-9) * base
+    if (np.abs(df["begin"] - expected_begin) > 1e-6).any() or (df["begin"] >= horizon).any() \
+            or (np.abs(df["end"] - np.minimum(df["begin"] + base, horizon)) > 1e-6).any():
+        return f"an interval is not one of the run's {base:g}-s periods up to {horizon:g} s"
+    area = (df["end"] - df["begin"]) * df["length"]
+    recomputed = df["sampled_seconds"] / area.where(area > 0) * 1000.0
+    off = np.abs(recomputed - df["density"]) > 1e-3 * np.maximum(1.0, recomputed)
+    if off.any():
+        row = df[off].iloc[0]
+        return (f"{row['model']} {row['edge']} at {row['begin']:g} s: density {row['density']:g} does not match "
+                "sampled_seconds / (period * length)")
+    return None
 
 
 def write_table(df: pd.DataFrame, path: Path) -> None:

@@ -75,9 +75,11 @@ def test_route_travel_times():
                           "duration": [10.0, 20.0, 99.0, 30.0], "finished": [True, True, False, True]})
     rows = {r["route"]: r for r in analysis.route_travel_times(trips).to_dict("records")}
     assert list(rows) == ["r", "s", analysis.ALL_ROUTES]
-    assert (rows["r"]["trips"], rows["r"]["mean_travel_time_s"], rows["r"]["unfinished"]) == (2, 15.0, 1)
+    assert (rows["r"]["vehicles"], rows["r"]["finished"], rows["r"]["mean_travel_time_s"],
+            rows["r"]["unfinished"]) == (3, 2, 15.0, 1)
     everything = rows[analysis.ALL_ROUTES]
-    assert (everything["trips"], everything["mean_travel_time_s"], everything["unfinished"]) == (3, 20.0, 1)
+    assert (everything["vehicles"], everything["finished"], everything["mean_travel_time_s"],
+            everything["unfinished"]) == (4, 3, 20.0, 1)
 
 
 def test_travel_time_summary_keeps_only_totals_when_routes_are_many():
@@ -85,7 +87,7 @@ def test_travel_time_summary_keeps_only_totals_when_routes_are_many():
     travel = analysis.route_travel_times(trips)
     assert len(analysis.travel_time_summary(travel, max_routes=30)) == 21
     (row,) = analysis.travel_time_summary(travel, max_routes=12).to_dict("records")
-    assert row["route"] == analysis.ALL_ROUTES and row["trips"] == 20
+    assert row["route"] == analysis.ALL_ROUTES and row["finished"] == 20
 
 
 def test_network_metrics_by_hand():

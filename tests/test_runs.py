@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from lift_bench import measures, store
+from lift_bench.evaluate import Run
 from lift_bench.models import MODELS
 
 from .conftest import liftbench, short_run
@@ -45,7 +46,7 @@ def test_run_writes_a_complete_store(corridor_run):
 
 
 def test_table_is_tidy_and_complete(corridor_run):
-    table = measures.read_table(corridor_run / store.TABLE)
+    table = Run.load(corridor_run).table
     assert list(table.columns) == measures.COLUMNS
     assert not table.isna().any().any()
     edges = {"L0", "L1", "L2", "L3", "L4", "L5", "L6", "M"}
@@ -59,7 +60,7 @@ def test_table_is_tidy_and_complete(corridor_run):
 @pytest.mark.parametrize("model", ALL_MODELS)
 def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
     raw = raw_edge_attributes(corridor_run / model / "edgedata.xml")
-    table = measures.read_table(corridor_run / store.TABLE)
+    table = Run.load(corridor_run).table
     sub = table[table["model"] == model].merge(raw, on=["edge", "begin"], suffixes=("", "_sumo"))
     assert len(sub) > 0
     expected = sub["sampledSeconds"] / (60.0 * sub["length"]) * 1000.0
@@ -78,7 +79,7 @@ def test_same_seed_same_results(corridor_run, tmp_path):
 
 
 def test_lanedrop_runs_every_model(lanedrop_run):
-    table = measures.read_table(lanedrop_run / store.TABLE)
+    table = Run.load(lanedrop_run).table
     for model in ALL_MODELS:
         sub = table[table["model"] == model]
         assert set(sub["edge"]) == {"E0", "E1", "E2", "B", "X"}
@@ -93,7 +94,7 @@ def test_model_subset_and_seed(tmp_path):
     run = (tmp_path / "lanedrop" / "latest").resolve()
     assert json.loads((run / "manifest.json").read_text())["models"] == ["meso"]
     assert json.loads((run / "manifest.json").read_text())["seed"] == 3
-    assert set(measures.read_table(run / store.TABLE)["model"]) == {"meso"}
+    assert set(Run.load(run).table["model"]) == {"meso"}
     assert not (run / "micro").exists()
 
 

@@ -12,6 +12,7 @@ import csv
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 
 @dataclass(frozen=True)
@@ -34,10 +35,10 @@ def _line(trip: Trip, horizon: float) -> str:
     end = trip.arrived if trip.arrived is not None else horizon
     duration = end - trip.inserted if trip.inserted is not None else -1.0
     return (
-        f'    <tripinfo id="{trip.id}" depart="{start:.2f}" departDelay="{delay:.2f}" '
+        f'    <tripinfo id={quoteattr(trip.id)} depart="{start:.2f}" departDelay="{delay:.2f}" '
         f'arrival="{trip.arrived if trip.arrived is not None else -1.0:.2f}" duration="{duration:.2f}" '
         f'routeLength="{trip.route_length:.2f}" waitingTime="{trip.waiting:.2f}" '
-        f'timeLoss="{trip.time_loss:.2f}" vType="{trip.vtype}"/>'
+        f'timeLoss="{trip.time_loss:.2f}" vType={quoteattr(trip.vtype)}/>'
     )
 
 

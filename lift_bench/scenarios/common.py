@@ -13,6 +13,7 @@ import zlib
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import sumolib
@@ -71,7 +72,7 @@ def fmt(value) -> str:
 
 
 def element(tag: str, indent: int = 1, close: bool = True, **attrs) -> str:
-    body = " ".join(f'{k.rstrip("_")}="{fmt(v)}"' for k, v in attrs.items() if v is not None)
+    body = " ".join(f'{k.rstrip("_")}={quoteattr(fmt(v))}' for k, v in attrs.items() if v is not None)
     return f"{'    ' * indent}<{tag} {body}{'/' if close else ''}>"
 
 

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import sumolib
 
-from ..config import Scenario, SumoFiles
+from ..config import MAX_DEPARTURES, Scenario, SumoFiles
 from ..errors import UserError
 from ..sumo_tools import road_edges, run_tool
 from .routes import RouteGroups
@@ -28,7 +28,7 @@ INPUTS = "inputs"
 def build(scenario: Scenario, folder: Path) -> RouteGroups:
     """Copy and expand ``scenario``'s files into ``folder``; return the inputs' route groups."""
     files: SumoFiles = scenario.layout
-    groups = input_groups(files.routes)
+    groups = input_groups(files.routes, scenario.horizon)
     net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
     inputs = folder / INPUTS
     inputs.mkdir()
@@ -89,10 +89,11 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
     _keep_before(out, horizon)
 
 
-def input_groups(routes: tuple[Path, ...]) -> RouteGroups:
+def input_groups(routes: tuple[Path, ...], horizon: float) -> RouteGroups:
     """Flow ids and vehicles' named routes, read from the user's route files (so that an
-    error names the user's file)."""
-    flows, named = set(), {}
+    error names the user's file). Refuses files that ask for more than MAX_DEPARTURES
+    departures before the horizon, before duarouter would spend hours writing them."""
+    flows, named, departures = set(), {}, 0.0
     for path in routes:
         try:
             for _, el in ET.iterparse(gzip.open(path) if path.suffix == ".gz" else path):
@@ -100,11 +101,40 @@ def input_groups(routes: tuple[Path, ...]) -> RouteGroups:
                     raise UserError(f"{path.name}: {el.tag} {el.get('id')!r}: persons and containers are not supported")
                 if el.tag == "flow":
                     flows.add(el.get("id"))
-                elif el.tag in ("vehicle", "trip") and el.get("route"):
-                    named[el.get("id")] = el.get("route")
+                    departures += flow_size(el, horizon)
+                elif el.tag in ("vehicle", "trip"):
+                    departures += 1
+                    if el.get("route"):
+                        named[el.get("id")] = el.get("route")
+                if departures > MAX_DEPARTURES:
+                    raise UserError(f"{path.name}: the demand asks for more than {MAX_DEPARTURES} departures "
+                                    "before the horizon, more than liftbench runs")
         except ET.ParseError as exc:
             raise UserError(f"{path.name}: not valid XML ({exc})") from None
     return RouteGroups(frozenset(flows), named)
+
+
+def flow_size(flow: ET.Element, horizon: float) -> float:
+    """Expected departures of a ``<flow>`` before ``horizon`` (0 where an attribute is not
+    a number: duarouter reports that)."""
+    try:
+        begin = float(sumolib.miscutils.parseTime(flow.get("begin", "0")))
+        end = min(float(sumolib.miscutils.parseTime(flow.get("end", f"{horizon}"))), horizon)
+        span = max(0.0, end - begin)
+        if flow.get("number") is not None:
+            return float(flow.get("number"))
+        if flow.get("vehsPerHour") is not None:
+            return float(flow.get("vehsPerHour")) * span / 3600.0
+        if flow.get("probability") is not None:
+            return float(flow.get("probability")) * span
+        period = flow.get("period")
+        if period is not None:
+            if period.startswith("exp("):  # exponential gaps at this rate (1/s)
+                return float(period[4:-1]) * span
+            return span / float(period)
+    except (ValueError, TypeError, ZeroDivisionError):
+        return 0.0
+    return 0.0
 
 
 def _keep_before(path: Path, horizon: float) -> None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from xml.sax.saxutils import quoteattr
 
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
@@ -86,14 +87,14 @@ def _edge_element(lid, spec, row, period, vehicle_length) -> str:
     counts = (f'departed="{_count(row["departed"])}" arrived="{_count(row["arrived"])}" '
               f'entered="{_count(row["entered"])}" left="{_count(row["left"])}" laneChangedFrom="0" laneChangedTo="0"')
     if sampled <= 0:
-        return f'<edge id="{lid}" sampledSeconds="0.00" {counts}/>'
+        return f'<edge id={quoteattr(lid)} sampledSeconds="0.00" {counts}/>'
     density = sampled / (period * spec.length) * 1000.0
     speed = dist / sampled
     occupancy = sampled * vehicle_length / (period * spec.length * spec.lanes) * 100.0
     traveltime = spec.length / speed if speed > 0 else period
     time_loss = sampled - dist / spec.speed
     return (
-        f'<edge id="{lid}" sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
+        f'<edge id={quoteattr(lid)} sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
         f'density="{density:.4f}" laneDensity="{density / spec.lanes:.4f}" occupancy="{occupancy:.4f}" '
         f'waitingTime="{row["waiting"]:.4f}" timeLoss="{time_loss:.4f}" speed="{speed:.4f}" '
         f'speedRelative="{speed / spec.speed:.4f}" {counts}/>'
