@@ -259,11 +259,12 @@ def clean(
     typer.echo(f"{len(removed)} removed")
 
 
-def main() -> int:
-    """The ``liftbench`` entry point: the app, with usage errors (a missing argument, an
-    option that is not a number) in one line and exit code 2."""
+def main(argv: Optional[List[str]] = None) -> int:
+    """The ``liftbench`` entry point (``argv`` None: the process's arguments): the app, with
+    usage errors (a missing argument, an option that is not a number) in one line and exit
+    code 2; returns the exit code."""
     try:
-        code = app(prog_name="liftbench", standalone_mode=False)
+        code = app(args=argv, prog_name="liftbench", standalone_mode=False)
     except typer.Abort:
         typer.echo("interrupted: stopped, nothing of it kept", err=True)
         return 130

@@ -128,6 +128,8 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
             top: int = TOP_EDGES) -> CompareResult:
     """``ref`` None: the scenario's reference model. Metrics and the density figure cover
     the selected edges (see ``Run.edges``); the network figures and the heat map every edge."""
+    if not 0 <= threshold < math.inf:  # nan too
+        raise UserError(f"--threshold {threshold:g}: must be a number >= 0 (veh/km)")
     models = run.models(models)
     if ref is None and run.reference not in models:
         raise UserError(f"the scenario's reference model {run.reference!r} is not among the compared models "

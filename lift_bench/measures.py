@@ -128,7 +128,7 @@ def table_problem(df: pd.DataFrame, models: list[str], horizon: float, base: flo
         bad = ~np.isfinite(values) | (values < 0)
         if bad.any():
             row = int(np.flatnonzero(bad.to_numpy())[0])
-            return f"row {row + 2}, column {column}: {df[column].iloc[row]!r} is not a number >= 0"
+            return f"row {row + 2}, column {column}: '{df[column].iloc[row]!s}' is not a number >= 0"
         df[column] = values
     if (df["length"] <= 0).any() or (df["lanes"] < 1).any():
         return "an edge has no length or no lane"

@@ -43,7 +43,7 @@ def new_run_id(seed: int) -> str:
     return f"{now:%Y%m%d-%H%M%S}.{now.microsecond // 1000:03d}-s{seed}"
 
 
-def _start_key(name: str):
+def start_key(name: str):
     """Sort key of a run id by start time (None for a folder not named like one)."""
     m = _RUN_ID.fullmatch(name)
     return None if m is None else (m[1], m[2] or "000", int(m[3] or 0))
@@ -134,7 +134,7 @@ def _publish(folder: Path, final: Path) -> None:
         link = parent / LATEST
         current = os.readlink(link) if link.is_symlink() else None
         if current and (parent / current / MANIFEST).is_file():
-            mine, theirs = _start_key(final.name), _start_key(current)
+            mine, theirs = start_key(final.name), start_key(current)
             if mine is not None and theirs is not None and theirs > mine:
                 return  # a newer run finished first: latest stays with it
         tmp = parent / f".{LATEST}.{os.getpid()}.tmp"
