@@ -186,11 +186,18 @@ class Engine:
             self._admit(link, time, supply)
 
     def run(self, until: float, progress=None, report_every: float = 60.0) -> LiftResult:
+        """Step until ``until``. Every event moves one vehicle (an admission, or an exit off
+        one link of its route), so a run has at most 1 + len(route) events per vehicle:
+        more would be a spin, an engine bug, and stops with an error instead of a hang."""
         next_report = report_every
+        budget = sum(1 + len(dep.route) for dep in self.departures)
         while self.peek() <= until:
             if progress is not None and self.peek() >= next_report:
                 progress(min(next_report, until))
                 next_report += report_every
+            budget -= 1
+            if budget < 0:
+                raise RuntimeError(f"LIFT engine: more events than vehicle moves by t = {self.now:g} s (a bug)")
             self.step()
         if progress is not None:
             progress(until)
