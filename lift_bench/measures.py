@@ -84,11 +84,17 @@ def with_edie_measures(df: pd.DataFrame) -> pd.DataFrame:
     return out
 
 
+def check_period(period: float, base: float, option: str = "--agg") -> None:
+    """An aggregation period must be a positive multiple of the base period (nan, inf and
+    periods shorter than the base are not)."""
+    if not (math.isfinite(period) and period >= base) or abs(period / base - round(period / base)) > 1e-9:
+        raise UserError(f"{option} {period:g}: must be a positive multiple of the base period {base:g} s")
+
+
 def aggregate(series: pd.DataFrame, period: float) -> pd.DataFrame:
     """Aggregate a tidy series to ``period`` seconds, a multiple of its own base period."""
     base = float((series["end"] - series["begin"]).max())
-    if not (math.isfinite(period) and period >= base) or abs(period / base - round(period / base)) > 1e-9:
-        raise UserError(f"--agg {period:g}: must be a positive multiple of the base period {base:g} s")
+    check_period(period, base)
     df = series.copy()
     df["begin"] = np.floor(df["begin"] / period) * period
     keys = ["model", "edge", "begin"]

@@ -11,9 +11,10 @@ from pathlib import Path
 
 import yaml
 
-from . import analysis, store
+from . import analysis, measures, store
 from .config import scenario_name
 from .evaluate import Run, markdown_table, compare, fd
+from .models import BASE_PERIOD
 from .runner import execute, make_request
 
 
@@ -34,7 +35,9 @@ REFERENCE_WORDS = {
 def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,
                  threshold: float = 60, show_progress: bool = True) -> Path:
     """``ref`` None: the scenario's reference model; the other reference, where it ran, gets
-    its own table."""
+    its own table. The periods are checked before a run that may be needed starts."""
+    measures.check_period(agg, BASE_PERIOD, "--agg")
+    measures.check_period(fd_agg, BASE_PERIOD, "--fd-agg")
     run = Run.load(ensure_run(scenario, root, show_progress))
     models = run.manifest["models"]
     ref = ref or run.reference
