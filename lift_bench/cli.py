@@ -136,7 +136,7 @@ def bench(
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all]."),
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name or path."),
-    repeat: int = typer.Option(3, min=1, help="Runs per model; the fastest counts."),
+    repeat: int = typer.Option(3, min=1, max=100, help="Runs per model; the fastest counts."),
 ):
     """Time each model on a scenario, one at a time: wall time, peak memory, lift/meso-ltm ratio."""
     from .bench import benchmark, format_table
@@ -224,7 +224,7 @@ def report(
 def calibrate(
     scenario: str = typer.Argument(..., help="Scenario name or YAML path."),
     sigma: Optional[float] = typer.Option(None, help="Micro driver imperfection for the tests [default: the preset's]."),
-    seeds: int = typer.Option(3, help="Micro runs with seeds seed, seed+1, ... (they differ when sigma > 0)."),
+    seeds: int = typer.Option(3, max=100, help="Micro runs with seeds seed, seed+1, ... (they differ when sigma > 0)."),
     cycles: Optional[int] = typer.Option(None, help="Signal cycles per run [default: 12 signalized, 4 motorway]."),
     out: Optional[Path] = typer.Option(None, help="Preset to write [default: configs/<scenario>-calibrated.yaml]."),
     figures: Path = typer.Option(RESULTS / "calibration", help="Folder for the fit figure."),

@@ -20,6 +20,8 @@ PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = PACKAGE_ROOT / "scenarios"
 SIGNAL_STATES = set("GgyrsuoO")
 REFERENCE_MODELS = ("micro", "lwr")
+# a scenario's name is a folder name in the results store: no '/', no leading '.' or '-'
+SCENARIO_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 
 # Upper bounds on what a scenario may ask for. Each is far beyond any study we know of and
 # keeps a typo (a rate of 1e7 veh/h, a horizon of 600000000 s) from running for days or
@@ -38,15 +40,25 @@ def _bounded(limit: float, why: str = ""):
     return all_of(positive, at_most(limit, why))
 
 
+def _between(low: float, high: float, unit: str = ""):
+    """A physical quantity: below ``low`` it would stall a simulation (a 1e-9 m edge, a
+    1e-9 m/s speed), above ``high`` it is a typo."""
+    return lambda v: None if low <= v <= high else f"must be in [{low:g}, {high:g}]{unit}"
+
+
+LENGTH = _between(1.0, MAX_LENGTH, " m")
+SPEED = _between(0.5, MAX_SPEED, " m/s")
+
+
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
     """The single vehicle type of a scenario (the paper has no speed heterogeneity)."""
 
-    length: float = field(5.0, check=_bounded(MAX_VEHICLE))
+    length: float = field(5.0, check=_between(0.5, MAX_VEHICLE, " m"))
     min_gap: float = field(2.5, check=all_of(non_negative, at_most(MAX_VEHICLE)))
     startup_delay: float = field(0.75, check=all_of(non_negative, at_most(60.0)))
-    accel: float = field(2.6, check=_bounded(20.0))
-    decel: float = field(4.5, check=_bounded(20.0))
+    accel: float = field(2.6, check=_between(0.1, 20.0, " m/s^2"))
+    decel: float = field(4.5, check=_between(0.1, 20.0, " m/s^2"))
 
     @property
     def effective_length(self) -> float:
@@ -121,8 +133,8 @@ class CorridorSignals:
     states, the first character is the main movement, the second the minor street's.
     """
 
-    cycle: float = field(check=positive)
-    offset_step: float = field(0.0, check=non_negative)
+    cycle: float = field(check=_bounded(7200.0))
+    offset_step: float = field(0.0, check=all_of(non_negative, at_most(7200.0)))
     plain: list[Phase] = field(check=non_empty)
     merge: list[Phase] = field(check=non_empty)
 
@@ -142,12 +154,12 @@ class CorridorLayout:
     """
 
     links: int = field(6, check=lambda n: None if 2 <= n <= 200 else "must be in [2, 200]")
-    link_length: float = field(110.0, check=_bounded(MAX_LENGTH))
-    intersection_length: float = field(15.0, check=_bounded(1000.0))
-    speed: float = field(12.5, check=_bounded(MAX_SPEED))
-    minor_length: float = field(200.0, check=_bounded(MAX_LENGTH))
+    link_length: float = field(110.0, check=LENGTH)
+    intersection_length: float = field(15.0, check=_between(0.1, 1000.0, " m"))
+    speed: float = field(12.5, check=SPEED)
+    minor_length: float = field(200.0, check=LENGTH)
     minor_junction: int = field(3, check=positive, doc="index i of the junction J_i it joins")
-    entry_length: float = field(0.0, check=all_of(non_negative, at_most(MAX_LENGTH)),
+    entry_length: float = field(0.0, check=lambda v: None if v == 0 else LENGTH(v),
                                 doc="entry edge L0 before L1 (0: none)")
     signals: CorridorSignals = field()
 
@@ -160,7 +172,7 @@ class CorridorLayout:
 @dataclass(frozen=True, kw_only=True)
 class ChainEdge:
     id: str = field(check=sumo_id)
-    length: float = field(check=_bounded(MAX_LENGTH))
+    length: float = field(check=LENGTH)
     lanes: int = field(check=_bounded(MAX_LANES))
 
 
@@ -168,7 +180,7 @@ class ChainEdge:
 class LanedropLayout:
     """A straight unsignalized motorway: a chain of edges whose lane count may drop."""
 
-    speed: float = field(35.0, check=_bounded(MAX_SPEED))
+    speed: float = field(35.0, check=SPEED)
     edges: list[ChainEdge] = field(check=lambda e: None if len(e) >= 2 else "needs >= 2 edges")
 
     def validate(self) -> str | None:
@@ -203,18 +215,18 @@ class GridLayout:
     junction with an entry and an exit edge of ``attach_length``."""
 
     size: int = field(4, check=lambda n: None if 2 <= n <= 40 else "must be in [2, 40]")
-    link_length: float = field(200.0, check=_bounded(MAX_LENGTH))
-    attach_length: float = field(200.0, check=_bounded(MAX_LENGTH))
+    link_length: float = field(200.0, check=LENGTH)
+    attach_length: float = field(200.0, check=LENGTH)
     lanes: int = field(1, check=_bounded(MAX_LANES))
-    speed: float = field(13.89, check=_bounded(MAX_SPEED))
+    speed: float = field(13.89, check=SPEED)
     signals: GridSignals = field(GridSignals())
 
 
 @dataclass(frozen=True, kw_only=True)
 class TurnShares:
-    left: float = field(0.2, check=non_negative)
-    straight: float = field(0.6, check=non_negative)
-    right: float = field(0.2, check=non_negative)
+    left: float = field(0.2, check=_between(0.0, 1e6))
+    straight: float = field(0.6, check=_between(0.0, 1e6))
+    right: float = field(0.2, check=_between(0.0, 1e6))
 
     def validate(self) -> str | None:
         if self.left + self.straight + self.right <= 0:
@@ -234,7 +246,7 @@ class GridDemand:
 
     vehicles: int = field(check=_bounded(MAX_DEPARTURES))
     interval: float = field(600.0, check=_bounded(MAX_HORIZON))
-    profile: list[float] = field([1.0], check=all_of(non_empty, each(non_negative)))
+    profile: list[float] = field([1.0], check=all_of(non_empty, each(_between(0.0, 1e6))))
     turns: TurnShares = field(TurnShares())
 
     def validate(self) -> str | None:
@@ -319,7 +331,7 @@ class Scenario:
 class _ScenarioFile:
     """The keys every scenario kind has; the rest of the file is the kind's body."""
 
-    name: str = field(check=lambda n: None if re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}", n) else
+    name: str = field(check=lambda n: None if SCENARIO_NAME.fullmatch(n) else
                       "must be 1 to 100 letters, digits, '_', '-' or '.', not starting with '.' or '-'")
     kind: str = field(check=lambda k: None if k in LAYOUTS else f"must be one of {', '.join(LAYOUTS)}")
     horizon: float | None = field(None, check=_bounded(MAX_HORIZON), doc="simulated seconds (kind sumo: the sumocfg's end)")
@@ -436,7 +448,7 @@ def _from_sumocfg(path: Path, horizon: float | None) -> Scenario:
 
 
 def _scenario_name(stem: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]", "_", stem).strip(".") or "sumo"
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".-")[:100] or "sumo"
 
 
 def _horizon(given: float | None, files: SumoFiles, source: str) -> float:

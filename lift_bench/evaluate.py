@@ -15,10 +15,10 @@ from pathlib import Path
 import pandas as pd
 
 from . import analysis, measures, plots, store
-from .config import REFERENCE_MODELS
+from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
 from .errors import UserError
-from .models import TRIPINFO
+from .models import MODELS, TRIPINFO
 from .scenarios.routes import vehicle_mix
 from .sumo_tools import road_lanes
 
@@ -41,8 +41,13 @@ class Run:
     @classmethod
     def load(cls, folder: Path) -> "Run":
         manifest = store.read_manifest(folder)
+        unknown = [m for m in manifest["models"] if m not in MODELS]
+        if unknown or not SCENARIO_NAME.fullmatch(manifest["scenario"]):
+            what = f"model {unknown[0]!r} is unknown" if unknown else f"scenario {manifest['scenario']!r} is not a valid name"
+            raise UserError(f"{folder / store.MANIFEST}: {what}")
         table = measures.read_table(folder / store.TABLE, manifest["models"], manifest["horizon_s"],
                                     manifest["base_period_s"])
+        store.verify(folder, manifest, store.TABLE)
         return cls(folder, manifest, table)
 
     @property
@@ -168,11 +173,12 @@ def read_trips(run: Run, models) -> pd.DataFrame:
     Every model's tripinfo must list every departure exactly once (vehicles never
     inserted as unfinished, see ``models.tripinfo``), so the travel-time tables compare
     one population; a file that does not is damaged, and an error names it."""
-    path = run.scenario_dir / "departures.csv"
+    path = run.folder / store.DEPARTURES
     try:
         routes = pd.read_csv(path, usecols=["id", "route"], dtype=str).set_index("id")["route"]
     except (OSError, ValueError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
         raise UserError(f"{path}: not a readable departures table: {str(exc).splitlines()[0]}") from None
+    store.verify(run.folder, run.manifest, store.DEPARTURES)
     rows = []
     for model in models:
         trips = _trips(run.folder / model / TRIPINFO)
@@ -180,6 +186,7 @@ def read_trips(run: Run, models) -> pd.DataFrame:
         if len(set(ids)) != len(ids) or set(ids) != set(routes.index):
             raise UserError(f"{run.folder / model / TRIPINFO}: lists {len(set(ids))} distinct vehicles "
                             f"({len(ids)} rows), not the {len(routes)} departures of departures.csv")
+        store.verify(run.folder, run.manifest, f"{model}/{TRIPINFO}")
         rows += [(model, routes[vid], duration, finished) for vid, duration, finished in trips]
     return pd.DataFrame(rows, columns=["model", "route", "duration", "finished"])
 

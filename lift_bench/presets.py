@@ -22,12 +22,21 @@ def _seconds(limit: float = 60.0, zero: bool = False):
     return all_of(non_negative if zero else positive, at_most(limit, " s"))
 
 
+def _step(zero: bool = False):
+    """A simulation step: 0.01 to 10 s (a 1e-9 s step would never finish), or 0 if allowed."""
+    def check(v):
+        if zero and v == 0:
+            return None
+        return None if 0.01 <= v <= 10.0 else f"must be in [0.01, 10] s{' or 0' if zero else ''}"
+    return check
+
+
 @dataclass(frozen=True, kw_only=True)
 class MicroParams:
     """SUMO micro (Krauss). ``sigma`` 0 removes driver imperfection, as in the paper."""
 
-    step: float = field(0.25, check=_seconds(10.0))
-    action_step: float = field(1.0, check=_seconds(10.0))
+    step: float = field(0.25, check=_step())
+    action_step: float = field(1.0, check=_step())
     sigma: float = field(0.0, check=lambda s: None if 0 <= s <= 1 else "must be in [0, 1]")
     tau: float = field(1.0, check=_seconds())
 
@@ -42,8 +51,8 @@ class MicroParams:
 class MesoParams:
     """SUMO MESO (Eissfeldt). ``tau*`` are SUMO's net time gaps in seconds."""
 
-    step: float = field(0.25, check=_seconds(10.0))
-    edgelength: float = field(150.0, check=all_of(positive, at_most(100_000.0, " m")))
+    step: float = field(0.25, check=_step())
+    edgelength: float = field(150.0, check=lambda v: None if 1 <= v <= 100_000 else "must be in [1, 100000] m")
     tauff: float = field(1.13, check=_seconds())
     taufj: float = field(1.13, check=_seconds())
     taujf: float = field(1.73, check=_seconds())
@@ -70,7 +79,7 @@ class LiftParams:
     tau_f: float = field(check=_seconds())
     tau_j: float = field(check=_seconds())
     reaction: float = field(1.0, check=_seconds(zero=True))
-    dt: float = field(0.25, check=_seconds(10.0, zero=True), doc="step; 0 = exact continuous-time events")
+    dt: float = field(0.25, check=_step(zero=True), doc="step; 0 = exact continuous-time events")
     yellow_is_green: bool = field(False)
     stop_offset: float | None = field(
         None, check=all_of(non_negative, at_most(50.0, " m")),
@@ -91,7 +100,7 @@ class LwrParams:
     """The exact kinematic-wave reference. Its fundamental diagram is LIFT's (tau_f, tau_j
     and the vehicle length of the ``lift`` section), so only the time step is its own."""
 
-    max_step: float = field(1.0, check=_seconds(), doc="largest time step (s); also capped by the shortest free travel time")
+    max_step: float = field(1.0, check=_step(), doc="largest time step (s); also capped by the shortest free travel time")
 
 
 @dataclass(frozen=True, kw_only=True)

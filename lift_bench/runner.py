@@ -23,7 +23,7 @@ from . import __version__, measures, store, workers
 from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
 from .presets import ModelParams, load_preset
 from .errors import ModelRunError, UserError
-from .models import BASE_PERIOD, EDGEDATA, MODELS, check, notes, runner
+from .models import BASE_PERIOD, EDGEDATA, MODELS, TRIPINFO, check, notes, runner
 from .models.sumo_run import console_to
 from .scenarios import BuiltScenario, build
 from .scenarios.common import read_build_info
@@ -81,8 +81,15 @@ def execute(request: RunRequest, show_progress: bool = True) -> Path:
         stats = run_models(built, request, run.staging, show_progress)
         table = collect_series(built, request.models, run.staging, request.horizon)
         measures.write_table(table, run.staging / store.TABLE)
-        store.write_manifest(run.staging, manifest(request, built, run.final.name, stats))
+        record = manifest(request, built, run.final.name, stats)
+        record["checksums"] = store.checksums(run.staging, analysed_files(request.models))
+        store.write_manifest(run.staging, record)
     return run.final
+
+
+def analysed_files(models) -> list[str]:
+    """The files of a run that compare, fd and report read (besides the manifest)."""
+    return [store.TABLE, store.DEPARTURES, *(f"{m}/{TRIPINFO}" for m in models)]
 
 
 def check_models(built: BuiltScenario, request: RunRequest) -> None:

@@ -10,6 +10,7 @@ collide; ``latest`` moves, under a lock, only to a run newer than the one it nam
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -31,6 +32,7 @@ except ImportError:  # not on Windows: concurrent runs there may race for ``late
 
 MANIFEST = "manifest.json"
 TABLE = "edges.csv"
+DEPARTURES = "scenario/departures.csv"  # the built scenario's, in every run folder
 LATEST = "latest"
 PARTIAL = ".partial"
 FAILED = ".failed-"
@@ -197,6 +199,26 @@ def read_manifest(run_dir: Path) -> dict:
         if not (math.isfinite(manifest[key]) and manifest[key] > 0):
             raise UserError(f"{path}: {key}: {manifest[key]!r} must be a positive number")
     return manifest
+
+
+def checksums(folder: Path, names: list[str]) -> dict[str, str]:
+    """sha256 of each named file of a run folder, for the manifest."""
+    return {name: hashlib.sha256((folder / name).read_bytes()).hexdigest() for name in names}
+
+
+def verify(folder: Path, manifest: dict, name: str) -> None:
+    """Refuse a result file whose content is not what the run wrote (runs that recorded
+    checksums; the readers' own checks still apply to older ones)."""
+    expected = (manifest.get("checksums") or {}).get(name)
+    if expected is None:
+        return
+    try:
+        actual = hashlib.sha256((Path(folder) / name).read_bytes()).hexdigest()
+    except OSError as exc:
+        raise UserError(f"{Path(folder) / name}: cannot read: {exc.strerror}") from None
+    if actual != expected:
+        raise UserError(f"{Path(folder) / name}: changed or damaged since the run wrote it "
+                        f"(its sha256 differs from the one in {MANIFEST})")
 
 
 def resolve_run(target: str | None, default_scenario: str, root: Path) -> Path:

@@ -111,7 +111,7 @@ def _check_alive(running: dict, ended: dict) -> None:
         if now - first > LAST_WORDS_S:
             code = process.exitcode
             how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-            raise ModelRunError(f"{key}: its worker process died ({how}) without a result")
+            raise ModelRunError(f"the worker process of {key} died ({how}) without a result")
 
 
 def in_fresh_process(func, *args):

@@ -24,6 +24,7 @@ if str(ROOT) not in sys.path:  # run as a script
     sys.path.insert(0, str(ROOT))
 CORRIDOR = yaml.safe_load((ROOT / "scenarios" / "corridor.yaml").read_text())
 LANEDROP = yaml.safe_load((ROOT / "scenarios" / "lanedrop.yaml").read_text())
+GRID = yaml.safe_load((ROOT / "scenarios" / "grid.yaml").read_text())
 PAPER = yaml.safe_load((ROOT / "configs" / "paper.yaml").read_text())
 RUN = "run"  # a case's folder name for a copy of a completed run
 
@@ -191,6 +192,11 @@ CASES = [
     Case("route edge with a comma", scenario(CORRIDOR, set_in("demand.routes.main.edges.0", "L0,L1")), 2,
          "not a valid SUMO id"),
     Case("observed edge with &", scenario(CORRIDOR, set_in("observed_edges", ["L1&L2"])), 2, "not a valid SUMO id"),
+    Case("speed 1e-9 m/s", scenario(CORRIDOR, set_in("layout.speed", 1e-9)), 2, "layout.speed"),
+    Case("signal offset 1e300 s", scenario(CORRIDOR, set_in("layout.signals.offset_step", 1e300)), 2, "offset_step"),
+    Case("grid profile weight 1e308", scenario(GRID, set_in("demand.profile.0", 1e308)), 2, "profile[0]"),
+    Case("grid turn share 1e308", scenario(GRID, lambda d: d["demand"].update(turns={"left": 1e308})), 2,
+         "turns.left"),
     Case("unknown key", scenario(CORRIDOR, set_in("layout.lanes", 2)), 2, "unknown key"),
     Case("unknown kind", scenario(CORRIDOR, set_in("kind", "nosuch")), 2, "kind"),
     Case("string for a number", scenario(CORRIDOR, set_in("layout.link_length", "long")), 2, "must be a number"),
@@ -211,6 +217,9 @@ CASES = [
     Case("reaction 100 s", preset(lambda c: c["lift"].update(reaction=100)), 2, "<= 60"),
     Case("reaction longer than the green", preset(lambda c: c["lift"].update(reaction=30)), 2,
          "no green longer than the start-up"),
+    Case("micro step 1e-9 s", preset(lambda c: c["micro"].update(step=1e-9, action_step=1e-9)), 2, "[0.01, 10]"),
+    Case("meso edgelength 1e-6 m", preset(lambda c: c["meso"].update(edgelength=1e-6)), 2, "edgelength"),
+    Case("lwr max_step 1e-9 s", preset(lambda c: c.update(lwr={"max_step": 1e-9})), 2, "max_step"),
     Case("no such preset", cli("run", "corridor", "--params", "nosuch", "--out", "out"), 2, "unknown parameter preset"),
     # options
     Case("--horizon 600000000", cli("run", "corridor", "--horizon", "600000000", "--out", "out"), 2, "--horizon"),
@@ -230,6 +239,8 @@ CASES = [
     Case("no such command", cli("nosuch"), 2, "No such command"),
     Case("calibrate --cycles 0", cli("calibrate", "corridor", "--cycles", "0", "--out", "p.yaml"), 2, "--cycles"),
     Case("calibrate --seeds 0", cli("calibrate", "corridor", "--seeds", "0", "--out", "p.yaml"), 2, "--seeds"),
+    Case("calibrate --seeds 1000", cli("calibrate", "corridor", "--seeds", "1000", "--out", "p.yaml"), 2, "--seeds"),
+    Case("bench --repeat 1000000", cli("bench", "corridor", "--repeat", "1000000"), 2, "--repeat"),
     Case("build --out with a comma", cli("build", "corridor", "--out", "a,b"), 2, "comma"),
     # a user's SUMO files
     Case("sumocfg that is not XML", lambda f: (f / "x.sumocfg").write_text("<<<") and ["run", "x.sumocfg"], 2,
@@ -255,6 +266,9 @@ CASES = [
     Case("NaN cell", damaged("edges.csv", _cell(5, 9, "nan")), 2, "not a number >= 0", needs_run=True),
     Case("text cell", damaged("edges.csv", _cell(5, 7, "lots")), 2, "not a number >= 0", needs_run=True),
     Case("edited density", damaged("edges.csv", _cell(5, 6, "99")), 2, "does not match", needs_run=True),
+    Case("edited count", damaged("edges.csv", _cell(5, 11, "7")), 2, "changed or damaged", needs_run=True),
+    Case("edited travel time", damaged("lift/tripinfo.xml", lambda t: t.replace('duration="', 'duration="1', 1)), 2,
+         "changed or damaged", needs_run=True),
     Case("renamed column", damaged("edges.csv", lambda t: t.replace("density", "dens", 1)), 2, "missing",
          needs_run=True),
     Case("empty edges.csv", damaged("edges.csv", lambda t: ""), 2, "edges.csv", needs_run=True),
@@ -270,6 +284,10 @@ CASES = [
     Case("tripinfo missing vehicles", damaged("micro/tripinfo.xml", lambda t: "\n".join(
         line for i, line in enumerate(t.splitlines()) if "<tripinfo " not in line or i % 3)), 2,
          "not the", needs_run=True),
+    Case("manifest model '../../x'", damaged("manifest.json", _manifest(lambda d: d["models"].append("../../x"))), 2,
+         "model '../../x' is unknown", needs_run=True),
+    Case("manifest scenario '../../x'", damaged("manifest.json", _manifest(lambda d: d.update(scenario="../../x"))),
+         2, "is not a valid name", needs_run=True),
     Case("not a run folder", cli("compare", "."), 2, "not a completed run folder"),
     # a sound run, for contrast
     Case("a sound run", cli("run", "corridor", "--horizon", "120", "--models", "lift", "--out", "out",

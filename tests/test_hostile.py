@@ -27,7 +27,7 @@ from lift_bench.presets import load_preset
 from lift_bench.runner import make_request
 
 from .conftest import ROOT
-from .hostile_cases import CASES, CORRIDOR, LANEDROP, PAPER, looks_complete, outside_out, prepare
+from .hostile_cases import CASES, CORRIDOR, GRID, LANEDROP, PAPER, looks_complete, outside_out, prepare
 
 GENERATED = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -80,7 +80,6 @@ def with_value(data, path, value):
     return data
 
 
-GRID = yaml.safe_load((ROOT / "scenarios" / "grid.yaml").read_text())
 SCENARIO_PATHS = [(base, path) for base in (CORRIDOR, LANEDROP, GRID) for path in leaves(base)]
 
 
@@ -192,10 +191,12 @@ def test_a_mangled_tripinfo_is_an_error_or_unchanged(corridor_run, cut, drop):
 
 
 def _children(pid: int) -> set[int]:
+    """The model workers of process ``pid`` (not multiprocessing's resource tracker)."""
     found = set()
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid:
+            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid \
+                    and b"spawn_main" in (stat.parent / "cmdline").read_bytes():
                 found.add(int(stat.parent.name))
         except (OSError, ValueError, IndexError):
             continue
@@ -267,6 +268,18 @@ def test_sigkill_leaves_no_process_and_the_next_run_cleans_up(tmp_path):
     assert list(tmp_path.glob("*/.*.partial")) == []
     assert (tmp_path / "corridor" / "latest").resolve() != latest
     assert (tmp_path / "corridor" / "latest" / store.MANIFEST).is_file()
+
+
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds worker processes through /proc")
+def test_a_worker_that_dies_is_an_error_not_a_hang(tmp_path):
+    proc = _start_run(tmp_path, "grid", "--models", "micro,lift")
+    workers = _wait_for_workers(proc, tmp_path, 2)
+    os.kill(min(workers), signal.SIGKILL)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    (line,) = err.strip().splitlines()
+    assert "died (killed by signal 9) without a result (logs kept in" in line
+    assert _gone(workers) and list(tmp_path.glob("grid/.failed-*")) and not list(tmp_path.glob("grid/.*.partial"))
 
 
 def test_runs_started_together_both_complete_and_latest_is_the_newest(tmp_path):

@@ -13,7 +13,7 @@ from pathlib import Path
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
-from .lift import Departure, Engine, check_signals, read_network
+from .lift import Departure, Engine, check_routes, read_network
 from .lift.output import write_outputs
 
 
@@ -25,11 +25,10 @@ def read_departures(path: Path) -> list[Departure]:
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make a LIFT run fail on its input, checked before any model runs:
-    links that store a vehicle, and a usable green on every signalized movement a route takes."""
+    links that store a vehicle, and routes it can drive (``lift.network.check_routes``)."""
     p = params.lift
     network = read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
-    check_signals(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends,
-                  built.net.name)
+    check_routes(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends, built.net.name)
 
 
 def route_set(departures: Path) -> set[tuple[str, ...]]:

@@ -13,7 +13,7 @@ from pathlib import Path
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
-from .lift import check_signals, read_network
+from .lift import check_routes, read_network
 from .lift_model import read_departures, route_set
 from .lwr import LwrEngine
 from .lwr.engine import time_step
@@ -24,7 +24,7 @@ def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make an lwr run fail on its input, checked before any model runs."""
     p = params.lift
     network = read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green)
-    check_signals(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends, built.net.name)
+    check_routes(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends, built.net.name)
 
 
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):

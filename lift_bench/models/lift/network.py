@@ -111,14 +111,19 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
                    route_end_signals=route_end_signals)
 
 
-def check_signals(network: Network, routes, reaction: float, dt: float, signals_at_route_ends: bool,
-                  source: str) -> None:
-    """Refuse a signal that can never let a vehicle of ``routes`` go: one that is never
-    green for a movement a route takes, or whose greens are all too short for the start-up
-    ``reaction`` plus one step ``dt``. Without this check those vehicles would wait
-    forever, or the engine would search the signal's future for a usable green."""
+def check_routes(network: Network, routes, reaction: float, dt: float, signals_at_route_ends: bool,
+                 source: str) -> None:
+    """Refuse ``routes`` the engines cannot drive: an edge that is not a link (not a road
+    edge: a footpath, a rail), two edges the network does not connect, or a signal that
+    can never let a vehicle go: never green for a movement a route takes, or with every
+    green too short for the start-up ``reaction`` plus one step ``dt``. Without this check
+    those vehicles would wait forever, or the engine would search the signal's future for
+    a usable green."""
     used = {}
     for route in routes:
+        missing = [lid for lid in route if lid not in network.links]
+        if missing:
+            raise UserError(f"{source}: a route uses edge {missing[0]!r}, which is not a road edge of the network")
         for a, b in zip(route, route[1:]):
             if (a, b) not in used:
                 movement = network.movements.get((a, b))

@@ -36,7 +36,10 @@ class Signal:
             t += duration
         if windows == [(0.0, t)]:
             return None
-        return cls(cycle=t, offset=offset, windows=tuple(windows))
+        if t <= 0:  # a program without duration never lets anyone go
+            return cls(cycle=1.0, offset=0.0, windows=())
+        # offset modulo the cycle: the same greens, and no huge offset to lose precision in
+        return cls(cycle=t, offset=offset % t, windows=tuple(windows))
 
     def _greens_from(self, t: float):
         """Merged absolute green windows (onset, end) that end after ``t``, in time order
