@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import analysis, measures, plots, store
+from . import analysis, measures, plots, staging, store
 from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
 from .errors import UserError
@@ -149,22 +149,29 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
     metrics = per_edge[per_edge["edge"].isin(selection.edges)].reset_index(drop=True)
     network = analysis.network_metrics(every_edge, per_edge, ref)
     travel = analysis.route_travel_times(read_trips(run, models))
-    out = run.folder / f"compare-{agg:g}s"
-    out.mkdir(exist_ok=True)
+    final = run.folder / f"compare-{agg:g}s"
     metrics.insert(0, "reference", ref)
-    metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
-    (out / "metrics.md").write_text(markdown_table(metrics))
-    per_edge[["model", "edge", "rmse", "bias", "peak"]].to_csv(out / "edge_errors.csv", index=False, float_format="%.3f")
-    network.to_csv(out / "network.csv", index=False, float_format="%.3f")
-    (out / "network.md").write_text(markdown_table(network))
-    travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
-    where = f"{run.manifest['scenario']} (preset {run.manifest['preset']}, seed {run.manifest['seed']})"
-    title = f"{where}: {agg / 60:g}-minute link density, reference {ref}; edges: {selection.reason}"
-    figures = plots.density_evolution(aggregated, selection.edges, models, ref, threshold, title, out / "density")
-    order = analysis.edges_by_density(every_edge, [ref])
-    heat_title = f"{where}: {agg / 60:g}-minute density of every edge, and its difference to {ref}"
-    heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
-    return CompareResult(out, metrics, network, travel, selection, figures, heatmaps)
+    with staging.replacing(final) as out:
+        metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
+        (out / "metrics.md").write_text(markdown_table(metrics))
+        per_edge[["model", "edge", "rmse", "bias", "peak"]].to_csv(out / "edge_errors.csv", index=False,
+                                                                   float_format="%.3f")
+        network.to_csv(out / "network.csv", index=False, float_format="%.3f")
+        (out / "network.md").write_text(markdown_table(network))
+        travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
+        where = f"{run.manifest['scenario']} (preset {run.manifest['preset']}, seed {run.manifest['seed']})"
+        title = f"{where}: {agg / 60:g}-minute link density, reference {ref}; edges: {selection.reason}"
+        figures = plots.density_evolution(aggregated, selection.edges, models, ref, threshold, title, out / "density")
+        order = analysis.edges_by_density(every_edge, [ref])
+        heat_title = f"{where}: {agg / 60:g}-minute density of every edge, and its difference to {ref}"
+        heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
+    return CompareResult(final, metrics, network, travel, selection, _moved(figures, out, final),
+                         _moved(heatmaps, out, final))
+
+
+def _moved(paths: list[Path], tmp: Path, final: Path) -> list[Path]:
+    """Where files written into ``tmp`` are once it became ``final``."""
+    return [final / p.relative_to(tmp) for p in paths]
 
 
 def read_trips(run: Run, models) -> pd.DataFrame:
@@ -251,16 +258,16 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
             rows.append({"model": model, "edge": edge, "capacity": fd_.capacity, "jam_density": fd_.jam_density,
                          **analysis.fd_deviation(s["density"], s["flow"], fd_)})
     metrics = pd.DataFrame(rows)
-    out = run.folder / f"fd-{agg:g}s"
-    out.mkdir(exist_ok=True)
-    metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
-    (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3))
-    scenario = run.manifest["scenario"]
-    figures = []
-    for model in models:
-        title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset})"
-        figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
-    reference = f", reference {ref}" if ref in models else ""
-    title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset}{reference})"
-    figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
-    return FdResult(out, metrics, selection, figures)
+    final = run.folder / f"fd-{agg:g}s"
+    with staging.replacing(final) as out:
+        metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
+        (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3))
+        scenario = run.manifest["scenario"]
+        figures = []
+        for model in models:
+            title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset})"
+            figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
+        reference = f", reference {ref}" if ref in models else ""
+        title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset}{reference})"
+        figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
+    return FdResult(final, metrics, selection, _moved(figures, out, final))

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import yaml
 
-from . import analysis, measures, store
+from . import analysis, measures, staging, store
 from .config import scenario_name
 from .evaluate import Run, markdown_table, compare, fd
 from .models import BASE_PERIOD
@@ -124,5 +124,5 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         "```",
         "",
     ]
-    page.write_text("\n".join(lines))
+    staging.write_text(page, "\n".join(lines))
     return page

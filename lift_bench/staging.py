@@ -14,6 +14,7 @@ import os
 import shutil
 import socket
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 OWNER = ".owner"
@@ -72,6 +73,37 @@ def _untouched_for(folder: Path, seconds: float) -> bool:
         return time.time() - folder.stat().st_mtime > seconds
     except OSError:
         return False
+
+
+@contextmanager
+def replacing(folder: Path):
+    """Yield a hidden sibling of ``folder`` to write its new content into; on success it
+    replaces ``folder`` as a whole, on failure (an interrupt too) it is removed. Siblings
+    that killed writers left are removed first."""
+    folder = Path(folder)
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    remove_stale(folder.parent, f".{folder.name}.*.building")
+    tmp = make(folder.parent, f".{folder.name}.{os.getpid()}-{time.monotonic_ns()}.building")
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    release(tmp)
+    if folder.exists():
+        shutil.rmtree(folder)
+    tmp.rename(folder)
+
+
+def write_text(path: Path, text: str) -> None:
+    """Write a file so that it is never seen half-written: a temporary name, then a rename."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        tmp.write_text(text)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
 
 
 def remove_stale(parent: Path, pattern: str) -> list[Path]:

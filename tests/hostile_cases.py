@@ -86,7 +86,7 @@ def damaged(file: str, damage: Callable[[str], str], *args: str) -> Callable:
     return setup
 
 
-def plans(data: dict, state: Callable[[str], str], duration: Callable[[dict], float] | None = None) -> None:
+def plans(data: dict, state: Callable[[str], str]) -> None:
     signals = data["layout"]["signals"]
     for plan in ("plain", "merge"):
         for phase in signals[plan]:

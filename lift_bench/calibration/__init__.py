@@ -17,7 +17,7 @@ import yaml
 
 from ..config import CorridorLayout, load_scenario
 from ..presets import PRESET_DIR, ModelParams, load_preset
-from .. import workers
+from .. import staging, workers
 from ..errors import UserError
 from ..sumo_tools import sumo_version
 from .derive import Measured, derive, measure
@@ -115,7 +115,7 @@ def write_preset(path: Path, scenario: str, params: ModelParams, provenance: dic
               "# networks (see provenance). Use it with: liftbench run "
               f"{scenario} --params calibrated\n")
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(header + yaml.safe_dump(body, sort_keys=False))
+    staging.write_text(path, header + yaml.safe_dump(body, sort_keys=False))
 
 
 def summary_rows(cal: Calibration) -> list[tuple[str, str, str]]:

@@ -8,9 +8,6 @@ shares: ``departures.csv`` derived from the route file, and the build record.
 from __future__ import annotations
 
 import dataclasses
-import os
-import shutil
-import time
 from pathlib import Path
 
 from .. import staging
@@ -28,11 +25,7 @@ ROUTED_BUILDERS = {"grid": grid.build, "sumo": sumo.build}
 def build(scenario: Scenario, folder: Path) -> BuiltScenario:
     """Build ``scenario`` into ``folder`` (replaced as a whole; never left half-written:
     the build goes to a hidden sibling, which a killed build leaves to the next to remove)."""
-    folder = Path(folder)
-    folder.parent.mkdir(parents=True, exist_ok=True)
-    staging.remove_stale(folder.parent, f".{folder.name}.*.building")
-    tmp = staging.make(folder.parent, f".{folder.name}.{os.getpid()}-{time.monotonic_ns()}.building")
-    try:
+    with staging.replacing(folder) as tmp:
         if scenario.kind in NETWORK_BUILDERS:
             NETWORK_BUILDERS[scenario.kind](scenario, tmp)
             write_demand(scenario, tmp)
@@ -51,14 +44,7 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
         write_departures(vehicles, built.departures)
         note = mix_of(vehicles, vtypes).note()
         write_build_info(scenario, tmp, len(vehicles), [note] if note else [])
-        staging.release(tmp)
-        if folder.exists():
-            shutil.rmtree(folder)
-        tmp.rename(folder)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return dataclasses.replace(built, folder=folder)
+    return dataclasses.replace(built, folder=Path(folder))
 
 
 __all__ = ["BuiltScenario", "build"]
