@@ -75,6 +75,7 @@ class _Link:
     discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
     exit_version: int = 0
     entry_version: int = 0
+    preds: tuple = ()  # the _Links of spec.predecessors
 
     def entry_supply(self, delay: float = 0.0) -> float:
         """Earliest time the next vehicle may enter: headway since the last entry, and room.
@@ -154,8 +155,15 @@ class Engine:
         self.arrived: list = [None] * len(self.departures)
         self._heap: list = []
         self._seq = itertools.count()
-        for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
+        for link in self.links.values():
+            link.preds = tuple(self.links[p] for p in link.spec.predecessors)
+        for dep in self.departures:
             self._check_route(dep)
+        # per vehicle, the links of its route and the movement it takes off each (None at the end)
+        self._route_links = [tuple(self.links[lid] for lid in dep.route) for dep in self.departures]
+        self._route_moves = [tuple(network.movements[ab] for ab in zip(dep.route, dep.route[1:])) + (None,)
+                             for dep in self.departures]
+        for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             self.links[dep.route[0]].demand.append(index)
         for link in self._ordered(self.links.values()):
             self._schedule_entry(link)
@@ -229,21 +237,23 @@ class Engine:
             link.discharged += 1
         link.prev_exit = due
         link.exit_times.append(due)
-        exits, entries = {link}, {link}
+        heads, entries = [link], [link]
         if movement is not None:
-            down = self.links[self.departures[visit.vehicle].route[visit.leg + 1]]
+            down = self._route_links[visit.vehicle][visit.leg + 1]
+            if not down.queue:
+                heads.append(down)
             self._store(down, visit.vehicle, visit.leg + 1, t, due, due + movement.internal_time)
-            exits.add(down)
-            entries.add(down)
+            entries.append(down)
         else:
             self.arrived[visit.vehicle] = t
-        self._reschedule(exits, entries)
+        self._reschedule(heads, entries)
 
     def _admit(self, link: _Link, t: float, due: float) -> None:
         vehicle = link.demand.popleft()
         self.entered[vehicle] = t
+        heads = [] if link.queue else [link]
         self._store(link, vehicle, 0, t, due, due)
-        self._reschedule({link}, {link})
+        self._reschedule(heads, [link])
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
         spec = link.spec
@@ -255,16 +265,28 @@ class Engine:
 
     # --- supplies -----------------------------------------------------------------------
 
-    def _reschedule(self, exit_changed: set, entry_changed: set) -> None:
-        """Recompute the exit supply of links whose head or own state changed, and of every
-        link feeding a link whose entry supply changed; then the demand of those links."""
-        heads = set(exit_changed)
+    def _reschedule(self, new_heads: list, entry_changed: list) -> None:
+        """Recompute the exit supply of ``new_heads`` (links whose head changed: the one
+        that exited, a downstream link that was empty), and of every link whose head waits
+        to enter a link whose entry supply changed; then the demand of those links. Nothing
+        else can have moved: a head's supply depends only on its own link and the link it
+        goes to next, so a link feeding a changed link with a head bound elsewhere keeps
+        its supply (recomputing it would push the same event again)."""
+        heads = set(new_heads)
         for link in entry_changed:
-            heads.update(self.links[p] for p in link.spec.predecessors)
+            for pred in link.preds:
+                if pred.queue and self._next_link(pred) is link:
+                    heads.add(pred)
         for link in self._ordered(heads):
             self._schedule_exit(link)
-        for link in self._ordered(entry_changed):
+        for link in self._ordered(set(entry_changed)):
             self._schedule_entry(link)
+
+    def _next_link(self, link: _Link):
+        """The link the head of ``link`` goes to next (None where its route ends)."""
+        head = link.queue[0]
+        route = self._route_links[head.vehicle]
+        return route[head.leg + 1] if head.leg + 1 < len(route) else None
 
     def _exit_supply(self, link: _Link) -> tuple[float, float]:
         """(step at which the head may cross, its exact supply time) for a non-empty link."""
@@ -272,8 +294,7 @@ class Engine:
         movement = self._movement(link, head)
         t = max(head.ready, link.prev_exit + self._exit_headway(link, movement))
         if movement is not None:
-            down = self.departures[head.vehicle].route[head.leg + 1]
-            t = max(t, self.links[down].entry_supply(movement.internal_time))
+            t = max(t, self._route_links[head.vehicle][head.leg + 1].entry_supply(movement.internal_time))
         signal = self._exit_signal(link, movement)
         if signal is None or t == INF:
             return self._due(t), t
@@ -292,10 +313,7 @@ class Engine:
 
     def _movement(self, link: _Link, visit: Visit):
         """The movement ``visit`` takes out of ``link``; None where its route ends."""
-        route = self.departures[visit.vehicle].route
-        if visit.leg + 1 == len(route):
-            return None
-        return self.network.movements[(link.spec.id, route[visit.leg + 1])]
+        return self._route_moves[visit.vehicle][visit.leg]
 
     def _exit_signal(self, link: _Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it
