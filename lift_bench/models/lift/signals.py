@@ -67,13 +67,33 @@ class Signal:
         before the green's onset was waiting at red and needs ``reaction`` seconds after
         the onset to start. A movement that is never green never lets it go (inf).
         """
-        for checked, (on, off) in enumerate(self._greens_from(t)):
-            earliest = max(t, on + reaction) if ready < on else max(t, on)
-            if earliest < off:
-                return earliest
-            if checked > 2 * len(self.windows) + 2:
-                raise ValueError("no green of this signal is longer than the reaction time")
-        return math.inf
+        # ``_greens_from`` inlined (the engine's hottest call): the same windows, merged the
+        # same way, in the same float arithmetic
+        windows = self.windows
+        if not windows:
+            return math.inf
+        offset, cycle = self.offset, self.cycle
+        k = math.floor((t - offset) / cycle) - 1
+        limit = 2 * len(windows) + 2
+        checked = 0
+        on = off = None
+        while True:
+            base = offset + k * cycle
+            for start, end in windows:
+                next_on = base + start
+                if off is not None:
+                    if off == next_on:
+                        off = base + end
+                        continue
+                    if off > t:
+                        earliest = max(t, on + reaction) if ready < on else max(t, on)
+                        if earliest < off:
+                            return earliest
+                        if checked > limit:
+                            raise ValueError("no green of this signal is longer than the reaction time")
+                        checked += 1
+                on, off = next_on, base + end
+            k += 1
 
     def green_time(self, start: float, end: float) -> float:
         """Seconds of green within [start, end] (the lwr model's share of a step)."""
