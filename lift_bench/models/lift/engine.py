@@ -272,21 +272,22 @@ class Engine:
         else can have moved: a head's supply depends only on its own link and the link it
         goes to next, so a link feeding a changed link with a head bound elsewhere keeps
         its supply (recomputing it would push the same event again)."""
-        heads = set(new_heads)
+        heads = list(new_heads)
+        route_links = self._route_links
         for link in entry_changed:
             for pred in link.preds:
-                if pred.queue and self._next_link(pred) is link:
-                    heads.add(pred)
-        for link in self._ordered(heads):
+                if pred.queue:
+                    head = pred.queue[0]
+                    route = route_links[head.vehicle]
+                    if head.leg + 1 < len(route) and route[head.leg + 1] is link and pred not in heads:
+                        heads.append(pred)
+        # the order of recomputation is free: it only numbers heap entries, and of two
+        # entries with equal time, priority, supply and link one is always superseded
+        for link in heads:
             self._schedule_exit(link)
-        for link in self._ordered(set(entry_changed)):
-            self._schedule_entry(link)
-
-    def _next_link(self, link: _Link):
-        """The link the head of ``link`` goes to next (None where its route ends)."""
-        head = link.queue[0]
-        route = self._route_links[head.vehicle]
-        return route[head.leg + 1] if head.leg + 1 < len(route) else None
+        for i, link in enumerate(entry_changed):
+            if link not in entry_changed[:i]:
+                self._schedule_entry(link)
 
     def _exit_supply(self, link: _Link) -> tuple[float, float]:
         """(step at which the head may cross, its exact supply time) for a non-empty link."""
