@@ -1,7 +1,8 @@
 """``liftbench bench``: wall time and peak memory of each model on one scenario.
 
 Models run one after another, each in a fresh worker process, so a timing is never shared
-with another simulation on the same core, and peak memory is that model's own process
+with another simulation on the same core; with ``repeat`` > 1 they take turns, round by
+round, and the fastest of each counts, and peak memory is that model's own process
 (interpreter and imports included). Speeds are compared as ratios from the same run.
 """
 
@@ -21,14 +22,15 @@ def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
     with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
         built = build(request.scenario, Path(tmp) / "scenario")
         check_models(built, request)
-        for model in request.models:
-            runs = []
-            for k in range(repeat):
+        runs: dict[str, list[dict]] = {m: [] for m in request.models}
+        for k in range(repeat):  # round by round, so a slow spell of the machine hits every model
+            for model in request.models:
                 args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}")
-                runs.append(in_fresh_process(run_one, *args))
+                runs[model].append(in_fresh_process(run_one, *args))
+        for model, timings in runs.items():
             stats[model] = {
-                "wall_time_s": min(r["wall_time_s"] for r in runs),
-                "peak_rss_mib": max(r["peak_rss_mib"] for r in runs),
+                "wall_time_s": min(r["wall_time_s"] for r in timings),
+                "peak_rss_mib": max(r["peak_rss_mib"] for r in timings),
             }
     return stats
 

@@ -10,6 +10,7 @@ simulated time for the progress bars.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import platform
 import resource
 import subprocess
@@ -119,10 +120,13 @@ def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_pro
 
 def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path) -> dict:
     """Worker body: run one model, console output to ``console.log``; return wall time and
-    memory. A failure comes back as one line: the model, the error, and SUMO's own last
+    memory. The cyclic garbage collector is off: the engines make no reference cycles, but
+    their millions of small records made it rescan the heap again and again (1.5 of 5 s of
+    LIFT on a 10x10 grid), and the process ends with the task. A failure comes back as one line: the model, the error, and SUMO's own last
     error message (from ``sumo.log`` or the console), which the exception alone lacks."""
     try:
         with console_to(out / "console.log"):
+            gc.disable()  # see below
             start = time.perf_counter()
             runner(model)(built, params, horizon, out, workers.report)
             wall = time.perf_counter() - start
