@@ -5,10 +5,12 @@ vehicle on every link (``Visit`` records). Like SimPy's ``Environment``, it keep
 (time, priority, key, sequence, event) and its semantics live in ``peek`` and ``step``.
 
 Supplies are computed when the state that decides them changes, never polled: an exit or
-entry reschedules exactly the links whose supply it can move (the link itself, its
-predecessors, the downstream link and its predecessors). Superseded heap entries are skipped
-by a version number, so the cost grows with the number of vehicle events, not with steps x
-links.
+entry reschedules exactly the heads whose supply it can move (the link's new head, a
+downstream link's first vehicle, and the heads of predecessors bound for a link whose room
+or headway changed; see ``_reschedule``). Superseded heap entries are skipped by a version
+number, so the cost grows with the number of vehicle events, not with steps x links.
+``tests/test_lift_oracle.py`` holds the engine to exit sequences recorded before it was made
+fast.
 """
 
 from __future__ import annotations
@@ -224,7 +226,7 @@ class Engine:
         when an event is seen, never the model's capacity."""
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
-        movement = self._movement(link, visit)
+        movement = self._movement(visit)
         signal = self._exit_signal(link, movement)
         if signal is not None:
             onset = signal.onset(due)
@@ -292,7 +294,7 @@ class Engine:
     def _exit_supply(self, link: _Link) -> tuple[float, float]:
         """(step at which the head may cross, its exact supply time) for a non-empty link."""
         head = link.queue[0]
-        movement = self._movement(link, head)
+        movement = self._movement(head)
         t = max(head.ready, link.prev_exit + self._exit_headway(link, movement))
         if movement is not None:
             t = max(t, self._route_links[head.vehicle][head.leg + 1].entry_supply(movement.internal_time))
@@ -312,8 +314,8 @@ class Engine:
             supply = allowed
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
 
-    def _movement(self, link: _Link, visit: Visit):
-        """The movement ``visit`` takes out of ``link``; None where its route ends."""
+    def _movement(self, visit: Visit):
+        """The movement ``visit`` takes out of its link; None where its route ends."""
         return self._route_moves[visit.vehicle][visit.leg]
 
     def _exit_signal(self, link: _Link, movement):
