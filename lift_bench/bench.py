@@ -1,45 +1,142 @@
-"""``liftbench bench``: wall time and peak memory of each model on one scenario.
+"""``liftbench bench``: wall time and peak memory of each model on one scenario, or on a
+sweep of grid sizes.
 
 Models run one after another, each in a fresh worker process, so a timing is never shared
 with another simulation on the same core; with ``repeat`` > 1 they take turns, round by
-round, and the fastest of each counts, and peak memory is that model's own process
-(interpreter and imports included). Speeds are compared as ratios from the same run.
+round, and the fastest of each counts. Peak memory is that model's own process (interpreter
+and imports included). Speeds are compared as ratios from the same run.
+
+A size sweep (``sizes``) runs a grid scenario at several sizes with the demand scaled to
+keep the load per link: vehicles in proportion to the side (entries grow with the side,
+random walks lengthen with it, links grow with its square). Cost is set against
+vehicle-link events (the links of every departure's route), the work any model must do.
 """
 
 from __future__ import annotations
 
+import csv
+import dataclasses
+import math
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
+from . import staging
+from .config import MAX_DEPARTURES, GridDemand, GridLayout
+from .errors import UserError
 from .runner import RunRequest, check_models, run_one
 from .scenarios import build
 from .workers import in_fresh_process
 
+BENCH_COLUMNS = ["model", "scenario", "size", "vehicles", "vehicle_link_events", "wall_s", "peak_mib"]
 
-def benchmark(request: RunRequest, repeat: int = 1) -> dict[str, dict]:
-    """Per model: best wall time over ``repeat`` runs (s) and peak RSS (MiB)."""
-    stats: dict[str, dict] = {}
+
+@dataclass(frozen=True)
+class Bench:
+    """One scenario's timings: per model, best wall time (s) and peak RSS (MiB)."""
+
+    scenario: str
+    size: int | None  # grid side, for a grid
+    vehicles: int
+    events: int  # vehicle-link events: the route links of every departure
+    stats: dict[str, dict]
+
+    def rows(self) -> list[dict]:
+        return [{"model": m, "scenario": self.scenario, "size": self.size, "vehicles": self.vehicles,
+                 "vehicle_link_events": self.events, "wall_s": s["wall_time_s"], "peak_mib": s["peak_rss_mib"]}
+                for m, s in self.stats.items()]
+
+
+def benchmark(request: RunRequest, repeat: int = 1) -> Bench:
+    sc = request.scenario
     with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
-        built = build(request.scenario, Path(tmp) / "scenario")
+        built = build(sc, Path(tmp) / "scenario")
         check_models(built, request)
+        with open(built.departures, newline="") as fh:
+            routes = [len(row["edges"].split()) for row in csv.DictReader(fh)]
         runs: dict[str, list[dict]] = {m: [] for m in request.models}
         for k in range(repeat):  # round by round, so a slow spell of the machine hits every model
             for model in request.models:
                 args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}")
                 runs[model].append(in_fresh_process(run_one, *args))
-        for model, timings in runs.items():
-            stats[model] = {
-                "wall_time_s": min(r["wall_time_s"] for r in timings),
-                "peak_rss_mib": max(r["peak_rss_mib"] for r in timings),
-            }
-    return stats
+    stats = {m: {"wall_time_s": min(r["wall_time_s"] for r in t), "peak_rss_mib": max(r["peak_rss_mib"] for r in t)}
+             for m, t in runs.items()}
+    size = sc.layout.size if isinstance(sc.layout, GridLayout) else None
+    return Bench(sc.name, size, len(routes), sum(routes), stats)
 
 
-def format_table(stats: dict[str, dict], scenario: str, horizon: float) -> str:
-    lines = [f"scenario {scenario}, horizon {horizon:g} s", f"{'model':<10}{'wall s':>10}{'peak MiB':>10}"]
-    for model, s in stats.items():
+def resized(request: RunRequest, size: int | None, vehicles: int | None) -> RunRequest:
+    """The request on its grid at ``size`` (None: its own), with ``vehicles`` (None: its
+    demand's) at the grid's own size, scaled in proportion to the side."""
+    sc = request.scenario
+    if not isinstance(sc.layout, GridLayout):
+        raise UserError(f"--sizes/--vehicles: scenario {sc.name!r} is of kind {sc.kind}; only a grid has a size")
+    base_size, size = sc.layout.size, size or sc.layout.size
+    if not 2 <= size <= 40:
+        raise UserError(f"--sizes: {size} must be in [2, 40]")
+    demand: GridDemand = sc.demand
+    count = round((demand.vehicles if vehicles is None else vehicles) * size / base_size)
+    if not 1 <= count <= MAX_DEPARTURES:
+        raise UserError(f"--vehicles: {count} vehicles at size {size} must be in [1, {MAX_DEPARTURES}]")
+    scenario = dataclasses.replace(sc, layout=dataclasses.replace(sc.layout, size=size),
+                                   demand=dataclasses.replace(demand, vehicles=count))
+    return dataclasses.replace(request, scenario=scenario)
+
+
+def cost_exponent(events, walls) -> float:
+    """Slope of log(wall time) against log(events), least squares (nan with < 2 sizes)."""
+    x, y = np.log(np.asarray(events, float)), np.log(np.asarray(walls, float))
+    if len(x) < 2 or np.ptp(x) == 0:
+        return math.nan
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def write_sweep(benches: list[Bench], folder: Path) -> list[Path]:
+    """``bench.csv``, ``ratios.csv`` (lift / meso-ltm wall time per size, where both ran),
+    ``exponents.csv`` (cost exponent per model) and the log-log figure, into ``folder``."""
+    from . import plots
+
+    rows = [r for b in benches for r in b.rows()]
+    with staging.replacing(folder) as tmp:
+        _write_csv(tmp / "bench.csv", BENCH_COLUMNS, rows)
+        _write_csv(tmp / "ratios.csv", ["size", "vehicle_link_events", "lift_over_meso_ltm"], ratios(benches))
+        _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], exponents(rows))
+        figures = plots.bench_scaling(rows, f"{benches[0].scenario}: wall time against vehicle-link events",
+                                      tmp / "bench")
+    return [folder / "bench.csv", *(folder / p.relative_to(tmp) for p in figures)]
+
+
+def ratios(benches: list[Bench]) -> list[dict]:
+    return [{"size": b.size, "vehicle_link_events": b.events,
+             "lift_over_meso_ltm": round(b.stats["lift"]["wall_time_s"] / b.stats["meso-ltm"]["wall_time_s"], 3)}
+            for b in benches if "lift" in b.stats and "meso-ltm" in b.stats]
+
+
+def exponents(rows: list[dict]) -> list[dict]:
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    out = []
+    for model in models:
+        mine = [r for r in rows if r["model"] == model]
+        slope = cost_exponent([r["vehicle_link_events"] for r in mine], [r["wall_s"] for r in mine])
+        out.append({"model": model, "cost_exponent": round(slope, 3)})
+    return out
+
+
+def _write_csv(path: Path, columns: list[str], rows: list[dict]) -> None:
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def format_table(bench: Bench, horizon: float) -> str:
+    size = f", size {bench.size}" if bench.size else ""
+    lines = [f"scenario {bench.scenario}{size}, horizon {horizon:g} s, {bench.vehicles} vehicles, "
+             f"{bench.events} vehicle-link events", f"{'model':<10}{'wall s':>10}{'peak MiB':>10}"]
+    for model, s in bench.stats.items():
         lines.append(f"{model:<10}{s['wall_time_s']:>10.3f}{s['peak_rss_mib']:>10.1f}")
-    if "lift" in stats and "meso-ltm" in stats:
-        ratio = stats["lift"]["wall_time_s"] / stats["meso-ltm"]["wall_time_s"]
-        lines.append(f"wall time lift / meso-ltm = {ratio:.2f}")
+    for r in ratios([bench]):
+        lines.append(f"wall time lift / meso-ltm = {r['lift_over_meso_ltm']:.2f}")
     return "\n".join(lines)

@@ -137,14 +137,34 @@ def bench(
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name or path."),
     repeat: int = typer.Option(3, min=1, max=100, help="Runs per model; the fastest counts."),
+    sizes: Optional[str] = typer.Option(None, help="Grid scenarios: comma-separated sides to sweep, e.g. 5,10,15 "
+                                                   "(demand scaled with the side to keep the load)."),
+    vehicles: Optional[int] = typer.Option(None, help="Grid scenarios: vehicles at the scenario's own size "
+                                                      "[default: its demand]."),
+    out: Path = typer.Option(RESULTS, help="With --sizes: results root; the sweep goes to <out>/<scenario>/bench/."),
 ):
-    """Time each model on a scenario, one at a time: wall time, peak memory, lift/meso-ltm ratio."""
-    from .bench import benchmark, format_table
+    """Time each model on a scenario, one at a time: wall time, peak memory, lift/meso-ltm
+    ratio; with --sizes, a sweep of grid sizes written to bench.csv, with its log-log figure."""
+    from .bench import benchmark, exponents, format_table, resized, write_sweep
     from .runner import make_request
 
-    request = make_request(scenario, _comma_list(models), horizon, None, params, RESULTS)
-    stats = benchmark(request, repeat)
-    typer.echo(format_table(stats, request.scenario.name, request.horizon))
+    request = make_request(scenario, _comma_list(models), horizon, None, params, out)
+    if sizes is None and vehicles is None:
+        typer.echo(format_table(benchmark(request, repeat), request.horizon))
+        return
+    try:
+        sides = [int(s) for s in _comma_list(sizes)] if sizes else [None]
+    except ValueError:
+        raise UserError(f"--sizes {sizes}: expected comma-separated integers") from None
+    requests = [resized(request, side, vehicles) for side in sides]
+    benches = []
+    for sized in requests:
+        benches.append(benchmark(sized, repeat))
+        typer.echo(format_table(benches[-1], request.horizon) + "\n")
+    written = write_sweep(benches, Path(out) / request.scenario.name / "bench")
+    for row in exponents([r for b in benches for r in b.rows()]):
+        typer.echo(f"cost exponent of {row['model']} in vehicle-link events: {row['cost_exponent']:.2f}")
+    typer.echo(f"written: {written[0].parent}")
 
 
 def _run_folder(target: Optional[str], default: str) -> Path:

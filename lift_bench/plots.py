@@ -187,3 +187,30 @@ def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Pat
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     return save(fig, stem, formats=("png",))
+
+
+def bench_scaling(rows: list[dict], title: str, stem: Path) -> list[Path]:
+    """Wall time against vehicle-link events, log-log, one line per model, its fitted cost
+    exponent in the legend (1: linear in the work)."""
+    from .bench import cost_exponent
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    models = list(dict.fromkeys(r["model"] for r in rows))
+    for i, model in enumerate(models):
+        mine = sorted((r["vehicle_link_events"], r["wall_s"], r["size"]) for r in rows if r["model"] == model)
+        events, walls = [m[0] for m in mine], [m[1] for m in mine]
+        slope = cost_exponent(events, walls)
+        label = f"{model} (exponent {slope:.2f})" if slope == slope else model
+        ax.plot(events, walls, marker="o", label=label, **style(model, i))
+        if i == 0:
+            for e, w, size in mine:
+                if size:
+                    ax.annotate(f"{size}x{size}", (e, w), textcoords="offset points", xytext=(4, -12), fontsize=8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("vehicle-link events")
+    ax.set_ylabel("wall time (s)")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    return save(fig, stem)
