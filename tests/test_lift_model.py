@@ -39,7 +39,8 @@ def test_step_to_zero_converges(corridor, tmp_path):
 
 
 def test_lift_conserves_vehicles_on_the_corridor(corridor, tmp_path):
-    network, result, _ = lift_model.simulate(corridor, load_preset("paper").for_scenario("corridor").lift, corridor.horizon)
+    network, result, _, _ = lift_model.simulate(corridor, load_preset("paper").for_scenario("corridor").lift,
+                                                corridor.horizon)
     departed = len(result.departures)
     arrived = sum(a is not None for a in result.arrived)
     assert arrived > 0.95 * departed
@@ -70,3 +71,26 @@ def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
     assert series[~series["edge"].isin(used)]["sampled_seconds"].sum() == 0
     trips = (tmp_path / "out" / "tripinfo.xml").read_text().count("<tripinfo ")
     assert trips == 200
+
+
+def test_edge_sums_built_while_running_equal_those_built_from_kept_visits(corridor):
+    """Streaming the measures (no visit kept) changes nothing: per link, stays are added in
+    the same FIFO order either way, so the edge sums are bit-equal."""
+    from lift_bench.models import BASE_PERIOD
+    from lift_bench.models.lift.output import EdgeSums
+
+    p = load_preset("paper").for_scenario("corridor").lift
+    network, kept, _, _ = lift_model.simulate(corridor, p, corridor.horizon)
+    _, streamed, _, sums = lift_model.simulate(corridor, p, corridor.horizon, period=BASE_PERIOD)
+    assert all(not visits for visits in streamed.visits.values())
+    after = EdgeSums(network, BASE_PERIOD, corridor.horizon, kept.departures)
+    for lid, visits in kept.visits.items():
+        for visit in visits:
+            if visit.exit is not None:
+                after.exited(lid, visit)
+        after.close({lid: [v for v in visits if v.exit is None]})
+    assert after.tables == sums.tables and after.reached == sums.reached
+    # a vehicle's sums over its links are added in another order: equal up to rounding
+    assert [x for pair in after.per_vehicle for x in pair] == pytest.approx(
+        [x for pair in sums.per_vehicle for x in pair], abs=1e-9)
+    assert streamed.entered == kept.entered and streamed.arrived == kept.arrived

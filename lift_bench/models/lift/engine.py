@@ -1,7 +1,9 @@
 """The LIFT event engine: links with FIFO queues and backward-travelling spaces.
 
 No I/O: it takes a Network, departures and parameters, and returns what happened to every
-vehicle on every link (``Visit`` records). Like SimPy's ``Environment``, it keeps one heap of
+vehicle on every link (``Visit`` records), or, with an ``observer``, hands each visit to it
+as the vehicle leaves the link (and, at the end, those still on one) and keeps none, so
+memory does not grow with the horizon. Like SimPy's ``Environment``, it keeps one heap of
 (time, priority, key, sequence, event) and its semantics live in ``peek`` and ``step``.
 
 Supplies are computed when the state that decides them changes, never polled: an exit or
@@ -143,8 +145,10 @@ class Engine:
     """
 
     def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float, *,
-                 tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False):
+                 tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False,
+                 observer=None):
         self.network = network
+        self.observer = observer  # exited(link id, visit) and close({link id: visits still on it})
         self.reaction = reaction
         self.dt = dt
         self.tau_turn = tau_turn
@@ -211,6 +215,8 @@ class Engine:
             self.step()
         if progress is not None:
             progress(until)
+        if self.observer is not None:
+            self.observer.close({lid: link.queue for lid, link in self.links.items()})
         return LiftResult(
             self.departures, {lid: link.visits for lid, link in self.links.items()},
             self.entered, self.arrived, until,
@@ -226,6 +232,8 @@ class Engine:
         when an event is seen, never the model's capacity."""
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
+        if self.observer is not None:
+            self.observer.exited(link.spec.id, visit)
         movement = self._movement(visit)
         signal = self._exit_signal(link, movement)
         if signal is not None:
@@ -261,7 +269,8 @@ class Engine:
         spec = link.spec
         visit = Visit(vehicle, leg, t, due, arrive, arrive + spec.length / spec.speed, next(self._seq))
         link.queue.append(visit)
-        link.visits.append(visit)
+        if self.observer is None:
+            link.visits.append(visit)
         link.prev_entry = due
         link.entered()
 

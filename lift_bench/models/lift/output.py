@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections import deque
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -12,39 +13,60 @@ from .network import Network
 from .trajectory import interval_sums
 
 
-def edge_intervals(result: LiftResult, network: Network, period: float):
-    """Per link and interval index: sampled seconds, distance, stationary time and counts;
-    and per vehicle: [stationary time, time loss] summed over its links (for tripinfo)."""
-    out: dict[str, dict[int, dict]] = {}
-    per_vehicle = [[0.0, 0.0] for _ in result.departures]
-    last_leg = [len(d.route) - 1 for d in result.departures]
-    for lid, visits in result.visits.items():
-        spec = network.links[lid]
-        spacing = network.effective_length / spec.lanes
-        table: dict[int, dict] = {}
-        exits = [v.exit if v.exit is not None else math.inf for v in visits]
-        gone = 0  # visits ahead that exited before the current one arrived (FIFO order)
-        for i, visit in enumerate(visits):
-            if visit.arrive >= result.horizon:
-                continue
-            while gone < i and exits[gone] <= visit.arrive:
-                gone += 1
-            end = min(exits[i], result.horizon)
-            sums = interval_sums(visit.arrive, end, spec.speed, spec.length, spacing, exits[gone:i], period)
-            for k, (time, dist, stand) in sums.items():
+class EdgeSums:
+    """Per link and base period: sampled seconds, distance, stationary time and counts; per
+    vehicle: [stationary time, time loss] over its links and the links it reached (for
+    tripinfo). Built as the engine runs (it is the engine's ``observer``): a stay is added
+    when the vehicle leaves the link, and at the horizon for those still on one, so no
+    ``Visit`` is kept and memory does not grow with the horizon.
+
+    A stay's trajectory needs the exit times of the vehicles ahead of it that were still on
+    the link when it arrived; FIFO means they all left before it, so each link keeps only
+    the exits that a later arrival may still find ahead. Per link, stays are added in FIFO
+    order."""
+
+    def __init__(self, network: Network, period: float, horizon: float, departures):
+        self.network, self.period, self.horizon = network, period, horizon
+        self.tables: dict[str, dict[int, dict]] = {lid: {} for lid in network.links}
+        self.per_vehicle = [[0.0, 0.0] for _ in departures]
+        self.reached = [0] * len(departures)  # links of its route the vehicle got onto
+        self._last_leg = [len(d.route) - 1 for d in departures]
+        self._exits: dict[str, deque] = {lid: deque() for lid in network.links}
+
+    def exited(self, lid: str, visit) -> None:
+        self._add(lid, visit, visit.exit)
+
+    def close(self, on_links: dict) -> None:
+        """Add the stays of vehicles still on a link at the horizon, in FIFO order."""
+        for lid, visits in on_links.items():
+            for visit in visits:
+                self._add(lid, visit, math.inf)
+
+    def _add(self, lid: str, visit, exit_time: float) -> None:
+        self.reached[visit.vehicle] = max(self.reached[visit.vehicle], visit.leg + 1)
+        exits = self._exits[lid]
+        if visit.arrive < self.horizon:
+            while exits and exits[0] <= visit.arrive:  # left before it arrived: never ahead again
+                exits.popleft()
+            spec = self.network.links[lid]
+            spacing = self.network.effective_length / spec.lanes
+            table, period = self.tables[lid], self.period
+            end = min(exit_time, self.horizon)
+            own = self.per_vehicle[visit.vehicle]
+            for k, (time, dist, stand) in interval_sums(visit.arrive, end, spec.speed, spec.length, spacing,
+                                                        list(exits), period).items():
                 row = _row(table, k)
                 row["sampled"] += time
                 row["distance"] += dist
                 row["waiting"] += stand
-                per_vehicle[visit.vehicle][0] += stand
-                per_vehicle[visit.vehicle][1] += time - dist / spec.speed
+                own[0] += stand
+                own[1] += time - dist / spec.speed
             arrival_count = "departed" if visit.leg == 0 else "entered"
             _row(table, int(visit.arrive // period))[arrival_count] += 1
-            if visit.exit is not None and visit.exit < result.horizon:
-                leaving = "arrived" if visit.leg == last_leg[visit.vehicle] else "left"
-                _row(table, int(visit.exit // period))[leaving] += 1
-        out[lid] = table
-    return out, per_vehicle
+            if exit_time < self.horizon:
+                leaving = "arrived" if visit.leg == self._last_leg[visit.vehicle] else "left"
+                _row(table, int(exit_time // period))[leaving] += 1
+        exits.append(exit_time)
 
 
 def _row(table: dict, k: int) -> dict:
@@ -54,11 +76,10 @@ def _row(table: dict, k: int) -> dict:
     return table[k]
 
 
-def write_outputs(folder: Path, result: LiftResult, network: Network, period: float, vehicle_length: float,
+def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
                   edgedata: str, tripinfo: str) -> None:
-    intervals, per_vehicle = edge_intervals(result, network, period)
-    write_edgedata(folder / edgedata, intervals, network.links, result.horizon, period, vehicle_length, "lift")
-    write_tripinfo(folder / tripinfo, lift_trips(result, network, per_vehicle), result.horizon)
+    write_edgedata(folder / edgedata, sums.tables, network.links, result.horizon, sums.period, vehicle_length, "lift")
+    write_tripinfo(folder / tripinfo, lift_trips(result, network, sums), result.horizon)
 
 
 def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,
@@ -107,14 +128,11 @@ def route_length(network: Network, route) -> float:
     return internal + sum(network.links[lid].length for lid in route)
 
 
-def lift_trips(result: LiftResult, network: Network, per_vehicle) -> list[Trip]:
+def lift_trips(result: LiftResult, network: Network, sums: EdgeSums) -> list[Trip]:
     """LIFT's trips; a route's length counts only the links the vehicle reached (as SUMO)."""
-    reached = [0] * len(result.departures)
-    for visits in result.visits.values():
-        for v in visits:
-            reached[v.vehicle] = max(reached[v.vehicle], v.leg + 1)
+    reached = sums.reached
     return [
         Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i],
-             route_length(network, dep.route[: reached[i]]) if reached[i] else 0.0, *per_vehicle[i])
+             route_length(network, dep.route[: reached[i]]) if reached[i] else 0.0, *sums.per_vehicle[i])
         for i, dep in enumerate(result.departures)
     ]
