@@ -31,7 +31,9 @@ class EdgeSums:
         self.per_vehicle = [[0.0, 0.0] for _ in departures]
         self.reached = [0] * len(departures)  # links of its route the vehicle got onto
         self._last_leg = [len(d.route) - 1 for d in departures]
-        self._exits: dict[str, deque] = {lid: deque() for lid in network.links}
+        # per link: its spec, queue spacing, table and the exits a later arrival may find ahead
+        self._links = {lid: (spec, network.effective_length / spec.lanes, self.tables[lid], deque())
+                       for lid, spec in network.links.items()}
 
     def exited(self, lid: str, visit) -> None:
         self._add(lid, visit, visit.exit)
@@ -43,28 +45,27 @@ class EdgeSums:
                 self._add(lid, visit, math.inf)
 
     def _add(self, lid: str, visit, exit_time: float) -> None:
-        self.reached[visit.vehicle] = max(self.reached[visit.vehicle], visit.leg + 1)
-        exits = self._exits[lid]
-        if visit.arrive < self.horizon:
-            while exits and exits[0] <= visit.arrive:  # left before it arrived: never ahead again
+        vehicle, arrive = visit.vehicle, visit.arrive
+        if visit.leg >= self.reached[vehicle]:
+            self.reached[vehicle] = visit.leg + 1
+        spec, spacing, table, exits = self._links[lid]
+        if arrive < self.horizon:
+            while exits and exits[0] <= arrive:  # left before it arrived: never ahead again
                 exits.popleft()
-            spec = self.network.links[lid]
-            spacing = self.network.effective_length / spec.lanes
-            table, period = self.tables[lid], self.period
-            end = min(exit_time, self.horizon)
-            own = self.per_vehicle[visit.vehicle]
-            for k, (time, dist, stand) in interval_sums(visit.arrive, end, spec.speed, spec.length, spacing,
-                                                        list(exits), period).items():
-                row = _row(table, k)
+            period, speed = self.period, spec.speed
+            own = self.per_vehicle[vehicle]
+            sums = interval_sums(arrive, min(exit_time, self.horizon), speed, spec.length, spacing, list(exits),
+                                 period)
+            for k, (time, dist, stand) in sums.items():
+                row = table.get(k) or _row(table, k)
                 row["sampled"] += time
                 row["distance"] += dist
                 row["waiting"] += stand
                 own[0] += stand
-                own[1] += time - dist / spec.speed
-            arrival_count = "departed" if visit.leg == 0 else "entered"
-            _row(table, int(visit.arrive // period))[arrival_count] += 1
+                own[1] += time - dist / speed
+            _row(table, int(arrive // period))["departed" if visit.leg == 0 else "entered"] += 1
             if exit_time < self.horizon:
-                leaving = "arrived" if visit.leg == self._last_leg[visit.vehicle] else "left"
+                leaving = "arrived" if visit.leg == self._last_leg[vehicle] else "left"
                 _row(table, int(exit_time // period))[leaving] += 1
         exits.append(exit_time)
 
