@@ -73,7 +73,7 @@ class _Link:
     exits_dropped: int = 0  # exits older than exit_times[0], no longer needed
     entries: int = 0
     demand: deque = field(default_factory=deque)  # vehicles whose route starts here, not yet in
-    visits: list = field(default_factory=list)
+    visits: list = field(default_factory=list)  # every Visit, in entry order (none kept with an observer)
     prev_entry: float = -INF  # exact due time of the last entry: the headway clock
     prev_exit: float = -INF  # exact due time of the last exit
     discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
@@ -126,7 +126,7 @@ class _Link:
 @dataclass(frozen=True)
 class LiftResult:
     departures: tuple[Departure, ...]
-    visits: dict[str, list[Visit]]
+    visits: dict[str, list[Visit]]  # per link, every stay (empty lists when an observer took them)
     entered: list  # per vehicle: time it entered its first link, or None
     arrived: list  # per vehicle: time it left its last link, or None
     horizon: float

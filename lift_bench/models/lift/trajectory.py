@@ -31,7 +31,21 @@ def interval_sums(arrive, end, speed, length, spacing, ahead_exits, period):
         stop = min(ahead_exits[k], end) if k < ahead else end
         if stop > start:
             bound = length - (ahead - k) * spacing
-            position = _segment(sums, arrive, start, stop, speed, bound, period, position)
+            i = int(start // period)
+            if (i + 1) * period >= stop:
+                # the whole segment in one period, the common case in a queue: ``_segment``
+                # inlined, the same arithmetic
+                stand_from = max(start, arrive + bound / speed)
+                lo, hi = max(start, i * period), min(stop, (i + 1) * period)
+                if hi > lo:
+                    x_hi = min(speed * (hi - arrive), bound)
+                    entry = sums.setdefault(i, [0.0, 0.0, 0.0])
+                    entry[0] += hi - lo
+                    entry[1] += max(0.0, x_hi - position)
+                    entry[2] += max(0.0, hi - max(lo, stand_from))
+                    position = x_hi
+            else:
+                position = _segment(sums, arrive, start, stop, speed, bound, period, position)
         if stop >= end:
             break
         start = max(start, stop)
