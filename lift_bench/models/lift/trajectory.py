@@ -28,27 +28,40 @@ def interval_sums(arrive, end, speed, length, spacing, ahead_exits, period):
     ahead = len(ahead_exits)
     start, position = arrive, 0.0
     for k in range(ahead + 1):
-        stop = min(ahead_exits[k], end) if k < ahead else end
+        if k < ahead:
+            exit_k = ahead_exits[k]
+            stop = exit_k if exit_k <= end else end
+        else:
+            stop = end
         if stop > start:
             bound = length - (ahead - k) * spacing
             i = int(start // period)
             if (i + 1) * period >= stop:
                 # the whole segment in one period, the common case in a queue: ``_segment``
-                # inlined, the same arithmetic
-                stand_from = max(start, arrive + bound / speed)
-                lo, hi = max(start, i * period), min(stop, (i + 1) * period)
+                # inlined, with min and max written out (x if x <= y else y is min(x, y))
+                reach = arrive + bound / speed
+                stand_from = start if start >= reach else reach
+                lo = i * period
+                lo = start if start >= lo else lo
+                hi = stop  # <= (i + 1) * period
                 if hi > lo:
-                    x_hi = min(speed * (hi - arrive), bound)
-                    entry = sums.setdefault(i, [0.0, 0.0, 0.0])
+                    free = speed * (hi - arrive)
+                    x_hi = free if free <= bound else bound
+                    entry = sums.get(i)
+                    if entry is None:
+                        entry = sums[i] = [0.0, 0.0, 0.0]
                     entry[0] += hi - lo
-                    entry[1] += max(0.0, x_hi - position)
-                    entry[2] += max(0.0, hi - max(lo, stand_from))
+                    moved = x_hi - position
+                    entry[1] += moved if moved >= 0.0 else 0.0
+                    standing = hi - (lo if lo >= stand_from else stand_from)
+                    entry[2] += standing if standing >= 0.0 else 0.0
                     position = x_hi
             else:
                 position = _segment(sums, arrive, start, stop, speed, bound, period, position)
         if stop >= end:
             break
-        start = max(start, stop)
+        if stop > start:
+            start = stop
     return sums
 
 
