@@ -85,6 +85,17 @@ def resized(request: RunRequest, size: int | None, vehicles: int | None) -> RunR
     return dataclasses.replace(request, scenario=scenario)
 
 
+def sweep(request: RunRequest, sides, vehicles: int | None, repeat: int, on_bench=None) -> list[Bench]:
+    """A Bench per grid side (every side checked before the first runs); ``on_bench(bench)``
+    as each one completes."""
+    benches = []
+    for sized in [resized(request, side, vehicles) for side in sides]:
+        benches.append(benchmark(sized, repeat))
+        if on_bench is not None:
+            on_bench(benches[-1])
+    return benches
+
+
 def cost_exponent(events, walls) -> float:
     """Slope of log(wall time) against log(events), least squares (nan with < 2 sizes)."""
     x, y = np.log(np.asarray(events, float)), np.log(np.asarray(walls, float))
@@ -93,19 +104,19 @@ def cost_exponent(events, walls) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def write_sweep(benches: list[Bench], folder: Path) -> list[Path]:
+def write_sweep(benches: list[Bench], folder: Path) -> Path:
     """``bench.csv``, ``ratios.csv`` (lift / meso-ltm wall time per size, where both ran),
-    ``exponents.csv`` (cost exponent per model) and the log-log figure, into ``folder``."""
+    ``exponents.csv`` (cost exponent per model) and the log-log figure ``bench.png/.svg``,
+    into ``folder`` (replaced whole); returns it."""
     from . import plots
 
     rows = [r for b in benches for r in b.rows()]
     with staging.replacing(folder) as tmp:
         _write_csv(tmp / "bench.csv", BENCH_COLUMNS, rows)
         _write_csv(tmp / "ratios.csv", ["size", "vehicle_link_events", "lift_over_meso_ltm"], ratios(benches))
-        _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], exponents(rows))
-        figures = plots.bench_scaling(rows, f"{benches[0].scenario}: wall time against vehicle-link events",
-                                      tmp / "bench")
-    return [folder / "bench.csv", *(folder / p.relative_to(tmp) for p in figures)]
+        _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], exponents(benches))
+        plots.bench_scaling(rows, f"{benches[0].scenario}: wall time against vehicle-link events", tmp / "bench")
+    return folder
 
 
 def ratios(benches: list[Bench]) -> list[dict]:
@@ -114,7 +125,9 @@ def ratios(benches: list[Bench]) -> list[dict]:
             for b in benches if "lift" in b.stats and "meso-ltm" in b.stats]
 
 
-def exponents(rows: list[dict]) -> list[dict]:
+def exponents(benches: list[Bench]) -> list[dict]:
+    """Per model, the cost exponent of its wall time in vehicle-link events over ``benches``."""
+    rows = [r for b in benches for r in b.rows()]
     models = list(dict.fromkeys(r["model"] for r in rows))
     out = []
     for model in models:

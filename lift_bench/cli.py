@@ -145,7 +145,7 @@ def bench(
 ):
     """Time each model on a scenario, one at a time: wall time, peak memory, lift/meso-ltm
     ratio; with --sizes, a sweep of grid sizes written to bench.csv, with its log-log figure."""
-    from .bench import benchmark, exponents, format_table, resized, write_sweep
+    from .bench import benchmark, exponents, format_table, sweep, write_sweep
     from .runner import make_request
 
     request = make_request(scenario, _comma_list(models), horizon, None, params, out)
@@ -156,15 +156,11 @@ def bench(
         sides = [int(s) for s in _comma_list(sizes)] if sizes else [None]
     except ValueError:
         raise UserError(f"--sizes {sizes}: expected comma-separated integers") from None
-    requests = [resized(request, side, vehicles) for side in sides]
-    benches = []
-    for sized in requests:
-        benches.append(benchmark(sized, repeat))
-        typer.echo(format_table(benches[-1], request.horizon) + "\n")
-    written = write_sweep(benches, Path(out) / request.scenario.name / "bench")
-    for row in exponents([r for b in benches for r in b.rows()]):
+    benches = sweep(request, sides, vehicles, repeat, lambda b: typer.echo(format_table(b, request.horizon) + "\n"))
+    folder = write_sweep(benches, Path(out) / request.scenario.name / "bench")
+    for row in exponents(benches):
         typer.echo(f"cost exponent of {row['model']} in vehicle-link events: {row['cost_exponent']:.2f}")
-    typer.echo(f"written: {written[0].parent}")
+    typer.echo(f"written: {folder}")
 
 
 def _run_folder(target: Optional[str], default: str) -> Path:

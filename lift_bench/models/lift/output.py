@@ -17,13 +17,15 @@ class EdgeSums:
     """Per link and base period: sampled seconds, distance, stationary time and counts; per
     vehicle: [stationary time, time loss] over its links and the links it reached (for
     tripinfo). Built as the engine runs (it is the engine's ``observer``): a stay is added
-    when the vehicle leaves the link, and at the horizon for those still on one, so no
-    ``Visit`` is kept and memory does not grow with the horizon.
+    after the vehicle left the link, and at the horizon for those still on one, so visits
+    are kept only in a short buffer per link and memory does not grow with the horizon.
 
     A stay's trajectory needs the exit times of the vehicles ahead of it that were still on
     the link when it arrived; FIFO means they all left before it, so each link keeps only
     the exits that a later arrival may still find ahead. Per link, stays are added in FIFO
-    order."""
+    order, in batches of ``BATCH`` (one call per visit cost a quarter of LIFT's run time)."""
+
+    BATCH = 256
 
     def __init__(self, network: Network, period: float, horizon: float, departures):
         self.network, self.period, self.horizon = network, period, horizon
@@ -31,43 +33,54 @@ class EdgeSums:
         self.per_vehicle = [[0.0, 0.0] for _ in departures]
         self.reached = [0] * len(departures)  # links of its route the vehicle got onto
         self._last_leg = [len(d.route) - 1 for d in departures]
-        # per link: its spec, queue spacing, table and the exits a later arrival may find ahead
-        self._links = {lid: (spec, network.effective_length / spec.lanes, self.tables[lid], deque())
+        # per link: its spec, queue spacing, table, the exits a later arrival may find ahead,
+        # and the visits that left it and are not added yet
+        self._links = {lid: (spec, network.effective_length / spec.lanes, self.tables[lid], deque(), [])
                        for lid, spec in network.links.items()}
 
     def exited(self, lid: str, visit) -> None:
-        self._add(lid, visit, visit.exit)
+        pending = self._links[lid][4]
+        pending.append(visit)
+        if len(pending) >= self.BATCH:
+            self._add(lid, pending, False)
+            pending.clear()
 
     def close(self, on_links: dict) -> None:
-        """Add the stays of vehicles still on a link at the horizon, in FIFO order."""
+        """Add the stays not added yet: those that left, then those still on a link at the
+        horizon, per link in FIFO order."""
         for lid, visits in on_links.items():
-            for visit in visits:
-                self._add(lid, visit, math.inf)
+            pending = self._links[lid][4]
+            self._add(lid, pending, False)
+            pending.clear()
+            self._add(lid, visits, True)
 
-    def _add(self, lid: str, visit, exit_time: float) -> None:
-        vehicle, arrive = visit.vehicle, visit.arrive
-        if visit.leg >= self.reached[vehicle]:
-            self.reached[vehicle] = visit.leg + 1
-        spec, spacing, table, exits = self._links[lid]
-        if arrive < self.horizon:
-            while exits and exits[0] <= arrive:  # left before it arrived: never ahead again
-                exits.popleft()
-            period, speed = self.period, spec.speed
-            own = self.per_vehicle[vehicle]
-            sums = interval_sums(arrive, min(exit_time, self.horizon), speed, spec.length, spacing, list(exits),
-                                 period)
-            for k, (time, dist, stand) in sums.items():
-                row = table.get(k) or _row(table, k)
-                row["sampled"] += time
-                row["distance"] += dist
-                row["waiting"] += stand
-                own[0] += stand
-                own[1] += time - dist / speed
-            _row(table, int(arrive // period))["departed" if visit.leg == 0 else "entered"] += 1
-            if exit_time < self.horizon:
-                leaving = "arrived" if visit.leg == self._last_leg[vehicle] else "left"
-                _row(table, int(exit_time // period))[leaving] += 1
-        exits.append(exit_time)
+    def _add(self, lid: str, visits, still_on: bool) -> None:
+        spec, spacing, table, exits, _ = self._links[lid]
+        horizon, period, speed, length = self.horizon, self.period, spec.speed, spec.length
+        reached, per_vehicle, last_leg = self.reached, self.per_vehicle, self._last_leg
+        for visit in visits:
+            vehicle, arrive = visit.vehicle, visit.arrive
+            exit_time = math.inf if still_on else visit.exit
+            if visit.leg >= reached[vehicle]:
+                reached[vehicle] = visit.leg + 1
+            if arrive < horizon:
+                while exits and exits[0] <= arrive:  # left before it arrived: never ahead again
+                    exits.popleft()
+                own = per_vehicle[vehicle]
+                end = exit_time if exit_time <= horizon else horizon
+                for k, (time, dist, stand) in interval_sums(arrive, end, speed, length, spacing, list(exits),
+                                                            period).items():
+                    row = table.get(k) or _row(table, k)
+                    row["sampled"] += time
+                    row["distance"] += dist
+                    row["waiting"] += stand
+                    own[0] += stand
+                    own[1] += time - dist / speed
+                _row(table, int(arrive // period))["departed" if visit.leg == 0 else "entered"] += 1
+                if exit_time < horizon:
+                    leaving = "arrived" if visit.leg == last_leg[vehicle] else "left"
+                    _row(table, int(exit_time // period))[leaving] += 1
+            exits.append(exit_time)
 
 
 def _row(table: dict, k: int) -> dict:
