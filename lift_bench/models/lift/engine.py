@@ -165,10 +165,15 @@ class Engine:
             link.preds = tuple(self.links[p] for p in link.spec.predecessors)
         for dep in self.departures:
             self._check_route(dep)
-        # per vehicle, the links of its route and the movement it takes off each (None at the end)
-        self._route_links = [tuple(self.links[lid] for lid in dep.route) for dep in self.departures]
-        self._route_moves = [tuple(network.movements[ab] for ab in zip(dep.route, dep.route[1:])) + (None,)
-                             for dep in self.departures]
+        # per vehicle, the links of its route and the movement it takes off each (None at the
+        # end); vehicles on one route share the tuples
+        routes = {}
+        for dep in self.departures:
+            if dep.route not in routes:
+                routes[dep.route] = (tuple(self.links[lid] for lid in dep.route),
+                                     tuple(network.movements[ab] for ab in zip(dep.route, dep.route[1:])) + (None,))
+        self._route_links = [routes[dep.route][0] for dep in self.departures]
+        self._route_moves = [routes[dep.route][1] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             self.links[dep.route[0]].demand.append(index)
         for link in self._ordered(self.links.values()):
