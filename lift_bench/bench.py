@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from . import staging
-from .config import MAX_DEPARTURES, GridDemand, GridLayout
+from .config import GRID_SIZE, MAX_DEPARTURES, GridDemand, GridLayout
 from .errors import UserError
 from .runner import RunRequest, check_models, run_one
 from .scenarios import build
@@ -74,8 +74,9 @@ def resized(request: RunRequest, size: int | None, vehicles: int | None) -> RunR
     if not isinstance(sc.layout, GridLayout):
         raise UserError(f"--sizes/--vehicles: scenario {sc.name!r} is of kind {sc.kind}; only a grid has a size")
     base_size, size = sc.layout.size, size or sc.layout.size
-    if not 2 <= size <= 40:
-        raise UserError(f"--sizes: {size} must be in [2, 40]")
+    problem = GRID_SIZE(size)
+    if problem:
+        raise UserError(f"--sizes: {size} {problem}")
     demand: GridDemand = sc.demand
     count = round((demand.vehicles if vehicles is None else vehicles) * size / base_size)
     if not 1 <= count <= MAX_DEPARTURES:

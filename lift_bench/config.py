@@ -14,7 +14,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import schema
-from .schema import ConfigError, all_of, at_most, each, field, non_empty, non_negative, positive, sumo_id
+from .schema import (ConfigError, all_of, at_most, between, each, field, non_empty, non_negative, positive, sumo_id,
+                     zero_or)
 
 PACKAGE_ROOT = Path(__file__).resolve().parent.parent
 SCENARIO_DIR = PACKAGE_ROOT / "scenarios"
@@ -40,25 +41,20 @@ def _bounded(limit: float, why: str = ""):
     return all_of(positive, at_most(limit, why))
 
 
-def _between(low: float, high: float, unit: str = ""):
-    """A physical quantity: below ``low`` it would stall a simulation (a 1e-9 m edge, a
-    1e-9 m/s speed), above ``high`` it is a typo."""
-    return lambda v: None if low <= v <= high else f"must be in [{low:g}, {high:g}]{unit}"
-
-
-LENGTH = _between(1.0, MAX_LENGTH, " m")
-SPEED = _between(0.5, MAX_SPEED, " m/s")
+LENGTH = between(1.0, MAX_LENGTH, " m")
+SPEED = between(0.5, MAX_SPEED, " m/s")
+GRID_SIZE = between(2, 40)  # junctions per side
 
 
 @dataclass(frozen=True, kw_only=True)
 class Vehicle:
     """The single vehicle type of a scenario (the paper has no speed heterogeneity)."""
 
-    length: float = field(5.0, check=_between(0.5, MAX_VEHICLE, " m"))
+    length: float = field(5.0, check=between(0.5, MAX_VEHICLE, " m"))
     min_gap: float = field(2.5, check=all_of(non_negative, at_most(MAX_VEHICLE)))
     startup_delay: float = field(0.75, check=all_of(non_negative, at_most(60.0)))
-    accel: float = field(2.6, check=_between(0.1, 20.0, " m/s^2"))
-    decel: float = field(4.5, check=_between(0.1, 20.0, " m/s^2"))
+    accel: float = field(2.6, check=between(0.1, 20.0, " m/s^2"))
+    decel: float = field(4.5, check=between(0.1, 20.0, " m/s^2"))
 
     @property
     def effective_length(self) -> float:
@@ -155,11 +151,11 @@ class CorridorLayout:
 
     links: int = field(6, check=lambda n: None if 2 <= n <= 200 else "must be in [2, 200]")
     link_length: float = field(110.0, check=LENGTH)
-    intersection_length: float = field(15.0, check=_between(0.1, 1000.0, " m"))
+    intersection_length: float = field(15.0, check=between(0.1, 1000.0, " m"))
     speed: float = field(12.5, check=SPEED)
     minor_length: float = field(200.0, check=LENGTH)
     minor_junction: int = field(3, check=positive, doc="index i of the junction J_i it joins")
-    entry_length: float = field(0.0, check=lambda v: None if v == 0 else LENGTH(v),
+    entry_length: float = field(0.0, check=zero_or(LENGTH),
                                 doc="entry edge L0 before L1 (0: none)")
     signals: CorridorSignals = field()
 
@@ -214,7 +210,7 @@ class GridLayout:
     """A ``netgenerate`` grid of ``size`` x ``size`` signalized junctions, each fringe
     junction with an entry and an exit edge of ``attach_length``."""
 
-    size: int = field(4, check=lambda n: None if 2 <= n <= 40 else "must be in [2, 40]")
+    size: int = field(4, check=GRID_SIZE)
     link_length: float = field(200.0, check=LENGTH)
     attach_length: float = field(200.0, check=LENGTH)
     lanes: int = field(1, check=_bounded(MAX_LANES))
@@ -224,9 +220,9 @@ class GridLayout:
 
 @dataclass(frozen=True, kw_only=True)
 class TurnShares:
-    left: float = field(0.2, check=_between(0.0, 1e6))
-    straight: float = field(0.6, check=_between(0.0, 1e6))
-    right: float = field(0.2, check=_between(0.0, 1e6))
+    left: float = field(0.2, check=between(0.0, 1e6))
+    straight: float = field(0.6, check=between(0.0, 1e6))
+    right: float = field(0.2, check=between(0.0, 1e6))
 
     def validate(self) -> str | None:
         if self.left + self.straight + self.right <= 0:
@@ -246,7 +242,7 @@ class GridDemand:
 
     vehicles: int = field(check=_bounded(MAX_DEPARTURES))
     interval: float = field(600.0, check=_bounded(MAX_HORIZON))
-    profile: list[float] = field([1.0], check=all_of(non_empty, each(_between(0.0, 1e6))))
+    profile: list[float] = field([1.0], check=all_of(non_empty, each(between(0.0, 1e6))))
     turns: TurnShares = field(TurnShares())
 
     def validate(self) -> str | None:

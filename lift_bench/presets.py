@@ -12,7 +12,7 @@ from pathlib import Path
 
 from . import schema
 from .config import PACKAGE_ROOT
-from .schema import ConfigError, all_of, at_most, each, field, non_negative, positive
+from .schema import ConfigError, all_of, at_most, between, each, field, non_negative, positive, zero_or
 
 PRESET_DIR = PACKAGE_ROOT / "configs"
 
@@ -24,11 +24,7 @@ def _seconds(limit: float = 60.0, zero: bool = False):
 
 def _step(zero: bool = False):
     """A simulation step: 0.01 to 10 s (a 1e-9 s step would never finish), or 0 if allowed."""
-    def check(v):
-        if zero and v == 0:
-            return None
-        return None if 0.01 <= v <= 10.0 else f"must be in [0.01, 10] s{' or 0' if zero else ''}"
-    return check
+    return zero_or(between(0.01, 10.0, " s or 0")) if zero else between(0.01, 10.0, " s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -37,7 +33,7 @@ class MicroParams:
 
     step: float = field(0.25, check=_step())
     action_step: float = field(1.0, check=_step())
-    sigma: float = field(0.0, check=lambda s: None if 0 <= s <= 1 else "must be in [0, 1]")
+    sigma: float = field(0.0, check=between(0.0, 1.0))
     tau: float = field(1.0, check=_seconds())
 
     def validate(self) -> str | None:
@@ -52,14 +48,14 @@ class MesoParams:
     """SUMO MESO (Eissfeldt). ``tau*`` are SUMO's net time gaps in seconds."""
 
     step: float = field(0.25, check=_step())
-    edgelength: float = field(150.0, check=lambda v: None if 1 <= v <= 100_000 else "must be in [1, 100000] m")
+    edgelength: float = field(150.0, check=between(1.0, 100_000.0, " m"))
     tauff: float = field(1.13, check=_seconds())
     taufj: float = field(1.13, check=_seconds())
     taujf: float = field(1.73, check=_seconds())
     taujj: float = field(1.4, check=_seconds())
     jam_threshold: float = field(-1.0, check=at_most(1000.0))
     junction_control: bool = field(True)
-    tls_penalty: float = field(0.0, check=lambda v: None if 0 <= v <= 1 else "must be in [0, 1]")
+    tls_penalty: float = field(0.0, check=between(0.0, 1.0))
     multi_queue: bool = field(True)
     lane_queue: bool = field(True)
 

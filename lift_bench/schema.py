@@ -78,6 +78,17 @@ def at_most(limit: float, why: str = "") -> Check:
     return lambda value: None if value <= limit else f"must be <= {limit:g}{why}"
 
 
+def between(low: float, high: float, unit: str = "") -> Check:
+    """A closed range: below ``low`` a value would stall a simulation (a 1e-9 m edge, a
+    1e-9 s step), above ``high`` it is a typo."""
+    return lambda value: None if low <= value <= high else f"must be in [{low:g}, {high:g}]{unit}"
+
+
+def zero_or(check: Check) -> Check:
+    """0 (the feature is off), or a value that passes ``check``."""
+    return lambda value: None if value == 0 else check(value)
+
+
 # What SUMO accepts in an id (no spaces, quotes, '&', '<', '>', ',', ';', '|', '\\') and
 # nothing a file name or an XML attribute would need escaped; ':' starts internal ids.
 SUMO_ID = re.compile(r"[A-Za-z0-9_.#+-][A-Za-z0-9_.#+:-]*")

@@ -203,7 +203,11 @@ def read_manifest(run_dir: Path) -> dict:
 
 def checksums(folder: Path, names: list[str]) -> dict[str, str]:
     """sha256 of each named file of a run folder, for the manifest."""
-    return {name: hashlib.sha256((folder / name).read_bytes()).hexdigest() for name in names}
+    return {name: _sha256(folder / name) for name in names}
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def verify(folder: Path, manifest: dict, name: str) -> None:
@@ -213,7 +217,7 @@ def verify(folder: Path, manifest: dict, name: str) -> None:
     if expected is None:
         return
     try:
-        actual = hashlib.sha256((Path(folder) / name).read_bytes()).hexdigest()
+        actual = _sha256(Path(folder) / name)
     except OSError as exc:
         raise UserError(f"{Path(folder) / name}: cannot read: {exc.strerror}") from None
     if actual != expected:

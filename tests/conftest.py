@@ -18,6 +18,24 @@ def liftbench(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
     )
 
 
+def mutate(path: str, value):
+    """A function that sets a dotted key (``layout.edges.0.lanes``: list indices as numbers)
+    of a parsed YAML structure in place, and returns the structure."""
+
+    def apply(d):
+        *parents, last = path.split(".")
+        node = d
+        for p in parents:
+            node = node[int(p)] if isinstance(node, list) else node[p]
+        if isinstance(node, list):
+            node[int(last)] = value
+        else:
+            node[last] = value
+        return d
+
+    return apply
+
+
 def short_run(scenario: str, out: Path, horizon: int = 900) -> Path:
     """Every model on ``scenario`` for ``horizon`` seconds; the completed run folder."""
     proc = liftbench("run", scenario, "--horizon", str(horizon), "--out", str(out), "--no-progress")

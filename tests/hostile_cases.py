@@ -22,6 +22,8 @@ import yaml
 ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # run as a script
     sys.path.insert(0, str(ROOT))
+
+from tests.conftest import mutate  # noqa: E402
 CORRIDOR = yaml.safe_load((ROOT / "scenarios" / "corridor.yaml").read_text())
 LANEDROP = yaml.safe_load((ROOT / "scenarios" / "lanedrop.yaml").read_text())
 GRID = yaml.safe_load((ROOT / "scenarios" / "grid.yaml").read_text())
@@ -98,22 +100,6 @@ def short_green(data: dict) -> None:
     plain[0]["duration"], plain[2]["duration"] = 1, 56
 
 
-def set_in(path: str, value) -> Callable[[dict], None]:
-    """``change`` that sets a dotted key (``layout.edges.0.lanes``)."""
-
-    def change(data: dict) -> None:
-        *parents, last = path.split(".")
-        node = data
-        for key in parents:
-            node = node[int(key)] if isinstance(node, list) else node[key]
-        if isinstance(node, list):
-            node[int(last)] = value
-        else:
-            node[last] = value
-
-    return change
-
-
 def rename_route(data: dict) -> None:
     data["demand"]["routes"]["m a<in"] = data["demand"]["routes"].pop("main")
 
@@ -167,39 +153,39 @@ CASES = [
     # scenario files: signals, unbounded work, ids and names
     Case("all-red signal plan", scenario(CORRIDOR, lambda d: plans(d, _ALL_RED)), 2, "is never green"),
     Case("green shorter than the reaction", scenario(CORRIDOR, short_green), 2, "no green longer than the start-up"),
-    Case("demand rate .inf", scenario(CORRIDOR, set_in("demand.routes.main.rates.0", float("inf"))), 2, "finite"),
-    Case("demand rate nan", scenario(CORRIDOR, set_in("demand.routes.main.rates.0", float("nan"))), 2, "finite"),
-    Case("demand interval .inf", scenario(CORRIDOR, set_in("demand.interval", float("inf"))), 2, "finite"),
-    Case("demand 1e7 veh/h", scenario(CORRIDOR, set_in("demand.routes.main.rates.0", 1e7)), 2, "<= 36000"),
+    Case("demand rate .inf", scenario(CORRIDOR, mutate("demand.routes.main.rates.0", float("inf"))), 2, "finite"),
+    Case("demand rate nan", scenario(CORRIDOR, mutate("demand.routes.main.rates.0", float("nan"))), 2, "finite"),
+    Case("demand interval .inf", scenario(CORRIDOR, mutate("demand.interval", float("inf"))), 2, "finite"),
+    Case("demand 1e7 veh/h", scenario(CORRIDOR, mutate("demand.routes.main.rates.0", 1e7)), 2, "<= 36000"),
     Case("demand 30000 veh/h for 7 days", scenario(
         CORRIDOR, lambda d: d["demand"].update(interval=86400, routes={"main": {
             "edges": d["demand"]["routes"]["main"]["edges"], "rates": [30000] * 7}}), "--horizon", "604800"),
         2, "departures before the horizon"),
-    Case("500 lanes", scenario(LANEDROP, set_in("layout.edges.0.lanes", 500)), 2, "<= 16"),
-    Case("horizon 1e12 in the file", scenario(CORRIDOR, set_in("horizon", 1e12)), 2, "horizon"),
-    Case("negative horizon in the file", scenario(CORRIDOR, set_in("horizon", -5)), 2, "horizon"),
-    Case("seed 2^31 in the file", scenario(CORRIDOR, set_in("seed", 2**31)), 2, "<= 2.14748e+09"),
-    Case("vehicle 1e9 m long", scenario(CORRIDOR, set_in("vehicle.length", 1e9)), 2, "vehicle.length"),
-    Case("link shorter than a vehicle", scenario(CORRIDOR, set_in("layout.link_length", 4.0)), 2,
+    Case("500 lanes", scenario(LANEDROP, mutate("layout.edges.0.lanes", 500)), 2, "<= 16"),
+    Case("horizon 1e12 in the file", scenario(CORRIDOR, mutate("horizon", 1e12)), 2, "horizon"),
+    Case("negative horizon in the file", scenario(CORRIDOR, mutate("horizon", -5)), 2, "horizon"),
+    Case("seed 2^31 in the file", scenario(CORRIDOR, mutate("seed", 2**31)), 2, "<= 2.14748e+09"),
+    Case("vehicle 1e9 m long", scenario(CORRIDOR, mutate("vehicle.length", 1e9)), 2, "vehicle.length"),
+    Case("link shorter than a vehicle", scenario(CORRIDOR, mutate("layout.link_length", 4.0)), 2,
          "shorter than one vehicle"),
-    Case("phases do not fill the cycle", scenario(CORRIDOR, set_in("layout.signals.cycle", 61)), 2, "cycle"),
+    Case("phases do not fill the cycle", scenario(CORRIDOR, mutate("layout.signals.cycle", 61)), 2, "cycle"),
     Case("name ../../escaped", scenario(CORRIDOR, lambda d: None, name="../../escaped"), 2, "name"),
     Case("name with a slash", scenario(CORRIDOR, lambda d: None, name="a/b"), 2, "name"),
     Case("empty name", scenario(CORRIDOR, lambda d: None, name=""), 2, "name"),
-    Case("edge id with XML", scenario(LANEDROP, set_in("layout.edges.0.id", 'E1" type="x')), 2,
+    Case("edge id with XML", scenario(LANEDROP, mutate("layout.edges.0.id", 'E1" type="x')), 2,
          "not a valid SUMO id"),
     Case("route name with space and <", scenario(CORRIDOR, rename_route), 2, "not a valid SUMO id"),
-    Case("route edge with a comma", scenario(CORRIDOR, set_in("demand.routes.main.edges.0", "L0,L1")), 2,
+    Case("route edge with a comma", scenario(CORRIDOR, mutate("demand.routes.main.edges.0", "L0,L1")), 2,
          "not a valid SUMO id"),
-    Case("observed edge with &", scenario(CORRIDOR, set_in("observed_edges", ["L1&L2"])), 2, "not a valid SUMO id"),
-    Case("speed 1e-9 m/s", scenario(CORRIDOR, set_in("layout.speed", 1e-9)), 2, "layout.speed"),
-    Case("signal offset 1e300 s", scenario(CORRIDOR, set_in("layout.signals.offset_step", 1e300)), 2, "offset_step"),
-    Case("grid profile weight 1e308", scenario(GRID, set_in("demand.profile.0", 1e308)), 2, "profile[0]"),
+    Case("observed edge with &", scenario(CORRIDOR, mutate("observed_edges", ["L1&L2"])), 2, "not a valid SUMO id"),
+    Case("speed 1e-9 m/s", scenario(CORRIDOR, mutate("layout.speed", 1e-9)), 2, "layout.speed"),
+    Case("signal offset 1e300 s", scenario(CORRIDOR, mutate("layout.signals.offset_step", 1e300)), 2, "offset_step"),
+    Case("grid profile weight 1e308", scenario(GRID, mutate("demand.profile.0", 1e308)), 2, "profile[0]"),
     Case("grid turn share 1e308", scenario(GRID, lambda d: d["demand"].update(turns={"left": 1e308})), 2,
          "turns.left"),
-    Case("unknown key", scenario(CORRIDOR, set_in("layout.lanes", 2)), 2, "unknown key"),
-    Case("unknown kind", scenario(CORRIDOR, set_in("kind", "nosuch")), 2, "kind"),
-    Case("string for a number", scenario(CORRIDOR, set_in("layout.link_length", "long")), 2, "must be a number"),
+    Case("unknown key", scenario(CORRIDOR, mutate("layout.lanes", 2)), 2, "unknown key"),
+    Case("unknown kind", scenario(CORRIDOR, mutate("kind", "nosuch")), 2, "kind"),
+    Case("string for a number", scenario(CORRIDOR, mutate("layout.link_length", "long")), 2, "must be a number"),
     # scenario files that are not YAML scenarios
     Case("duplicate YAML key", text(b"name: a\nname: b\nkind: corridor\n"), 2, "duplicate key"),
     Case("binary file", text(bytes(range(256)) * 4), 2, "UTF-8"),

@@ -11,7 +11,7 @@ from lift_bench.config import SCENARIO_DIR, load_scenario
 from lift_bench.presets import load_preset
 from lift_bench.schema import ConfigError
 
-from .conftest import liftbench
+from .conftest import liftbench, mutate
 
 
 def corridor_dict() -> dict:
@@ -22,21 +22,6 @@ def write(tmp_path: Path, data, name="bad.yaml") -> Path:
     path = tmp_path / name
     path.write_text(data if isinstance(data, str) else yaml.safe_dump(data))
     return path
-
-
-def mutate(path: str, value):
-    def apply(d):
-        *parents, last = path.split(".")
-        node = d
-        for p in parents:
-            node = node[int(p)] if isinstance(node, list) else node[p]
-        if isinstance(node, list):
-            node[int(last)] = value
-        else:
-            node[last] = value
-        return d
-
-    return apply
 
 
 def drop(key: str):
