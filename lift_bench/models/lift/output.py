@@ -10,7 +10,11 @@ from xml.sax.saxutils import quoteattr
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
-from .trajectory import interval_sums
+from .trajectory import add_stay, empty_row
+
+# A per-period row of a link's table is a list: sampled seconds, distance, stationary time
+# (``trajectory``'s first three fields), then the counts.
+DEPARTED, ARRIVED, ENTERED, LEFT = range(3, 7)
 
 
 class EdgeSums:
@@ -66,28 +70,17 @@ class EdgeSums:
             if arrive < horizon:
                 while exits and exits[0] <= arrive:  # left before it arrived: never ahead again
                     exits.popleft()
-                own = per_vehicle[vehicle]
                 end = exit_time if exit_time <= horizon else horizon
-                for k, (time, dist, stand) in interval_sums(arrive, end, speed, length, spacing, list(exits),
-                                                            period).items():
-                    row = table.get(k) or _row(table, k)
-                    row["sampled"] += time
-                    row["distance"] += dist
-                    row["waiting"] += stand
-                    own[0] += stand
-                    own[1] += time - dist / speed
-                _row(table, int(arrive // period))["departed" if visit.leg == 0 else "entered"] += 1
+                standing, distance = add_stay(table, arrive, end, speed, length, spacing, exits, period)
+                own = per_vehicle[vehicle]
+                own[0] += standing
+                own[1] += (end - arrive) - distance / speed
+                k = int(arrive // period)
+                (table.get(k) or empty_row(table, k))[DEPARTED if visit.leg == 0 else ENTERED] += 1
                 if exit_time < horizon:
-                    leaving = "arrived" if visit.leg == last_leg[vehicle] else "left"
-                    _row(table, int(exit_time // period))[leaving] += 1
+                    k = int(exit_time // period)
+                    (table.get(k) or empty_row(table, k))[ARRIVED if visit.leg == last_leg[vehicle] else LEFT] += 1
             exits.append(exit_time)
-
-
-def _row(table: dict, k: int) -> dict:
-    if k not in table:
-        table[k] = {"sampled": 0.0, "distance": 0.0, "waiting": 0.0,
-                    "departed": 0, "arrived": 0, "entered": 0, "left": 0}
-    return table[k]
 
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
@@ -99,18 +92,21 @@ def write_outputs(folder: Path, result: LiftResult, network: Network, sums: Edge
 def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,
                    model: str) -> None:
     """SUMO ``meandata`` XML: every link (a LinkSpec) in every period, from per-link dicts
-    period index -> row (sampled, distance, waiting, departed, arrived, entered, left)."""
+    period index -> row (a sequence in the row order above)."""
     n = int(math.ceil(horizon / period - 1e-9))
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<meandata>"]
     for k in range(n):
         begin, end = k * period, min((k + 1) * period, horizon)
         lines.append(f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">')
         for lid, spec in links.items():
-            row = intervals[lid].get(k) or _row({}, k)
+            row = intervals[lid].get(k) or EMPTY_ROW
             lines.append("        " + _edge_element(lid, spec, row, end - begin, vehicle_length))
         lines.append("    </interval>")
     lines.append("</meandata>")
     path.write_text("\n".join(lines) + "\n")
+
+
+EMPTY_ROW = (0.0, 0.0, 0.0, 0, 0, 0, 0)
 
 
 def _count(value) -> str:
@@ -118,9 +114,9 @@ def _count(value) -> str:
 
 
 def _edge_element(lid, spec, row, period, vehicle_length) -> str:
-    sampled, dist = row["sampled"], row["distance"]
-    counts = (f'departed="{_count(row["departed"])}" arrived="{_count(row["arrived"])}" '
-              f'entered="{_count(row["entered"])}" left="{_count(row["left"])}" laneChangedFrom="0" laneChangedTo="0"')
+    sampled, dist, waiting, departed, arrived, entered, left = row
+    counts = (f'departed="{_count(departed)}" arrived="{_count(arrived)}" '
+              f'entered="{_count(entered)}" left="{_count(left)}" laneChangedFrom="0" laneChangedTo="0"')
     if sampled <= 0:
         return f'<edge id={quoteattr(lid)} sampledSeconds="0.00" {counts}/>'
     density = sampled / (period * spec.length) * 1000.0
@@ -131,7 +127,7 @@ def _edge_element(lid, spec, row, period, vehicle_length) -> str:
     return (
         f'<edge id={quoteattr(lid)} sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
         f'density="{density:.4f}" laneDensity="{density / spec.lanes:.4f}" occupancy="{occupancy:.4f}" '
-        f'waitingTime="{row["waiting"]:.4f}" timeLoss="{time_loss:.4f}" speed="{speed:.4f}" '
+        f'waitingTime="{waiting:.4f}" timeLoss="{time_loss:.4f}" speed="{speed:.4f}" '
         f'speedRelative="{speed / spec.speed:.4f}" {counts}/>'
     )
 

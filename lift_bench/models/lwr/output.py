@@ -48,11 +48,11 @@ def edge_intervals(result: LwrResult, effective_length: float, period: float) ->
             sampled = float(np.trapezoid(on_link[a:b + 1], dx=result.dt))
             distance = float(np.trapezoid(current - previous, x))
             previous = current
-            table[p] = {
-                "sampled": sampled, "distance": max(distance, 0.0), "waiting": 0.0,
-                "departed": float(c.origin[b] - c.origin[a]), "arrived": float(c.sink[b] - c.sink[a]),
-                "entered": float(arrived_here[b] - arrived_here[a]), "left": float(left_on[b] - left_on[a]),
-            }
+            table[p] = (  # lift.output's row order
+                sampled, max(distance, 0.0), 0.0,
+                float(c.origin[b] - c.origin[a]), float(c.sink[b] - c.sink[a]),
+                float(arrived_here[b] - arrived_here[a]), float(left_on[b] - left_on[a]),
+            )
         out[lid] = table
     return out
 
