@@ -7,10 +7,11 @@ memory does not grow with the horizon. Like SimPy's ``Environment``, it keeps on
 (time, priority, key, sequence, event) and its semantics live in ``peek`` and ``step``.
 
 Supplies are computed when the state that decides them changes, never polled: an exit or
-entry reschedules exactly the heads whose supply it can move (the link's new head, a
+entry reschedules only the heads whose supply it can move (the link's new head, a
 downstream link's first vehicle, and the heads of predecessors bound for a link whose room
-or headway changed; see ``_reschedule``). Superseded heap entries are skipped by a version
-number, so the cost grows with the number of vehicle events, not with steps x links.
+or headway changed; see ``_reschedule``), and a supply that comes out unchanged pushes
+nothing. Superseded heap entries are skipped by a version number, so the cost grows with
+the number of vehicle events, not with steps x links.
 ``tests/test_lift_oracle.py`` holds the engine to exit sequences recorded before it was made
 fast.
 """
@@ -39,7 +40,7 @@ class Departure:
     vtype: str = "DEFAULT_VEHTYPE"  # only reported (tripinfo): the engine has one vehicle size
 
 
-@dataclass
+@dataclass(slots=True)
 class Visit:
     """One vehicle's stay on one link (times in s; ``exit`` None while still on the link).
 
@@ -64,7 +65,7 @@ class Visit:
     exit_seq: int | None = None
 
 
-@dataclass(eq=False)  # identity semantics: links go into sets
+@dataclass(eq=False, slots=True)  # identity semantics: links go into sets
 class _Link:
     spec: LinkSpec
     headway: float  # tau_f / lanes: the minimum entry and exit headway
@@ -79,6 +80,16 @@ class _Link:
     discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
     exit_version: int = 0
     entry_version: int = 0
+    # the scheduled events, as pushed: (step, supply), None if none
+    exit_key: tuple | None = None
+    entry_key: tuple | None = None
+    # the head's exit supply before its signal, in two parts: its own (free-flow arrival,
+    # exit headway) and the room of its next link (-inf at its route's end); and the onset
+    # of the green its scheduled exit falls in (-inf without a signal)
+    exit_own: float = -INF
+    exit_room: float = -INF
+    exit_onset: float = -INF
+    entry_room: float = -INF  # the link's entry supply when its demand was last scheduled
     preds: tuple = ()  # the _Links of spec.predecessors
 
     def entry_supply(self, delay: float = 0.0) -> float:
@@ -165,12 +176,12 @@ class Engine:
             link.preds = tuple(self.links[p] for p in link.spec.predecessors)
         for dep in self.departures:
             self._check_route(dep)
-        # per vehicle, the links of its route and the movement it takes off each (None at the
-        # end); vehicles on one route share the tuples
+        # per vehicle, the links of its route and the movement it takes off each (None after
+        # the last); vehicles on one route share the tuples
         routes = {}
         for dep in self.departures:
             if dep.route not in routes:
-                routes[dep.route] = (tuple(self.links[lid] for lid in dep.route),
+                routes[dep.route] = (tuple(self.links[lid] for lid in dep.route) + (None,),
                                      tuple(network.movements[ab] for ab in zip(dep.route, dep.route[1:])) + (None,))
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
@@ -235,40 +246,36 @@ class Engine:
         Everything the model derives from the crossing (the headway clock, the space sent
         back, the arrival downstream) starts from the exact due time, so the step decides
         when an event is seen, never the model's capacity."""
+        link.exit_key = None  # this event
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
         if self.observer is not None:
             self.observer.exited(link.spec.id, visit)
-        movement = self._movement(visit)
-        signal = self._exit_signal(link, movement)
-        if signal is not None:
-            onset = signal.onset(due)
-            started_at_red = visit.ready < onset and link.prev_exit < onset  # the first of this green, from a stop
-        else:
-            started_at_red = False
-        if started_at_red:
+        # the first of this green, from a stop at the red
+        onset = link.exit_onset
+        if visit.ready < onset and link.prev_exit < onset:
             link.discharged = 1
         elif link.discharged:
             link.discharged += 1
         link.prev_exit = due
         link.exit_times.append(due)
-        heads, entries = [link], [link]
-        if movement is not None:
-            down = self._route_links[visit.vehicle][visit.leg + 1]
-            if not down.queue:
-                heads.append(down)
+        down = self._route_links[visit.vehicle][visit.leg + 1]
+        if down is not None:
+            movement = self._route_moves[visit.vehicle][visit.leg]
+            was_empty = not down.queue
             self._store(down, visit.vehicle, visit.leg + 1, t, due, due + movement.internal_time)
-            entries.append(down)
+            self._reschedule((link, down) if was_empty else (link,), link, down)
         else:
             self.arrived[visit.vehicle] = t
-        self._reschedule(heads, entries)
+            self._reschedule((link,), link, None)
 
     def _admit(self, link: _Link, t: float, due: float) -> None:
+        link.entry_key = None  # this event
         vehicle = link.demand.popleft()
         self.entered[vehicle] = t
-        heads = [] if link.queue else [link]
+        new_heads = () if link.queue else (link,)
         self._store(link, vehicle, 0, t, due, due)
-        self._reschedule(heads, [link])
+        self._reschedule(new_heads, None, link)
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
         spec = link.spec
@@ -281,56 +288,106 @@ class Engine:
 
     # --- supplies -----------------------------------------------------------------------
 
-    def _reschedule(self, new_heads: list, entry_changed: list) -> None:
-        """Recompute the exit supply of ``new_heads`` (links whose head changed: the one
-        that exited, a downstream link that was empty), and of every link whose head waits
-        to enter a link whose entry supply changed; then the demand of those links. Nothing
-        else can have moved: a head's supply depends only on its own link and the link it
-        goes to next, so a link feeding a changed link with a head bound elsewhere keeps
-        its supply (recomputing it would push the same event again)."""
-        heads = list(new_heads)
-        route_links = self._route_links
-        for link in entry_changed:
-            for pred in link.preds:
-                if pred.queue:
-                    head = pred.queue[0]
-                    route = route_links[head.vehicle]
-                    if head.leg + 1 < len(route) and route[head.leg + 1] is link and pred not in heads:
-                        heads.append(pred)
-        # the order of recomputation is free: it only numbers heap entries, and of two
-        # entries with equal time, priority, supply and link one is always superseded
-        for link in heads:
-            self._schedule_exit(link)
-        for i, link in enumerate(entry_changed):
-            if link not in entry_changed[:i]:
-                self._schedule_entry(link)
+    def _reschedule(self, new_heads: tuple, freed: _Link | None, filled: _Link | None) -> None:
+        """Recompute the supplies an event can have moved, and nothing else.
 
-    def _exit_supply(self, link: _Link) -> tuple[float, float]:
-        """(step at which the head may cross, its exact supply time) for a non-empty link."""
+        ``new_heads`` are links whose head changed (the one that exited, a downstream link
+        that was empty): their exit supply is computed afresh. ``freed`` lost a vehicle over
+        its stop line, so its room grew (its entry supply can only be earlier); ``filled``
+        took one in, so its headway clock and room moved on (later). A head's supply
+        depends only on its own link and the room of the link it goes to next, so of the
+        other links only predecessors whose head is bound for ``freed`` or ``filled`` can
+        change, and ``freed``/``filled``'s own demand. Where room grew, only a head that
+        waited for that room can move (``_room_bound``); where it shrank, the room is
+        recomputed and the signal step only if the head's time before its signal moved.
+
+        The order of recomputation is free: it only numbers heap entries, and of two
+        entries with equal time, priority, supply and link one is always superseded."""
+        for link in new_heads:
+            self._schedule_exit(link)
+        route_links = self._route_links
+        if freed is not None:
+            for pred in freed.preds:
+                if pred.queue and pred not in new_heads and pred.exit_room >= pred.exit_own:
+                    head = pred.queue[0]
+                    if route_links[head.vehicle][head.leg + 1] is freed:
+                        self._refresh_exit(pred, freed)
+            if freed.demand and freed.entry_room >= self.departures[freed.demand[0]].depart:
+                self._schedule_entry(freed)
+        if filled is not None:
+            for pred in filled.preds:
+                if pred.queue and pred not in new_heads:
+                    head = pred.queue[0]
+                    if route_links[head.vehicle][head.leg + 1] is filled:
+                        self._refresh_exit(pred, filled)
+            if filled.demand and filled is not freed:
+                self._schedule_entry(filled)
+
+    def _schedule_exit(self, link: _Link) -> None:
+        """Compute the exit supply of ``link``'s (new) head and schedule it."""
+        if not link.queue:
+            link.exit_own = link.exit_room = -INF
+            self._set_exit(link, INF)
+            return
         head = link.queue[0]
-        movement = self._movement(head)
-        t = max(head.ready, link.prev_exit + self._exit_headway(link, movement))
-        if movement is not None:
-            t = max(t, self._route_links[head.vehicle][head.leg + 1].entry_supply(movement.internal_time))
-        signal = self._exit_signal(link, movement)
+        vehicle, leg = head.vehicle, head.leg
+        movement = self._route_moves[vehicle][leg]
+        own = link.prev_exit + self._exit_headway(link, movement)
+        link.exit_own = own = head.ready if head.ready >= own else own
+        if movement is None:
+            link.exit_room = -INF
+            self._set_exit(link, own)
+        else:
+            link.exit_room = room = self._route_links[vehicle][leg + 1].entry_supply(movement.internal_time)
+            self._set_exit(link, own if own >= room else room)
+
+    def _refresh_exit(self, link: _Link, down: _Link) -> None:
+        """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
+        if its time before the signal did."""
+        head = link.queue[0]
+        room = down.entry_supply(self._route_moves[head.vehicle][head.leg].internal_time)
+        own, before = link.exit_own, link.exit_room
+        link.exit_room = room
+        if (own if own >= room else room) != (own if own >= before else before):
+            self._set_exit(link, own if own >= room else room)
+
+    def _set_exit(self, link: _Link, t: float) -> None:
+        """Schedule ``link``'s head at the first allowed step at or after ``t`` (a time
+        before its signal), unless it is scheduled there already."""
+        due, supply, onset = self._exit_step(link, t)
+        key = None if due == INF else (due if due >= self.now else self.now, supply)
+        if key != link.exit_key:
+            link.exit_key = key
+            link.exit_onset = onset
+            link.exit_version += 1
+            if key is not None:
+                heapq.heappush(self._heap, (key[0], EXIT, supply, link.spec.order, next(self._seq), link,
+                                            link.exit_version))
+
+    def _exit_step(self, link: _Link, t: float) -> tuple[float, float, float]:
+        """(step at which the head may cross, its exact supply time, the onset of the green
+        it crosses in) for a head whose time before its signal is ``t``."""
+        head = link.queue[0] if link.queue else None
+        signal = None if head is None else self._exit_signal(link, self._route_moves[head.vehicle][head.leg])
         if signal is None or t == INF:
-            return self._due(t), t
+            return self._due(t), t, -INF
         # the step the vehicle moves at must itself be allowed (a due time late in a green
         # can round up into the yellow): move on to the next allowed time until it is
-        supply = signal.earliest_exit(t, head.ready, self.reaction)
+        ready, reaction = head.ready, self.reaction
+        supply, on, off = signal.exit_window(t, ready, reaction)
         if supply == INF:  # a movement that is never green: the head waits for good
-            return INF, INF
+            return INF, INF, -INF
         for _ in range(100):
             due = self._due(supply)
-            allowed = signal.earliest_exit(due, head.ready, self.reaction)
+            if on <= due < off:  # the step is in the same green: ``exit_window`` needs no search
+                lower = on + reaction if ready < on else on
+                allowed, next_on, next_off = (due if due >= lower else lower), on, off
+            else:
+                allowed, next_on, next_off = signal.exit_window(due, ready, reaction)
             if allowed <= due + EPS:
-                return due, supply
-            supply = allowed
+                return due, supply, on
+            supply, on, off = allowed, next_on, next_off
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
-
-    def _movement(self, visit: Visit):
-        """The movement ``visit`` takes out of its link; None where its route ends."""
-        return self._route_moves[visit.vehicle][visit.leg]
 
     def _exit_signal(self, link: _Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it
@@ -360,27 +417,28 @@ class Engine:
         after the exit that made it, a new head's headway from that exit), and an event of
         the same step that is recomputed by an unrelated one must keep its exact due time,
         or the step would delay it (and every vehicle behind a saturated link) for good.
-        ``_push`` only keeps the heap from going back to a step already processed."""
+        Only the heap step is kept from going back to a step already processed."""
         if self.dt > 0 and supply != INF:
             return math.ceil(supply / self.dt - EPS) * self.dt
         return supply
 
-    def _schedule_exit(self, link: _Link) -> None:
-        link.exit_version += 1
-        if link.queue:
-            due, supply = self._exit_supply(link)
-            self._push(due, supply, EXIT, link, link.exit_version)
-
     def _schedule_entry(self, link: _Link) -> None:
-        link.entry_version += 1
+        """Schedule the admission of the first vehicle of ``link``'s demand, unless it is
+        scheduled there already."""
         if link.demand:
-            supply = max(self.departures[link.demand[0]].depart, link.entry_supply())
-            self._push(self._due(supply), supply, ENTRY, link, link.entry_version)
-
-    def _push(self, due: float, supply: float, priority: int, link: _Link, version: int) -> None:
-        if due != INF:
-            step = max(due, self.now)
-            heapq.heappush(self._heap, (step, priority, supply, link.spec.order, next(self._seq), link, version))
+            link.entry_room = room = link.entry_supply()
+            depart = self.departures[link.demand[0]].depart
+            supply = depart if depart >= room else room
+            due = self._due(supply)
+            key = None if due == INF else (due if due >= self.now else self.now, supply)
+        else:
+            key = None
+        if key != link.entry_key:
+            link.entry_key = key
+            link.entry_version += 1
+            if key is not None:
+                heapq.heappush(self._heap, (key[0], ENTRY, key[1], link.spec.order, next(self._seq), link,
+                                            link.entry_version))
 
     @staticmethod
     def _ordered(links):

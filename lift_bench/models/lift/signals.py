@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 GREEN = frozenset("GgOo")  # 'o'/'O': signal off, the movement is uncontrolled
 GREEN_OR_YELLOW = GREEN | {"y", "Y"}
@@ -13,14 +13,23 @@ GREEN_OR_YELLOW = GREEN | {"y", "Y"}
 class Signal:
     """Green windows of one movement, repeating every ``cycle`` seconds from ``offset``.
 
-    ``windows`` are (start, end) pairs within one cycle, sorted; adjacent windows across
-    the cycle boundary are merged when queried, so a green that wraps round counts as one
-    green (one onset, one start-up reaction).
+    ``windows`` are (start, end) pairs within one cycle, sorted. ``greens`` is the table the
+    look-ups use, built once: the same windows with a green that wraps round the cycle
+    boundary merged into one (one onset, one start-up reaction), as (start, end, cycles)
+    where the green ends ``cycles`` (0 or 1) cycles after the one it starts in.
     """
 
     cycle: float
     offset: float
     windows: tuple[tuple[float, float], ...]
+    greens: tuple[tuple[float, float, int], ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        greens = [(start, end, 0) for start, end in self.windows]
+        if len(greens) > 1 and greens[0][0] == 0.0 and greens[-1][1] == self.cycle:
+            first, last = greens.pop(0), greens.pop()
+            greens.append((last[0], first[1], 1))
+        object.__setattr__(self, "greens", tuple(greens))
 
     @classmethod
     def from_phases(cls, phases, link_index: int, offset: float, yellow_is_green: bool) -> "Signal | None":
@@ -42,57 +51,49 @@ class Signal:
         return cls(cycle=t, offset=offset % t, windows=tuple(windows))
 
     def _greens_from(self, t: float):
-        """Merged absolute green windows (onset, end) that end after ``t``, in time order
-        (none for a movement that is never green)."""
-        if not self.windows:
+        """Absolute green windows (onset, end) that end after ``t``, in time order (none for
+        a movement that is never green). The search starts one cycle back, where a green
+        that wraps round may begin."""
+        if not self.greens:
             return
-        k = math.floor((t - self.offset) / self.cycle) - 1
-        pending = None
+        offset, cycle = self.offset, self.cycle
+        k = math.floor((t - offset) / cycle) - 1
         while True:
-            base = self.offset + k * self.cycle
-            for start, end in self.windows:
-                on, off = base + start, base + end
-                if pending is not None and pending[1] == on:
-                    pending = (pending[0], off)
-                    continue
-                if pending is not None and pending[1] > t:
-                    yield pending
-                pending = (on, off)
+            base = offset + k * cycle
+            for start, end, cycles in self.greens:
+                off = (base if not cycles else offset + (k + 1) * cycle) + end
+                if off > t:
+                    yield base + start, off
             k += 1
 
-    def earliest_exit(self, t: float, ready: float, reaction: float) -> float:
-        """Earliest time >= ``t`` at which a head vehicle may cross the stop line.
+    def exit_window(self, t: float, ready: float, reaction: float) -> tuple[float, float, float]:
+        """(earliest time >= ``t`` at which a head vehicle may cross the stop line, onset
+        and end of the green it crosses in).
 
         It must be inside a green; a vehicle that reached the stop line (at ``ready``)
         before the green's onset was waiting at red and needs ``reaction`` seconds after
-        the onset to start. A movement that is never green never lets it go (inf).
+        the onset to start. A movement that is never green never lets it go (inf). At most
+        two cycles are looked at, unless every green is shorter than the reaction.
         """
-        # ``_greens_from`` inlined (the engine's hottest call): the same windows, merged the
-        # same way, in the same float arithmetic
-        windows = self.windows
-        if not windows:
-            return math.inf
+        greens = self.greens
+        if not greens:
+            return math.inf, math.inf, math.inf
         offset, cycle = self.offset, self.cycle
         k = math.floor((t - offset) / cycle) - 1
-        limit = 2 * len(windows) + 2
-        checked = 0
-        on = off = None
-        while True:
+        checked, limit = 0, 2 * len(greens) + 2
+        while True:  # ``_greens_from`` inlined: the engine's hottest call
             base = offset + k * cycle
-            for start, end in windows:
-                next_on = base + start
-                if off is not None:
-                    if off == next_on:
-                        off = base + end
-                        continue
-                    if off > t:
-                        earliest = max(t, on + reaction) if ready < on else max(t, on)
-                        if earliest < off:
-                            return earliest
-                        if checked > limit:
-                            raise ValueError("no green of this signal is longer than the reaction time")
-                        checked += 1
-                on, off = next_on, base + end
+            for start, end, cycles in greens:
+                off = (base if not cycles else offset + (k + 1) * cycle) + end
+                if off > t:
+                    on = base + start
+                    lower = on + reaction if ready < on else on
+                    earliest = t if t >= lower else lower
+                    if earliest < off:
+                        return earliest, on, off
+                    if checked > limit:
+                        raise ValueError("no green of this signal is longer than the reaction time")
+                    checked += 1
             k += 1
 
     def green_time(self, start: float, end: float) -> float:
@@ -104,18 +105,9 @@ class Signal:
             total += max(0.0, min(off, end) - max(on, start))
         return total
 
-    def onset(self, t: float) -> float:
-        """Onset of the green that ``t`` lies in (or of the next one; inf if none)."""
-        for on, _ in self._greens_from(t):
-            return on
-        return math.inf
-
     def longest_green(self) -> float:
-        """The longest merged green window (a green across the cycle boundary counts once)."""
-        lengths = [end - start for start, end in self.windows]
-        if len(self.windows) > 1 and self.windows[0][0] == 0.0 and self.windows[-1][1] == self.cycle:
-            lengths.append(lengths.pop(0) + lengths.pop())
-        return max(lengths, default=0.0)
+        """The longest green (one that wraps round the cycle boundary counts once)."""
+        return max((end - start + cycles * self.cycle for start, end, cycles in self.greens), default=0.0)
 
     def is_green(self, t: float) -> bool:
         pos = (t - self.offset) % self.cycle
