@@ -125,14 +125,6 @@ class _Link:
         ramp = min(self.headway, gap) * (k - x)
         return max(earliest, e_k, e_k + self.spec.space_tt - ramp - delay)
 
-    def entered(self) -> None:
-        """Count an entry and forget exits that no later entry's room can depend on."""
-        self.entries += 1
-        keep_from = math.ceil(self.entries + 1 - self.spec.storage - EPS) - 1  # exit k - 1 of the next entry
-        while self.exit_times and self.exits_dropped + 1 < keep_from:
-            self.exit_times.popleft()
-            self.exits_dropped += 1
-
 
 @dataclass(frozen=True)
 class LiftResult:
@@ -174,13 +166,12 @@ class Engine:
         self._seq = itertools.count()
         for link in self.links.values():
             link.preds = tuple(self.links[p] for p in link.spec.predecessors)
-        for dep in self.departures:
-            self._check_route(dep)
         # per vehicle, the links of its route and the movement it takes off each (None after
-        # the last); vehicles on one route share the tuples
+        # the last); vehicles on one route share the tuples, and each route is checked once
         routes = {}
         for dep in self.departures:
             if dep.route not in routes:
+                self._check_route(dep)
                 routes[dep.route] = (tuple(self.links[lid] for lid in dep.route) + (None,),
                                      tuple(network.movements[ab] for ab in zip(dep.route, dep.route[1:])) + (None,))
         self._route_links = [routes[dep.route][0] for dep in self.departures]
@@ -221,8 +212,8 @@ class Engine:
         more would be a spin, an engine bug, and stops with an error instead of a hang."""
         next_report = report_every
         budget = sum(1 + len(dep.route) for dep in self.departures)
-        while self.peek() <= until:
-            if progress is not None and self.peek() >= next_report:
+        while (t := self.peek()) <= until:
+            if progress is not None and t >= next_report:
                 progress(min(next_report, until))
                 next_report += report_every
             budget -= 1
@@ -284,7 +275,14 @@ class Engine:
         if self.observer is None:
             link.visits.append(visit)
         link.prev_entry = due
-        link.entered()
+        # count the entry, and forget exits that no later entry's room can depend on (exit
+        # k - 1 of the next entry's k)
+        link.entries += 1
+        keep_from = math.ceil(link.entries + 1 - spec.storage - EPS) - 1
+        exit_times = link.exit_times
+        while exit_times and link.exits_dropped + 1 < keep_from:
+            exit_times.popleft()
+            link.exits_dropped += 1
 
     # --- supplies -----------------------------------------------------------------------
 

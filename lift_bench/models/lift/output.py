@@ -95,12 +95,12 @@ def write_edgedata(path: Path, intervals, links, horizon: float, period: float, 
     period index -> row (a sequence in the row order above)."""
     n = int(math.ceil(horizon / period - 1e-9))
     lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<meandata>"]
+    quoted = [(quoteattr(lid), spec, intervals[lid]) for lid, spec in links.items()]
     for k in range(n):
         begin, end = k * period, min((k + 1) * period, horizon)
         lines.append(f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">')
-        for lid, spec in links.items():
-            row = intervals[lid].get(k) or EMPTY_ROW
-            lines.append("        " + _edge_element(lid, spec, row, end - begin, vehicle_length))
+        for lid, spec, table in quoted:
+            lines.append("        " + _edge_element(lid, spec, table.get(k) or EMPTY_ROW, end - begin, vehicle_length))
         lines.append("    </interval>")
     lines.append("</meandata>")
     path.write_text("\n".join(lines) + "\n")
@@ -113,19 +113,20 @@ def _count(value) -> str:
     return str(value) if isinstance(value, int) else f"{value:.3f}"
 
 
-def _edge_element(lid, spec, row, period, vehicle_length) -> str:
+def _edge_element(lid: str, spec, row, period, vehicle_length) -> str:
+    """One ``<edge>`` element; ``lid`` quoted already."""
     sampled, dist, waiting, departed, arrived, entered, left = row
     counts = (f'departed="{_count(departed)}" arrived="{_count(arrived)}" '
               f'entered="{_count(entered)}" left="{_count(left)}" laneChangedFrom="0" laneChangedTo="0"')
     if sampled <= 0:
-        return f'<edge id={quoteattr(lid)} sampledSeconds="0.00" {counts}/>'
+        return f'<edge id={lid} sampledSeconds="0.00" {counts}/>'
     density = sampled / (period * spec.length) * 1000.0
     speed = dist / sampled
     occupancy = sampled * vehicle_length / (period * spec.length * spec.lanes) * 100.0
     traveltime = spec.length / speed if speed > 0 else period
     time_loss = sampled - dist / spec.speed
     return (
-        f'<edge id={quoteattr(lid)} sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
+        f'<edge id={lid} sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
         f'density="{density:.4f}" laneDensity="{density / spec.lanes:.4f}" occupancy="{occupancy:.4f}" '
         f'waitingTime="{waiting:.4f}" timeLoss="{time_loss:.4f}" speed="{speed:.4f}" '
         f'speedRelative="{speed / spec.speed:.4f}" {counts}/>'
@@ -140,9 +141,12 @@ def route_length(network: Network, route) -> float:
 
 def lift_trips(result: LiftResult, network: Network, sums: EdgeSums) -> list[Trip]:
     """LIFT's trips; a route's length counts only the links the vehicle reached (as SUMO)."""
-    reached = sums.reached
-    return [
-        Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i],
-             route_length(network, dep.route[: reached[i]]) if reached[i] else 0.0, *sums.per_vehicle[i])
-        for i, dep in enumerate(result.departures)
-    ]
+    lengths = {}  # (route, links reached) -> length: many vehicles share one
+    trips = []
+    for i, dep in enumerate(result.departures):
+        key = (dep.route, sums.reached[i])
+        if key not in lengths:
+            lengths[key] = route_length(network, dep.route[: key[1]]) if key[1] else 0.0
+        trips.append(Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i], lengths[key],
+                          *sums.per_vehicle[i]))
+    return trips
