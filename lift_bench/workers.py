@@ -8,6 +8,12 @@ Ctrl-C (the parent ends them, so a Ctrl-C prints one line, not one traceback per
 and end themselves when their parent dies, even by SIGKILL, instead of simulating on for
 nobody. A task's exception comes back as it was raised when it can be pickled, else
 (libsumo's carry SWIG objects) as a ModelRunError with its type and message.
+
+Each worker has its own pipe to the parent, written from the worker's own thread. A
+``multiprocessing.Queue`` would add a feeder thread to every worker, and in a pure-Python
+simulation that thread's GIL hand-offs at each progress message cost LIFT 40 % of its run
+time on a 10x10 grid. The parent waits on the pipes and sees a dead worker as the end of
+its pipe.
 """
 
 from __future__ import annotations
@@ -15,25 +21,24 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import pickle
-import queue as queue_mod
 import signal
 import threading
 import time
+from multiprocessing.connection import wait
 from typing import Any, Callable, Hashable
 
 from .errors import ModelRunError
 
 CONTEXT = mp.get_context("spawn")
 PARENT_CHECK_S = 0.5
-LAST_WORDS_S = 2.0  # how long a finished worker's result may take to arrive
 
-_channel = None  # in a worker: (queue, task key), for ``report``
+_channel = None  # in a worker: the pipe to the parent, for ``report``
 
 
 def report(value: Any) -> None:
     """From inside a task: send ``value`` to the parent's ``on_message`` (a no-op outside)."""
     if _channel is not None:
-        _channel[0].put(("message", _channel[1], value))
+        _channel.send(("message", value))
 
 
 def _watch_parent(parent: int) -> None:
@@ -50,15 +55,15 @@ def _portable(exc: BaseException) -> BaseException:
         return ModelRunError(f"{type(exc).__name__}: {exc}")
 
 
-def _child(key, func, args, channel, parent: int) -> None:
+def _child(func, args, channel, parent: int) -> None:
     global _channel
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=_watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
-    _channel = (channel, key)
+    _channel = channel
     try:
-        channel.put(("done", key, func(*args)))
+        channel.send(("done", func(*args)))
     except BaseException as exc:  # noqa: BLE001 - everything goes back to the parent
-        channel.put(("error", key, _portable(exc)))
+        channel.send(("error", _portable(exc)))
 
 
 def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callable | None = None,
@@ -66,52 +71,51 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
     """Run ``func(*args)`` of every task, each in a fresh process, at most ``limit`` (the
     cores) at once; return {key: result}. The first failure is raised (remaining workers
     are ended); so is an interrupt. ``on_message(key, value)`` receives ``report`` calls."""
-    channel = CONTEXT.Queue()
     pending = list(tasks.items())
     limit = max(1, min(len(pending), limit or os.cpu_count() or 1))
-    running: dict = {}
-    ended: dict = {}  # key -> when its process was first seen dead without a result
+    running: dict = {}  # pipe from the worker -> (key, process)
     results: dict = {}
     try:
         while pending or running:
             while pending and len(running) < limit:
                 key, (func, args) = pending.pop(0)
-                process = CONTEXT.Process(target=_child, args=(key, func, args, channel, os.getpid()), daemon=True)
+                reader, writer = CONTEXT.Pipe(duplex=False)
+                process = CONTEXT.Process(target=_child, args=(func, args, writer, os.getpid()), daemon=True)
                 process.start()
-                running[key] = process
-            try:
-                kind, key, value = channel.get(timeout=0.2)
-            except queue_mod.Empty:
-                _check_alive(running, ended)
-                continue
-            if kind == "message":
-                if on_message is not None:
-                    on_message(key, value)
-                continue
-            running.pop(key).join()
-            if kind == "error":
-                raise value
-            results[key] = value
+                writer.close()  # the worker holds the only write end: its death ends the pipe
+                running[reader] = (key, process)
+            for reader in wait(list(running)):
+                key, process = running[reader]
+                try:
+                    kind, value = reader.recv()
+                except EOFError:
+                    running.pop(reader)
+                    raise _died(key, process) from None
+                if kind == "message":
+                    if on_message is not None:
+                        on_message(key, value)
+                    continue
+                running.pop(reader)
+                reader.close()
+                process.join()
+                if kind == "error":
+                    raise value
+                results[key] = value
     finally:
-        for process in running.values():
+        for _, process in running.values():
             if process.is_alive():
                 process.terminate()
-        for process in running.values():
+        for reader, (_, process) in running.items():
             process.join()
-        channel.close()
+            reader.close()
     return results
 
 
-def _check_alive(running: dict, ended: dict) -> None:
-    now = time.monotonic()
-    for key, process in running.items():
-        if process.is_alive():
-            continue
-        first = ended.setdefault(key, now)
-        if now - first > LAST_WORDS_S:
-            code = process.exitcode
-            how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
-            raise ModelRunError(f"the worker process of {key} died ({how}) without a result")
+def _died(key, process) -> ModelRunError:
+    process.join()
+    code = process.exitcode
+    how = f"killed by signal {-code}" if code is not None and code < 0 else f"exit code {code}"
+    return ModelRunError(f"the worker process of {key} died ({how}) without a result")
 
 
 def in_fresh_process(func, *args):
