@@ -325,7 +325,7 @@ class Engine:
         """Compute the exit supply of ``link``'s (new) head and schedule it."""
         if not link.queue:
             link.exit_own = link.exit_room = -INF
-            self._set_exit(link, INF)
+            self._set_exit(link, None, None, INF)
             return
         head = link.queue[0]
         vehicle, leg = head.vehicle, head.leg
@@ -334,25 +334,30 @@ class Engine:
         link.exit_own = own = head.ready if head.ready >= own else own
         if movement is None:
             link.exit_room = -INF
-            self._set_exit(link, own)
+            self._set_exit(link, head, None, own)
         else:
             link.exit_room = room = self._route_links[vehicle][leg + 1].entry_supply(movement.internal_time)
-            self._set_exit(link, own if own >= room else room)
+            self._set_exit(link, head, movement, own if own >= room else room)
 
     def _refresh_exit(self, link: _Link, down: _Link) -> None:
         """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
         if its time before the signal did."""
         head = link.queue[0]
-        room = down.entry_supply(self._route_moves[head.vehicle][head.leg].internal_time)
+        movement = self._route_moves[head.vehicle][head.leg]
+        room = down.entry_supply(movement.internal_time)
         own, before = link.exit_own, link.exit_room
         link.exit_room = room
         if (own if own >= room else room) != (own if own >= before else before):
-            self._set_exit(link, own if own >= room else room)
+            self._set_exit(link, head, movement, own if own >= room else room)
 
-    def _set_exit(self, link: _Link, t: float) -> None:
-        """Schedule ``link``'s head at the first allowed step at or after ``t`` (a time
-        before its signal), unless it is scheduled there already."""
-        due, supply, onset = self._exit_step(link, t)
+    def _set_exit(self, link: _Link, head, movement, t: float) -> None:
+        """Schedule ``link``'s head (taking ``movement`` next) at the first allowed step at
+        or after ``t``, its time before the signal, unless it is scheduled there already."""
+        signal = None if head is None else self._exit_signal(link, movement)
+        if signal is None or t == INF:
+            due, supply, onset = self._due(t), t, -INF
+        else:
+            due, supply, onset = self._signal_step(link, signal, head.ready, t)
         key = None if due == INF else (due if due >= self.now else self.now, supply)
         if key != link.exit_key:
             link.exit_key = key
@@ -362,16 +367,13 @@ class Engine:
                 heapq.heappush(self._heap, (key[0], EXIT, supply, link.spec.order, next(self._seq), link,
                                             link.exit_version))
 
-    def _exit_step(self, link: _Link, t: float) -> tuple[float, float, float]:
+    def _signal_step(self, link: _Link, signal, ready: float, t: float) -> tuple[float, float, float]:
         """(step at which the head may cross, its exact supply time, the onset of the green
-        it crosses in) for a head whose time before its signal is ``t``."""
-        head = link.queue[0] if link.queue else None
-        signal = None if head is None else self._exit_signal(link, self._route_moves[head.vehicle][head.leg])
-        if signal is None or t == INF:
-            return self._due(t), t, -INF
-        # the step the vehicle moves at must itself be allowed (a due time late in a green
-        # can round up into the yellow): move on to the next allowed time until it is
-        ready, reaction = head.ready, self.reaction
+        it crosses in) for a head at a signal whose time before the signal is ``t``.
+
+        The step the vehicle moves at must itself be allowed (a due time late in a green
+        can round up into the yellow): move on to the next allowed time until it is."""
+        reaction = self.reaction
         supply, on, off = signal.exit_window(t, ready, reaction)
         if supply == INF:  # a movement that is never green: the head waits for good
             return INF, INF, -INF
