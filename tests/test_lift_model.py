@@ -89,7 +89,7 @@ def test_edge_sums_built_while_running_equal_those_built_from_kept_visits(corrid
             if visit.exit is not None:
                 after.exited(lid, visit)
         after.close({lid: [v for v in visits if v.exit is None]})
-    assert after.tables == sums.tables and after.reached == sums.reached
+    assert after.tables == sums.tables and after.reached.tolist() == sums.reached.tolist()
     # a vehicle's sums over its links are added in another order: equal up to rounding
     assert [x for pair in after.per_vehicle for x in pair] == pytest.approx(
         [x for pair in sums.per_vehicle for x in pair], abs=1e-9)

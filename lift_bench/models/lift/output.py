@@ -3,14 +3,15 @@
 from __future__ import annotations
 
 import math
-from collections import deque
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
+
+import numpy as np
 
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
-from .trajectory import add_stay, empty_row
+from .trajectory import add_stays, empty_row
 
 # A per-period row of a link's table is a list: sampled seconds, distance, stationary time
 # (``trajectory``'s first three fields), then the counts.
@@ -27,23 +28,23 @@ class EdgeSums:
     A stay's trajectory needs the exit times of the vehicles ahead of it that were still on
     the link when it arrived; FIFO means they all left before it, so each link keeps only
     the exits that a later arrival may still find ahead. Per link, stays are added in FIFO
-    order, in batches of ``BATCH`` (one call per visit cost a quarter of LIFT's run time)."""
+    order, in batches of ``BATCH`` (``trajectory.add_stays``, in numpy: one Python pass per
+    stay and segment cost as much as the engine itself on a congested grid)."""
 
     BATCH = 256
 
     def __init__(self, network: Network, period: float, horizon: float, departures):
         self.network, self.period, self.horizon = network, period, horizon
-        self.tables: dict[str, dict[int, dict]] = {lid: {} for lid in network.links}
-        self.per_vehicle = [[0.0, 0.0] for _ in departures]
-        self.reached = [0] * len(departures)  # links of its route the vehicle got onto
-        self._last_leg = [len(d.route) - 1 for d in departures]
-        # per link: its spec, queue spacing, table, the exits a later arrival may find ahead,
-        # and the visits that left it and are not added yet
-        self._links = {lid: (spec, network.effective_length / spec.lanes, self.tables[lid], deque(), [])
-                       for lid, spec in network.links.items()}
+        self.tables: dict[str, dict[int, list]] = {lid: {} for lid in network.links}
+        self.per_vehicle = np.zeros((len(departures), 2))  # stationary time, time loss
+        self.reached = np.zeros(len(departures), dtype=np.int64)  # links of its route the vehicle got onto
+        self._last_leg = np.array([len(d.route) - 1 for d in departures], dtype=np.int64)
+        # per link: the exits a later arrival may find ahead, the latest arrival so far, and
+        # the visits that left it and are not added yet
+        self._state = {lid: [np.empty(0), -math.inf, []] for lid in network.links}
 
     def exited(self, lid: str, visit) -> None:
-        pending = self._links[lid][4]
+        pending = self._state[lid][2]
         pending.append(visit)
         if len(pending) >= self.BATCH:
             self._add(lid, pending, False)
@@ -53,34 +54,49 @@ class EdgeSums:
         """Add the stays not added yet: those that left, then those still on a link at the
         horizon, per link in FIFO order."""
         for lid, visits in on_links.items():
-            pending = self._links[lid][4]
+            pending = self._state[lid][2]
             self._add(lid, pending, False)
             pending.clear()
-            self._add(lid, visits, True)
+            self._add(lid, list(visits), True)
 
-    def _add(self, lid: str, visits, still_on: bool) -> None:
-        spec, spacing, table, exits, _ = self._links[lid]
-        horizon, period, speed, length = self.horizon, self.period, spec.speed, spec.length
-        reached, per_vehicle, last_leg = self.reached, self.per_vehicle, self._last_leg
-        for visit in visits:
-            vehicle, arrive = visit.vehicle, visit.arrive
-            exit_time = math.inf if still_on else visit.exit
-            if visit.leg >= reached[vehicle]:
-                reached[vehicle] = visit.leg + 1
-            if arrive < horizon:
-                while exits and exits[0] <= arrive:  # left before it arrived: never ahead again
-                    exits.popleft()
-                end = exit_time if exit_time <= horizon else horizon
-                standing, distance = add_stay(table, arrive, end, speed, length, spacing, exits, period)
-                own = per_vehicle[vehicle]
-                own[0] += standing
-                own[1] += (end - arrive) - distance / speed
-                k = int(arrive // period)
-                (table.get(k) or empty_row(table, k))[DEPARTED if visit.leg == 0 else ENTERED] += 1
-                if exit_time < horizon:
-                    k = int(exit_time // period)
-                    (table.get(k) or empty_row(table, k))[ARRIVED if visit.leg == last_leg[vehicle] else LEFT] += 1
-            exits.append(exit_time)
+    def _add(self, lid: str, visits: list, still_on: bool) -> None:
+        if not visits:
+            return
+        spec, state, horizon, period = self.network.links[lid], self._state[lid], self.horizon, self.period
+        if still_on:
+            fields = np.array([(v.vehicle, v.leg, v.arrive, math.inf) for v in visits])
+        else:
+            fields = np.array([(v.vehicle, v.leg, v.arrive, v.exit) for v in visits])
+        vehicle, leg = fields[:, 0].astype(np.int64), fields[:, 1].astype(np.int64)
+        arrive, exit_ = fields[:, 2], fields[:, 3]
+        np.maximum.at(self.reached, vehicle, leg + 1)
+        # only stays that began before the horizon count, and only their arrivals drop exits
+        seen = np.maximum.accumulate(np.concatenate([[state[1]], np.where(arrive < horizon, arrive, -math.inf)]))[1:]
+        end = np.minimum(exit_, horizon)
+        table = self.tables[lid]
+        standing, distance, state[0] = add_stays(table, state[0], arrive, seen, exit_, end, spec.speed, spec.length,
+                                                 self.network.effective_length / spec.lanes, period)
+        state[1] = seen[-1]
+        counted = arrive < horizon
+        np.add.at(self.per_vehicle, (vehicle[counted], 0), standing[counted])
+        np.add.at(self.per_vehicle, (vehicle[counted], 1),
+                  (end - arrive)[counted] - distance[counted] / spec.speed)
+        first = leg == 0
+        _tally(table, arrive[counted & first] // period, DEPARTED)
+        _tally(table, arrive[counted & ~first] // period, ENTERED)
+        left = counted & (exit_ < horizon)
+        final = leg == self._last_leg[vehicle]
+        _tally(table, exit_[left & final] // period, ARRIVED)
+        _tally(table, exit_[left & ~final] // period, LEFT)
+
+
+def _tally(table: dict, periods: np.ndarray, field: int) -> None:
+    """Add one to ``field`` of each period's row, per entry of ``periods``."""
+    if not len(periods):
+        return
+    ks, counts = np.unique(periods.astype(np.int64), return_counts=True)
+    for k, c in zip(ks.tolist(), counts.tolist()):
+        (table.get(k) or empty_row(table, k))[field] += c
 
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
@@ -142,11 +158,12 @@ def route_length(network: Network, route) -> float:
 def lift_trips(result: LiftResult, network: Network, sums: EdgeSums) -> list[Trip]:
     """LIFT's trips; a route's length counts only the links the vehicle reached (as SUMO)."""
     lengths = {}  # (route, links reached) -> length: many vehicles share one
+    reached, per_vehicle = sums.reached.tolist(), sums.per_vehicle.tolist()
     trips = []
     for i, dep in enumerate(result.departures):
-        key = (dep.route, sums.reached[i])
+        key = (dep.route, reached[i])
         if key not in lengths:
             lengths[key] = route_length(network, dep.route[: key[1]]) if key[1] else 0.0
         trips.append(Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i], lengths[key],
-                          *sums.per_vehicle[i]))
+                          *per_vehicle[i]))
     return trips
