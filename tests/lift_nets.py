@@ -46,7 +46,7 @@ def lift_network(net_file: Path, tau_j: float = 1.0, yellow_is_green: bool = Fal
     return read_network(net_file, L_EFF, tau_j, yellow_is_green)
 
 
-def grid_net(folder: Path) -> Path:
+def grid_net(folder: Path, cycle: int = 40) -> Path:
     """A 3x3 netgenerate grid with guessed traffic lights: merges, diverges and turns."""
     from lift_bench.sumo_tools import run_tool
 
@@ -54,7 +54,7 @@ def grid_net(folder: Path) -> Path:
     run_tool(
         "netgenerate",
         ["--grid", "--grid.number", "3", "--grid.length", "60", "--grid.attach-length", "40",
-         "--default-junction-type", "traffic_light", "--tls.cycle.time", "40",
+         "--default-junction-type", "traffic_light", "--tls.cycle.time", str(cycle),
          "--no-turnarounds", "true", "--default.speed", "12.5", "-o", "grid.net.xml"],
         cwd=folder,
     )

@@ -94,3 +94,52 @@ def test_edge_sums_built_while_running_equal_those_built_from_kept_visits(corrid
     assert [x for pair in after.per_vehicle for x in pair] == pytest.approx(
         [x for pair in sums.per_vehicle for x in pair], abs=1e-9)
     assert streamed.entered == kept.entered and streamed.arrived == kept.arrived
+
+
+@pytest.fixture(scope="module")
+def busy_grid(tmp_path_factory):
+    """A 3x3 grid loaded past its capacity and cut at 240 s, mid-run: vehicles still on
+    links, and some entering one at the horizon (their arrival, after the internal lane,
+    falls after it; a 46-s cycle has greens across the horizon)."""
+    from lift_bench.models.lift import Departure
+
+    from .lift_nets import built_scenario, grid_net, grid_routes
+
+    folder = tmp_path_factory.mktemp("grid")
+    net = grid_net(folder, cycle=46)
+    routes = grid_routes(net)
+    deps = [Departure(f"v{k}", 1.0 * k, routes[k % len(routes)]) for k in range(400)]
+    return built_scenario(folder, net, deps, 240.0)
+
+
+@pytest.mark.parametrize("scenario", ["corridor", "busy_grid"])
+@pytest.mark.parametrize("batch, held", [(1024, 131072), (7, 20), (1, 1)])
+def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, batch, held):
+    """The numpy batches of ``lift.trajectory`` give the sums of a plain stay-by-stay pass
+    (tests/trajectory_reference.py), whatever the batch sizes: per link (``BATCH``), and
+    all links at once when they hold ``HELD`` stays together."""
+    from lift_bench.models.lift.output import EdgeSums
+
+    from .trajectory_reference import reference_sums
+
+    built = request.getfixturevalue(scenario)
+    p = load_preset("paper").for_scenario("corridor").lift
+    network, kept, _, _ = lift_model.simulate(built, p, built.horizon)
+    sums_class = type("Sized", (EdgeSums,), {"BATCH": batch, "HELD": held})
+    sums = sums_class(network, BASE_PERIOD, built.horizon, kept.departures)
+    exits = sorted((v.exit_seq, lid, v) for lid, visits in kept.visits.items() for v in visits if v.exit is not None)
+    for _, lid, visit in exits:  # in the engine's order, as when streaming
+        sums.exited(lid, visit)
+    on_links = {lid: [v for v in visits if v.exit is None] for lid, visits in kept.visits.items()}
+    sums.close(on_links)
+    assert any(on_links.values())
+    if scenario == "busy_grid":
+        assert any(v.arrive > built.horizon for visits in on_links.values() for v in visits)
+    tables, per_vehicle = reference_sums(network, kept.visits, built.horizon, BASE_PERIOD, on_links)
+    for lid, table in tables.items():
+        got = sums.tables[lid]
+        assert sorted(k for k, row in got.items() if row[0] > 0) == sorted(table)
+        for k, row in table.items():
+            assert got[k][:3] == pytest.approx(row, rel=1e-9, abs=1e-9), (lid, k)
+    for vehicle, pair in per_vehicle.items():
+        assert sums.per_vehicle[vehicle].tolist() == pytest.approx(pair, rel=1e-9, abs=1e-9)

@@ -28,10 +28,14 @@ class EdgeSums:
     A stay's trajectory needs the exit times of the vehicles ahead of it that were still on
     the link when it arrived; FIFO means they all left before it, so each link keeps only
     the exits that a later arrival may still find ahead. Per link, stays are added in FIFO
-    order, in batches of ``BATCH`` (``trajectory.add_stays``, in numpy: one Python pass per
-    stay and segment cost as much as the engine itself on a congested grid)."""
+    order, in batches (``trajectory.add_stays``, in numpy: one Python pass per stay and
+    segment cost as much as the engine itself on a congested grid): a link's batch goes
+    when it holds ``BATCH`` stays, and every link's when all of them hold ``HELD`` together,
+    so memory stays bounded on any network. Large batches are faster (on the 30k-trip
+    10x10 grid, 1024 instead of 256 saved 0.5 s of 3.3)."""
 
-    BATCH = 256
+    BATCH = 1024
+    HELD = 131072
 
     def __init__(self, network: Network, period: float, horizon: float, departures):
         self.network, self.period, self.horizon = network, period, horizon
@@ -42,21 +46,28 @@ class EdgeSums:
         # per link: the exits a later arrival may find ahead, the latest arrival so far, and
         # the visits that left it and are not added yet
         self._state = {lid: [np.empty(0), -math.inf, []] for lid in network.links}
+        self._held = 0  # visits in the links' batches
 
     def exited(self, lid: str, visit) -> None:
         pending = self._state[lid][2]
         pending.append(visit)
+        self._held += 1
         if len(pending) >= self.BATCH:
-            self._add(lid, pending, False)
-            pending.clear()
+            self._flush(lid, pending)
+        elif self._held >= self.HELD:
+            for link, (_, _, held) in self._state.items():
+                self._flush(link, held)
+
+    def _flush(self, lid: str, pending: list) -> None:
+        self._add(lid, pending, False)
+        self._held -= len(pending)
+        pending.clear()
 
     def close(self, on_links: dict) -> None:
         """Add the stays not added yet: those that left, then those still on a link at the
         horizon, per link in FIFO order."""
         for lid, visits in on_links.items():
-            pending = self._state[lid][2]
-            self._add(lid, pending, False)
-            pending.clear()
+            self._flush(lid, self._state[lid][2])
             self._add(lid, list(visits), True)
 
     def _add(self, lid: str, visits: list, still_on: bool) -> None:
