@@ -18,8 +18,12 @@ from .lift.output import EdgeSums, write_outputs
 
 
 def read_departures(path: Path) -> list[Departure]:
+    """The departures, vehicles on one route sharing its tuple (a route's edge ids are
+    held once, not once per vehicle)."""
+    routes: dict[str, tuple[str, ...]] = {}
     with open(path, newline="") as fh:
-        return [Departure(row["id"], float(row["depart"]), tuple(row["edges"].split()), row["type"])
+        return [Departure(row["id"], float(row["depart"]), routes.get(row["edges"]) or
+                          routes.setdefault(row["edges"], tuple(row["edges"].split())), row["type"])
                 for row in csv.DictReader(fh)]
 
 

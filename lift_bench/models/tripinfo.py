@@ -43,11 +43,12 @@ def _line(trip: Trip, horizon: float) -> str:
 
 
 def write_tripinfo(path: Path, trips, horizon: float) -> None:
-    """One ``<tripinfo>`` per trip departing before the horizon."""
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<tripinfos>"]
-    lines += [_line(trip, horizon) for trip in trips if trip.depart < horizon]
-    lines.append("</tripinfos>")
-    path.write_text("\n".join(lines) + "\n")
+    """One ``<tripinfo>`` per trip departing before the horizon (``trips`` may be a
+    generator: each line is written as it comes)."""
+    with open(path, "w") as fh:
+        fh.write('<?xml version="1.0" encoding="UTF-8"?>\n\n<tripinfos>\n')
+        fh.writelines(_line(trip, horizon) + "\n" for trip in trips if trip.depart < horizon)
+        fh.write("</tripinfos>\n")
 
 
 def complete(path: Path, departures: Path, horizon: float) -> None:

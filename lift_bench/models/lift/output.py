@@ -119,18 +119,21 @@ def write_outputs(folder: Path, result: LiftResult, network: Network, sums: Edge
 def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,
                    model: str) -> None:
     """SUMO ``meandata`` XML: every link (a LinkSpec) in every period, from per-link dicts
-    period index -> row (a sequence in the row order above)."""
+    period index -> row (a sequence in the row order above). Written one period at a
+    time: the whole text of a large network would be the run's memory peak."""
     n = int(math.ceil(horizon / period - 1e-9))
-    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "", "<meandata>"]
     quoted = [(quoteattr(lid), spec, intervals[lid]) for lid, spec in links.items()]
-    for k in range(n):
-        begin, end = k * period, min((k + 1) * period, horizon)
-        lines.append(f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">')
-        for lid, spec, table in quoted:
-            lines.append("        " + _edge_element(lid, spec, table.get(k) or EMPTY_ROW, end - begin, vehicle_length))
-        lines.append("    </interval>")
-    lines.append("</meandata>")
-    path.write_text("\n".join(lines) + "\n")
+    with open(path, "w") as fh:
+        fh.write('<?xml version="1.0" encoding="UTF-8"?>\n\n<meandata>\n')
+        for k in range(n):
+            begin, end = k * period, min((k + 1) * period, horizon)
+            lines = [f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">']
+            for lid, spec, table in quoted:
+                lines.append("        " + _edge_element(lid, spec, table.get(k) or EMPTY_ROW, end - begin,
+                                                        vehicle_length))
+            lines.append("    </interval>\n")
+            fh.write("\n".join(lines))
+        fh.write("</meandata>\n")
 
 
 EMPTY_ROW = (0.0, 0.0, 0.0, 0, 0, 0, 0)
@@ -166,15 +169,13 @@ def route_length(network: Network, route) -> float:
     return internal + sum(network.links[lid].length for lid in route)
 
 
-def lift_trips(result: LiftResult, network: Network, sums: EdgeSums) -> list[Trip]:
-    """LIFT's trips; a route's length counts only the links the vehicle reached (as SUMO)."""
+def lift_trips(result: LiftResult, network: Network, sums: EdgeSums):
+    """LIFT's trips, one by one; a route's length counts only the links the vehicle
+    reached (as SUMO)."""
     lengths = {}  # (route, links reached) -> length: many vehicles share one
     reached, per_vehicle = sums.reached.tolist(), sums.per_vehicle.tolist()
-    trips = []
     for i, dep in enumerate(result.departures):
         key = (dep.route, reached[i])
         if key not in lengths:
             lengths[key] = route_length(network, dep.route[: key[1]]) if key[1] else 0.0
-        trips.append(Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i], lengths[key],
-                          *per_vehicle[i]))
-    return trips
+        yield Trip(dep.id, dep.vtype, dep.depart, result.entered[i], result.arrived[i], lengths[key], *per_vehicle[i])
