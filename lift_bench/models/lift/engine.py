@@ -90,6 +90,8 @@ class _Link:
     exit_room: float = -INF
     exit_onset: float = -INF
     entry_room: float = -INF  # the link's entry supply when its demand was last scheduled
+    head_next: "_Link | None" = None  # the link the head goes to next (None: none, or no head)
+    head_move: object = None  # the movement it takes there
     preds: tuple = ()  # the _Links of spec.predecessors
 
     def entry_supply(self, delay: float = 0.0) -> float:
@@ -303,21 +305,16 @@ class Engine:
         entries with equal time, priority, supply and link one is always superseded."""
         for link in new_heads:
             self._schedule_exit(link)
-        route_links = self._route_links
         if freed is not None:
             for pred in freed.preds:
-                if pred.queue and pred not in new_heads and pred.exit_room >= pred.exit_own:
-                    head = pred.queue[0]
-                    if route_links[head.vehicle][head.leg + 1] is freed:
-                        self._refresh_exit(pred, freed)
+                if pred.head_next is freed and pred not in new_heads and pred.exit_room >= pred.exit_own:
+                    self._refresh_exit(pred, freed)
             if freed.demand and freed.entry_room >= self.departures[freed.demand[0]].depart:
                 self._schedule_entry(freed)
         if filled is not None:
             for pred in filled.preds:
-                if pred.queue and pred not in new_heads:
-                    head = pred.queue[0]
-                    if route_links[head.vehicle][head.leg + 1] is filled:
-                        self._refresh_exit(pred, filled)
+                if pred.head_next is filled and pred not in new_heads:
+                    self._refresh_exit(pred, filled)
             if filled.demand and filled is not freed:
                 self._schedule_entry(filled)
 
@@ -325,11 +322,13 @@ class Engine:
         """Compute the exit supply of ``link``'s (new) head and schedule it."""
         if not link.queue:
             link.exit_own = link.exit_room = -INF
+            link.head_next = link.head_move = None
             self._set_exit(link, None, None, INF)
             return
         head = link.queue[0]
         vehicle, leg = head.vehicle, head.leg
-        movement = self._route_moves[vehicle][leg]
+        link.head_move = movement = self._route_moves[vehicle][leg]
+        link.head_next = self._route_links[vehicle][leg + 1]
         own = link.prev_exit + self._exit_headway(link, movement)
         link.exit_own = own = head.ready if head.ready >= own else own
         if movement is None:
@@ -342,13 +341,12 @@ class Engine:
     def _refresh_exit(self, link: _Link, down: _Link) -> None:
         """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
         if its time before the signal did."""
-        head = link.queue[0]
-        movement = self._route_moves[head.vehicle][head.leg]
+        movement = link.head_move
         room = down.entry_supply(movement.internal_time)
         own, before = link.exit_own, link.exit_room
         link.exit_room = room
         if (own if own >= room else room) != (own if own >= before else before):
-            self._set_exit(link, head, movement, own if own >= room else room)
+            self._set_exit(link, link.queue[0], movement, own if own >= room else room)
 
     def _set_exit(self, link: _Link, head, movement, t: float) -> None:
         """Schedule ``link``'s head (taking ``movement`` next) at the first allowed step at
