@@ -13,6 +13,7 @@ from typing import List, Optional
 import typer
 
 from .errors import ModelRunError, UserError
+from .models import MODELS
 
 app = typer.Typer(
     help=(
@@ -161,6 +162,87 @@ def bench(
     for row in exponents(benches):
         typer.echo(f"cost exponent of {row['model']} in vehicle-link events: {row['cost_exponent']:.2f}")
     typer.echo(f"written: {folder}")
+
+
+@app.command()
+@user_errors
+def sweep(
+    scenario: Optional[str] = typer.Argument(None, help="Scenario name or YAML path (not with --resume)."),
+    seeds: str = typer.Option("1-20", help="Seeds: a range and/or a comma-separated list, e.g. 1-20 or 1,4,9."),
+    params: str = typer.Option("paper", help="Comma-separated parameter presets (names or paths)."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all]."),
+    horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
+    scheduler: Optional[str] = typer.Option(None, help="Dask scheduler address, e.g. tcp://host:8786 "
+                                                      "[default: a local cluster]."),
+    workers: Optional[int] = typer.Option(None, min=1, max=1024, help="Local cluster: worker processes "
+                                                                      "[default: one per core]."),
+    out: Path = typer.Option(RESULTS, help="Results root: the sweep goes to <out>/<scenario>/sweeps/<sweep-id>/."),
+    resume: Optional[Path] = typer.Option(None, help="A sweep folder to finish: runs what is missing or failed."),
+    progress: bool = typer.Option(True, help="Show the progress display."),
+):
+    """Run a scenario over many seeds and presets on Dask, each model run a task; resumable."""
+    from . import sweep as sweeps
+    from .runner import make_request
+
+    if resume is not None:
+        if scenario is not None:
+            raise UserError("--resume: give the sweep folder only (its plan holds the scenario and options)")
+        folder = resume
+        sweeps.read_plan(folder)
+    else:
+        if scenario is None:
+            raise UserError("a scenario is needed (or --resume SWEEP_DIR)")
+        chosen = _comma_list(models)
+        make_request(scenario, chosen, horizon, None, "paper", out)  # the scenario and options, checked
+        plan = sweeps.plan_for(scenario, sweeps.parse_seeds(seeds), tuple(_comma_list(params)),
+                               tuple(chosen or MODELS), horizon)
+        sweeps.pairs(plan, out)  # every seed and preset, checked before the folder exists
+        folder = sweeps.new_sweep(plan, out)
+    typer.echo(f"sweep folder: {folder}")
+    with _SweepDisplay(progress) as display:
+        try:
+            outcome = sweeps.execute(folder, scheduler, workers, display.update)
+        except KeyboardInterrupt as exc:
+            display.stop()
+            terminated = isinstance(exc, _Terminated)
+            typer.echo(f"{'terminated' if terminated else 'interrupted'}: the completed model runs are kept; "
+                       f"finish with: liftbench sweep --resume {folder}", err=True)
+            raise typer.Exit(143 if terminated else 130) from None
+    typer.echo(f"{outcome.done} model runs done, {outcome.skipped} done before, {len(outcome.failed)} failed, "
+               f"in {outcome.wall_time_s:.1f} s")
+    for task, error in outcome.failed.items():
+        typer.echo(f"failed: {task}: {error}", err=True)
+    if outcome.failed:
+        typer.echo(f"rerun the failed ones with: liftbench sweep --resume {folder}", err=True)
+        raise typer.Exit(1)
+    typer.echo(f"sweep complete: {folder}")
+
+
+class _SweepDisplay:
+    """One bar: model runs done of all, with running and failed counts and the time left."""
+
+    def __init__(self, enabled: bool):
+        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.0f}/"
+                                 "{task.total:.0f} runs"), TimeElapsedColumn(), TextColumn("left"),
+                                 TimeRemainingColumn(), disable=not enabled)
+        self.task = None
+
+    def __enter__(self):
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+    def stop(self):
+        self.progress.stop()
+
+    def update(self, done: int, running: int, failed: int, total: int) -> None:
+        if self.task is None:
+            self.task = self.progress.add_task("", total=total)
+        self.progress.update(self.task, completed=done, description=f"running {running} · failed {failed}")
 
 
 def _run_folder(target: Optional[str], default: str) -> Path:

@@ -22,8 +22,12 @@ import multiprocessing as mp
 import os
 import pickle
 import signal
+import subprocess
+import sys
+import tempfile
 import threading
 import time
+from pathlib import Path
 from multiprocessing.connection import wait
 from typing import Any, Callable, Hashable
 
@@ -41,7 +45,8 @@ def report(value: Any) -> None:
         _channel.send(("message", value))
 
 
-def _watch_parent(parent: int) -> None:
+def watch_parent(parent: int) -> None:
+    """End this process when ``parent`` is no longer its parent (it died)."""
     while os.getppid() == parent:
         time.sleep(PARENT_CHECK_S)
     os._exit(1)
@@ -58,7 +63,7 @@ def _portable(exc: BaseException) -> BaseException:
 def _child(func, args, channel, parent: int) -> None:
     global _channel
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=_watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
+    threading.Thread(target=watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
     _channel = channel
     try:
         channel.send(("done", func(*args)))
@@ -121,3 +126,45 @@ def _died(key, process) -> ModelRunError:
 def in_fresh_process(func, *args):
     """``func(*args)`` in a new worker process; its result (or its exception) comes back."""
     return run_tasks({func.__name__: (func, args)})[func.__name__]
+
+
+def in_subprocess(func, *args):
+    """``func(*args)`` in a new interpreter started by ``subprocess``, for a caller that is
+    itself a daemonic process (a Dask worker), which multiprocessing forbids to have
+    children. The call and its result (or exception) travel as pickles in files; the child
+    ignores Ctrl-C and ends when its parent dies, and an interrupted caller ends it."""
+    with tempfile.TemporaryDirectory(prefix="liftbench-task-") as tmp:
+        job, result = Path(tmp) / "job.pickle", Path(tmp) / "result.pickle"
+        job.write_bytes(pickle.dumps((func, args)))
+        child = subprocess.Popen([sys.executable, "-m", __name__, str(job), str(result), str(os.getpid())],
+                                 stdin=subprocess.DEVNULL)
+        try:
+            code = child.wait()
+        except BaseException:
+            child.kill()
+            child.wait()
+            raise
+        if not result.is_file():
+            how = f"killed by signal {-code}" if code < 0 else f"exit code {code}"
+            raise ModelRunError(f"the worker process of {func.__name__} died ({how}) without a result")
+        kind, value = pickle.loads(result.read_bytes())
+    if kind == "error":
+        raise value
+    return value
+
+
+def _subprocess_main(job: str, result: str, parent: str) -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    threading.Thread(target=watch_parent, args=(int(parent),), name="parent-watch", daemon=True).start()
+    func, args = pickle.loads(Path(job).read_bytes())
+    try:
+        outcome = ("done", func(*args))
+    except BaseException as exc:  # noqa: BLE001 - everything goes back to the caller
+        outcome = ("error", _portable(exc))
+    tmp = Path(f"{result}.tmp")
+    tmp.write_bytes(pickle.dumps(outcome))
+    tmp.rename(result)
+
+
+if __name__ == "__main__":
+    _subprocess_main(*sys.argv[1:4])

@@ -1,0 +1,375 @@
+"""``liftbench sweep``: one scenario over many seeds and presets, each model run a Dask task.
+
+A sweep folder ``<out>/<scenario>/sweeps/<sweep-id>/`` holds one ordinary run folder per
+(seed, preset), named ``s<seed>-<preset>``, and ``sweep.json``: the plan and the state of
+every task. Each (seed, preset) is built once (a task); each model run on it is a task that
+starts its own interpreter (libsumo holds one simulation per process, and SUMO's runner
+redirects the process's own output), so a Dask worker only waits for it; when all its
+models are done, a last task writes the pair's ``edges.csv`` and manifest and publishes the
+folder. Until then it is ``.s<seed>-<preset>.partial``, and every model run inside it
+appears complete (with ``done.json``) or not at all.
+
+Resuming (``--resume``) reads the plan back and submits only what is missing: a published
+pair is done, and so is a model run with its ``done.json``. A failed task is recorded with
+its error and stops nothing else. Without a scheduler address the sweep starts a
+``LocalCluster`` of single-threaded worker processes, one per core; with one, it uses that
+cluster (whose workers must see the same file system). Only this module knows Dask.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+import os
+import shutil
+import threading
+import time
+from contextlib import contextmanager
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from distributed.diagnostics.plugin import WorkerPlugin
+
+from . import measures, schema, staging, store, workers
+from .config import SCENARIO_DIR
+from .errors import ModelRunError, UserError
+from .runner import RunRequest, analysed_files, check_models, check_out_root, collect_series, make_request
+from .runner import manifest as run_manifest
+from .runner import run_one
+from .scenarios import BuiltScenario, build
+
+SWEEP_FILE = "sweep.json"
+DONE = "done.json"
+SWEEPS = "sweeps"
+MAX_SEEDS = 1000
+PRESET_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-")
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """What a sweep runs: the scenario as given (name or file) and the sha256 of its file,
+    seeds, presets, models and horizon (None: the scenario's)."""
+
+    scenario: str
+    scenario_sha256: str | None  # of the scenario's file when the sweep started
+    seeds: tuple[int, ...]
+    presets: tuple[str, ...]
+    models: tuple[str, ...]
+    horizon: float | None
+
+    def to_json(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_json(cls, data: dict) -> "SweepPlan":
+        return cls(data["scenario"], data["scenario_sha256"], tuple(data["seeds"]), tuple(data["presets"]),
+                   tuple(data["models"]), data["horizon"])
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``1-20``, ``1,2,5`` or ``1-5,9``: distinct seeds in the order given."""
+    seeds: list[int] = []
+    for part in text.split(","):
+        lo, sep, hi = part.strip().partition("-")
+        try:
+            first, last = int(lo), int(hi) if sep else int(lo)
+        except ValueError:
+            raise UserError(f"--seeds {text}: expected seeds like 1-20 or 1,3,7") from None
+        if last < first:
+            raise UserError(f"--seeds {text}: range {part.strip()} runs backwards")
+        if last - first >= MAX_SEEDS:
+            raise UserError(f"--seeds {text}: more than {MAX_SEEDS} seeds")
+        seeds += range(first, last + 1)
+    if len(set(seeds)) != len(seeds):
+        raise UserError(f"--seeds {text}: a seed is listed twice")
+    if len(seeds) > MAX_SEEDS:
+        raise UserError(f"--seeds {text}: more than {MAX_SEEDS} seeds")
+    return tuple(seeds)
+
+
+def scenario_file(scenario: str) -> Path:
+    """The file a scenario argument names (a built-in name: the package's YAML)."""
+    if Path(scenario).suffix == ".sumocfg":
+        return Path(scenario)
+    return schema.find_yaml(scenario, SCENARIO_DIR, "scenario")
+
+
+def scenario_digest(scenario: str) -> str | None:
+    """sha256 of the scenario's file (None if it is gone)."""
+    try:
+        return hashlib.sha256(scenario_file(scenario).read_bytes()).hexdigest()
+    except (OSError, UserError):
+        return None
+
+
+def plan_for(scenario: str, seeds: tuple[int, ...], presets: tuple[str, ...], models: tuple[str, ...],
+             horizon: float | None) -> SweepPlan:
+    """A plan; a scenario given as a path is kept as an absolute one, so ``--resume`` works
+    from any folder."""
+    if Path(scenario).is_file():
+        scenario = str(Path(scenario).resolve())
+    return SweepPlan(scenario, scenario_digest(scenario), seeds, presets, models, horizon)
+
+
+@dataclass(frozen=True)
+class Pair:
+    """One (seed, preset) of a sweep: its request and where its run folder goes."""
+
+    request: RunRequest
+    name: str  # s<seed>-<preset>
+    final: Path
+    partial: Path
+
+
+def pairs(plan: SweepPlan, folder: Path) -> list[Pair]:
+    """Every (seed, preset) of the plan, validated as ``liftbench run`` would (a bad seed or
+    preset is the user's error, before anything runs)."""
+    out = []
+    for preset in plan.presets:
+        for seed in plan.seeds:
+            request = make_request(plan.scenario, list(plan.models), plan.horizon, seed, preset, folder)
+            if not set(request.preset) <= PRESET_NAME_CHARS:
+                raise UserError(f"--params: preset name {request.preset!r} cannot name a folder")
+            name = f"s{seed}-{request.preset}"
+            out.append(Pair(request, name, folder / name, folder / f".{name}{store.PARTIAL}"))
+    names = [p.name for p in out]
+    if len(set(names)) != len(names):
+        raise UserError("--params: two presets have the same name")
+    return out
+
+
+def new_sweep(plan: SweepPlan, out_root: Path) -> Path:
+    """Create the sweep folder (reserved by mkdir) with its plan; return it."""
+    check_out_root(out_root)
+    name = make_request(plan.scenario, list(plan.models), plan.horizon, plan.seeds[0], plan.presets[0],
+                        out_root).scenario.name
+    parent = store.confined(out_root, name, SWEEPS)
+    parent.mkdir(parents=True, exist_ok=True)
+    now = datetime.now(timezone.utc)
+    stem = f"{now:%Y%m%d-%H%M%S}.{now.microsecond // 1000:03d}"
+    for suffix in range(1000):
+        folder = parent / (stem if suffix == 0 else f"{stem}-{suffix}")
+        try:
+            folder.mkdir()
+        except FileExistsError:
+            continue
+        write_state(folder, plan, {})
+        return folder
+    raise ModelRunError(f"{parent}: no free sweep id for {stem}")
+
+
+def read_plan(folder: Path) -> tuple[SweepPlan, dict]:
+    """The plan and task states of a sweep folder (UserError if it is not one)."""
+    path = Path(folder) / SWEEP_FILE
+    try:
+        data = json.loads(path.read_text())
+        return SweepPlan.from_json(data["plan"]), data.get("tasks", {})
+    except FileNotFoundError:
+        raise UserError(f"{folder}: not a sweep folder (no {SWEEP_FILE})") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"{path}: not a valid sweep file: {exc}") from None
+
+
+def write_state(folder: Path, plan: SweepPlan, tasks: dict) -> None:
+    staging.write_text(Path(folder) / SWEEP_FILE,
+                       json.dumps({"plan": plan.to_json(), "tasks": tasks}, indent=2, sort_keys=True) + "\n")
+
+
+def check_resumable(plan: SweepPlan) -> None:
+    """A resumed sweep must run what it started with: the scenario file unchanged."""
+    if scenario_digest(plan.scenario) != plan.scenario_sha256:
+        raise UserError(f"{plan.scenario}: changed (or gone) since the sweep started; start a new sweep")
+
+
+# --- tasks: run on Dask workers; arguments and results are plain, picklable values --------
+
+
+def build_pair(pair: Pair) -> BuiltScenario:
+    """Build the pair's scenario into its partial folder, unless a resumed sweep built it."""
+    pair.partial.mkdir(parents=True, exist_ok=True)
+    folder = pair.partial / "scenario"
+    sc = pair.request.scenario
+    if (folder / "build.json").is_file():  # builds are published whole: it is complete
+        return BuiltScenario(sc.name, folder, sc.horizon, sc.seed, sc.signals_at_route_ends)
+    built = build(sc, folder)
+    check_models(built, pair.request)
+    return built
+
+
+def run_model(pair: Pair, built: BuiltScenario, model: str) -> dict:
+    """Run one model of the pair in a fresh interpreter; its folder is published with
+    ``done.json`` (its wall time and memory) only once the run is complete."""
+    final = pair.partial / model
+    if (final / DONE).is_file():
+        return json.loads((final / DONE).read_text())
+    staging.remove_stale(pair.partial, f".{model}.*{store.PARTIAL}")
+    if final.exists():  # a run folder without done.json: an old crash's
+        shutil.rmtree(final)
+    tmp = staging.make(pair.partial, f".{model}.{os.getpid()}-{time.monotonic_ns()}{store.PARTIAL}")
+    try:
+        r = pair.request
+        stats = workers.in_subprocess(run_one, model, built, r.params, r.horizon, tmp)
+    except BaseException as exc:
+        failed = pair.partial / f"{store.FAILED}{model}"
+        shutil.rmtree(failed, ignore_errors=True)
+        staging.release(tmp)
+        tmp.rename(failed)
+        if isinstance(exc, (UserError, ModelRunError)):
+            raise ModelRunError(f"{pair.name}/{model}: {exc} (logs kept in {failed})") from None
+        raise
+    (tmp / DONE).write_text(json.dumps(stats, sort_keys=True) + "\n")
+    staging.release(tmp)
+    try:
+        tmp.rename(final)
+    except OSError:  # a twin of this task (a worker lost and rescheduled) published first
+        shutil.rmtree(tmp, ignore_errors=True)
+    return stats
+
+
+def finish_pair(pair: Pair, built: BuiltScenario, stats: list[dict]) -> str:
+    """Write the pair's edges.csv and manifest, as ``liftbench run`` does, and publish it."""
+    r = pair.request
+    folder = pair.partial
+    measures.write_table(collect_series(built, r.models, folder, r.horizon), folder / store.TABLE)
+    record = run_manifest(r, built, pair.name, dict(zip(r.models, stats)))
+    record["checksums"] = store.checksums(folder, analysed_files(r.models))
+    store.write_manifest(folder, record)
+    folder.rename(pair.final)
+    return pair.name
+
+
+# --- the client -------------------------------------------------------------------------
+
+
+@dataclass
+class Outcome:
+    folder: Path
+    done: int
+    failed: dict  # task -> error
+    skipped: int  # tasks a previous run of the sweep had completed
+    wall_time_s: float
+
+
+def execute(folder: Path, scheduler: str | None, n_workers: int | None, on_progress=None) -> Outcome:
+    """Run every task of the sweep in ``folder`` not done yet. ``on_progress(done, running,
+    failed, total)`` as tasks finish."""
+    from distributed import as_completed
+
+    start = time.perf_counter()
+    plan, _ = read_plan(folder)
+    check_resumable(plan)
+    todo = pairs(plan, Path(folder))
+    states: dict[str, dict] = {}
+    skipped = 0
+    for pair in todo:
+        for model in plan.models:
+            key = f"{pair.name}/{model}"
+            if (pair.final / store.MANIFEST).is_file() or (pair.partial / model / DONE).is_file():
+                states[key] = {"state": "done"}
+                skipped += 1
+            else:
+                states[key] = {"state": "pending"}
+    write_state(folder, plan, states)
+    total = len(states)
+    failed: dict[str, str] = {}
+    with _client(scheduler, n_workers) as client:
+        prefix = f"{Path(folder).name}-{os.getpid()}"
+        futures = {}
+        for pair in todo:
+            if (pair.final / store.MANIFEST).is_file():
+                continue
+            built = client.submit(build_pair, pair, key=f"{prefix}-build-{pair.name}", pure=False)
+            runs = [client.submit(run_model, pair, built, m, key=f"{prefix}-run-{pair.name}/{m}", pure=False)
+                    for m in plan.models]
+            futures[built] = ("build", pair.name)
+            futures.update({f: ("run", f"{pair.name}/{m}") for f, m in zip(runs, plan.models)})
+            finish = client.submit(finish_pair, pair, built, runs, key=f"{prefix}-finish-{pair.name}", pure=False)
+            futures[finish] = ("finish", pair.name)
+
+        def report():
+            if on_progress is not None:
+                done = sum(s["state"] == "done" for s in states.values())
+                on_progress(done, _running(client, prefix), len(failed), total)
+
+        report()
+        for future in as_completed(list(futures)):
+            kind, key = futures[future]
+            error = future.exception() if future.status == "error" else None
+            if kind == "run":  # a failed build fails its runs with the build's error
+                states[key] = {"state": "done", **future.result()} if error is None else \
+                    {"state": "failed", "error": _message(error)}
+                if error is not None:
+                    failed[key] = states[key]["error"]
+            elif kind == "finish" and error is not None:
+                tasks = [f"{key}/{m}" for m in plan.models]
+                if all(states[t]["state"] == "done" for t in tasks):  # the runs went well: it was the finish
+                    for task in tasks:
+                        states[task] = {"state": "failed", "error": f"writing the run folder: {_message(error)}"}
+                        failed[task] = states[task]["error"]
+            write_state(folder, plan, states)
+            report()
+    if not failed:
+        _point_latest(Path(folder))
+    done = sum(s["state"] == "done" for s in states.values())
+    return Outcome(Path(folder), done - skipped, failed, skipped, time.perf_counter() - start)
+
+
+def _message(error: BaseException) -> str:
+    text = str(error)
+    return text if isinstance(error, (ModelRunError, UserError)) else f"{type(error).__name__}: {text}"
+
+
+def _running(client, prefix: str) -> int:
+    try:
+        processing = client.processing()
+    except Exception:  # the scheduler is going away: the count is only for the display
+        return 0
+    return sum(1 for keys in processing.values() for k in keys if str(k).startswith(f"{prefix}-run-"))
+
+
+def _point_latest(folder: Path) -> None:
+    """``sweeps/latest`` names the newest complete sweep."""
+    link = folder.parent / store.LATEST
+    tmp = folder.parent / f".{store.LATEST}.{os.getpid()}.tmp"
+    tmp.unlink(missing_ok=True)
+    tmp.symlink_to(folder.name)
+    os.replace(tmp, link)
+
+
+@contextmanager
+def _client(scheduler: str | None, n_workers: int | None):
+    """A Dask client: of the cluster at ``scheduler``, else of a LocalCluster with one
+    single-threaded worker process per core (``n_workers``), which ends with the sweep."""
+    import dask
+    from distributed import Client, LocalCluster
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 1, "logging.distributed": "error"}):
+        if scheduler:
+            try:
+                client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError) as exc:
+                raise UserError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
+            with client:
+                yield client
+            return
+        n = n_workers or os.cpu_count() or 1
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+                          silence_logs=logging.CRITICAL) as cluster:
+            with Client(cluster) as client:
+                client.register_plugin(_EndWithParent(os.getpid()), name="liftbench-end-with-parent")
+                yield client
+
+
+class _EndWithParent(WorkerPlugin):
+    """Worker plugin for a LocalCluster: a worker ends when the sweep's process is gone
+    (killed, even by SIGKILL), as ``workers`` does for its own processes."""
+
+    def __init__(self, parent: int):
+        self.parent = parent
+
+    def setup(self, worker):
+        threading.Thread(target=workers.watch_parent, args=(self.parent,), daemon=True,
+                         name="liftbench-parent-watch").start()
