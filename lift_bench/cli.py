@@ -255,7 +255,7 @@ def _run_folder(target: Optional[str], default: str) -> Path:
 @app.command()
 @user_errors
 def compare(
-    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder [default: corridor]."),
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run), a run folder or a sweep folder [default: corridor]."),
     agg: float = typer.Option(300, help="Aggregation period (s), a multiple of the 60 s base period."),
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models to compare [default: all in the run]."),
@@ -268,6 +268,8 @@ def compare(
     from .evaluate import Run
     from .evaluate import compare as run_compare
 
+    if _is_sweep(target):
+        return _compare_sweep(Path(target), agg, ref, models, threshold, edges, top)
     run = Run.load(_run_folder(target, "corridor"))
     result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges), top)
     number = lambda v: f"{v:.1f}"  # noqa: E731
@@ -280,10 +282,32 @@ def compare(
     typer.echo(f"written: {result.folder}")
 
 
+def _is_sweep(target: Optional[str]) -> bool:
+    from .sweep import SWEEP_FILE
+
+    return target is not None and (Path(target) / SWEEP_FILE).is_file()
+
+
+def _compare_sweep(folder: Path, agg, ref, models, threshold, edges, top) -> None:
+    from .evaluate import SweepRuns, compare_sweep
+
+    result = compare_sweep(SweepRuns.load(folder), agg, ref, _comma_list(models), threshold, _comma_list(edges), top)
+    number = lambda v: f"{v:.2f}"  # noqa: E731
+    rmse = result.summary[result.summary["metric"] == "rmse"].drop(columns="metric")
+    typer.echo(f"{result.seeds} seeds; edges shown: {result.selection.reason}")
+    typer.echo("density RMSE against the same seed's reference (veh/km): mean, sd and 95 % interval over seeds")
+    typer.echo(rmse.to_string(index=False, float_format=number))
+    typer.echo("\nRMSE, model a against model b: share of seeds a is lower, mean a - b, Wilcoxon p")
+    typer.echo(result.pairwise.to_string(index=False, float_format=number))
+    for name in result.missing:
+        typer.echo(f"note: {name} is not complete and was left out", err=True)
+    typer.echo(f"written: {result.folder}")
+
+
 @app.command()
 @user_errors
 def fd(
-    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder [default: lanedrop]."),
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run), a run folder or a sweep folder (its seeds pooled) [default: lanedrop]."),
     agg: float = typer.Option(60, help="Aggregation period (s) of the traffic states, a multiple of 60 s."),
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
     params: Optional[str] = typer.Option(None, help="Preset whose LIFT tau_f, tau_j build the FD [default: the run's]."),
@@ -294,8 +318,15 @@ def fd(
     from .evaluate import Run
     from .evaluate import fd as run_fd
 
-    run = Run.load(_run_folder(target, "lanedrop"))
-    result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models), ref)
+    pooled = None
+    if _is_sweep(target):
+        from .evaluate import SweepRuns
+
+        pooled = SweepRuns.load(Path(target))
+        run = pooled.runs[0]
+    else:
+        run = Run.load(_run_folder(target, "lanedrop"))
+    result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models), ref, pooled)
     typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     typer.echo(f"written: {result.folder}")
 

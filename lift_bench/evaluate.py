@@ -1,8 +1,11 @@
-"""``compare`` and ``fd``: read a run folder, compute the numbers, draw the figures, write them.
+"""``compare`` and ``fd``: read a run folder (or a sweep's), compute the numbers, draw the
+figures, write them.
 
 Outputs go into the run folder: ``compare-<agg>s/`` (density.png/.svg, metrics.csv/.md,
 travel_times.csv) and ``fd-<agg>s/`` (fd-<model>.png/.svg, fd-overlay.png/.svg,
-fd_metrics.csv/.md).
+fd_metrics.csv/.md). For a sweep folder, ``compare-<agg>s/`` holds the density bands over
+seeds, every seed's metrics, their means with confidence intervals and the pairwise model
+comparison (``seed_stats``); ``fd-<agg>s/`` pools the traffic states of every seed.
 """
 
 from __future__ import annotations
@@ -14,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import analysis, measures, plots, staging, store
+from . import analysis, measures, plots, seed_stats, staging, store, sweep
 from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
 from .errors import UserError
@@ -238,8 +241,11 @@ def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.Fun
     }
 
 
-def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | None = None) -> FdResult:
-    """``ref`` (None: the scenario's reference), where it ran, is listed and drawn first."""
+def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | None = None,
+       pooled: "SweepRuns | None" = None) -> FdResult:
+    """``ref`` (None: the scenario's reference), where it ran, is listed and drawn first.
+    With ``pooled``, the states of every run of that sweep (``run`` is its first) go into
+    one diagram, written into the sweep folder."""
     ref = ref or run.reference
     models = run.models(models)
     if ref in models:
@@ -248,7 +254,8 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
     edges = selection.edges
     preset = preset or run.manifest["preset"]
     fds = fundamental_diagrams(run, edges, preset)
-    states = run.aggregated(models, edges, agg)
+    runs = pooled.runs if pooled is not None else [run]
+    states = pd.concat([r.aggregated(models, edges, agg) for r in runs], ignore_index=True)
     states = states[states["sampled_seconds"] > 0]  # an empty interval is no traffic state
     rows = []
     for model in models:
@@ -258,16 +265,106 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
             rows.append({"model": model, "edge": edge, "capacity": fd_.capacity, "jam_density": fd_.jam_density,
                          **analysis.fd_deviation(s["density"], s["flow"], fd_)})
     metrics = pd.DataFrame(rows)
-    final = run.folder / f"fd-{agg:g}s"
+    final = (pooled.folder if pooled is not None else run.folder) / f"fd-{agg:g}s"
+    seeds = f", {len(runs)} seeds pooled" if pooled is not None else ""
     with staging.replacing(final) as out:
         metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
         (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3))
         scenario = run.manifest["scenario"]
         figures = []
         for model in models:
-            title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset})"
+            title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset}{seeds})"
             figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
         reference = f", reference {ref}" if ref in models else ""
-        title = f"{scenario}: {agg:g}-s traffic states of every model against the FD (preset {preset}{reference})"
+        title = (f"{scenario}: {agg:g}-s traffic states of every model against the FD "
+                 f"(preset {preset}{reference}{seeds})")
         figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
     return FdResult(final, metrics, selection, _moved(figures, out, final))
+
+
+@dataclass(frozen=True)
+class SweepRuns:
+    """The published runs of a sweep folder, one per (seed, preset), and the pairs that are
+    not (failed, or not run yet)."""
+
+    folder: Path
+    runs: list[Run]
+    missing: list[str]
+
+    @classmethod
+    def load(cls, folder: Path) -> "SweepRuns":
+        _, tasks = sweep.read_plan(folder)
+        names = list(dict.fromkeys(task.split("/")[0] for task in tasks))  # s<seed>-<preset>
+        published = [name for name in names if (Path(folder) / name / store.MANIFEST).is_file()]
+        runs = sorted((Run.load(Path(folder) / name) for name in published),
+                      key=lambda r: (r.manifest["preset"], r.manifest["seed"]))
+        if not runs:
+            raise UserError(f"{folder}: no completed run in this sweep yet (liftbench sweep --resume {folder})")
+        return cls(Path(folder), runs, [name for name in names if name not in published])
+
+    @property
+    def presets(self) -> list[str]:
+        return list(dict.fromkeys(r.manifest["preset"] for r in self.runs))
+
+    def series(self, run: Run, model: str) -> str:
+        """A model's name, with the run's preset when the sweep has several."""
+        return model if len(self.presets) == 1 else f"{model} [{run.manifest['preset']}]"
+
+
+@dataclass(frozen=True)
+class SweepCompareResult:
+    folder: Path
+    summary: pd.DataFrame
+    pairwise: pd.DataFrame
+    selection: EdgeSelection
+    figures: list[Path]
+    seeds: int
+    missing: list[str]
+
+
+def compare_sweep(sweep_runs: SweepRuns, agg: float, ref: str | None, models, threshold: float, edges=None,
+                  top: int = TOP_EDGES) -> SweepCompareResult:
+    """Every seed's metrics against the same seed's reference, then their mean and 95 %
+    interval over seeds, the pairwise comparison of the models on RMSE, and the density
+    of each model over the seeds as its mean with a 5-95 % band."""
+    if not 0 <= threshold < math.inf:
+        raise UserError(f"--threshold {threshold:g}: must be a number >= 0 (veh/km)")
+    first = sweep_runs.runs[0]
+    models = first.models(models)
+    ref = ref or first.reference
+    if ref not in models:
+        raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
+    selection = first.edges(edges, ref, top)
+    per_seed, shown = [], []
+    for run in sweep_runs.runs:
+        every_edge = run.aggregated(models, run.all_edges, agg)
+        metrics = pd.concat([analysis.density_metrics(every_edge, ref, threshold),
+                             seed_stats.network_errors(every_edge, ref)], ignore_index=True)
+        for frame in (metrics, every_edge):
+            frame.insert(0, "seed", run.manifest["seed"])
+            frame.insert(1, "preset", run.manifest["preset"])
+            frame.insert(2, "series", [sweep_runs.series(run, m) for m in frame["model"]])
+        per_seed.append(metrics[metrics["model"] != ref])
+        shown.append(every_edge[every_edge["edge"].isin(selection.edges)])
+    per_seed = pd.concat(per_seed, ignore_index=True)
+    series = list(dict.fromkeys(per_seed["series"]))
+    wanted = [*selection.edges, seed_stats.NETWORK]
+    summary = seed_stats.summary(per_seed[per_seed["edge"].isin(wanted)])
+    pairs = seed_stats.pairwise(per_seed[per_seed["edge"].isin(wanted)], series)
+    bands = seed_stats.density_bands(pd.concat(shown, ignore_index=True))
+    final = sweep_runs.folder / f"compare-{agg:g}s"
+    with staging.replacing(final) as out:
+        per_seed.to_csv(out / "metrics_per_seed.csv", index=False, float_format="%.3f")
+        summary.to_csv(out / "metrics_ci.csv", index=False, float_format="%.3f")
+        (out / "metrics_ci.md").write_text(markdown_table(summary))
+        pairs.to_csv(out / "pairwise.csv", index=False, float_format="%.4f")
+        (out / "pairwise.md").write_text(markdown_table(pairs, digits=3))
+        bands.to_csv(out / "density_bands.csv", index=False, float_format="%.3f")
+        seeds = sorted({r.manifest["seed"] for r in sweep_runs.runs})
+        title = (f"{first.manifest['scenario']}: {agg / 60:g}-minute density over {len(seeds)} seeds, mean and "
+                 f"5-95 % band, reference {ref}; edges: {selection.reason}")
+        order = [s for s in dict.fromkeys(bands["series"]) if s.split(" [")[0] == ref] + \
+            [s for s in dict.fromkeys(bands["series"]) if s.split(" [")[0] != ref]
+        figures = plots.density_bands(bands, selection.edges, order, ref, threshold, title, out / "density_band")
+    return SweepCompareResult(final, summary, pairs, selection, _moved(figures, out, final), len(seeds),
+                              sweep_runs.missing)

@@ -78,6 +78,47 @@ def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: flo
     return save(fig, stem)
 
 
+def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float, title: str, stem: Path):
+    """One panel per edge: per series (a model, or a model under a preset), the mean
+    density over seeds as a line and the band between the 5th and 95th percentile of the
+    seeds as a shaded area; the reference drawn bold and underneath, as in
+    ``density_evolution``. Where two bands overlap, the seeds do not tell the models apart."""
+    rows, cols = _grid(len(edges))
+    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
+    ymax = max(bands["high"].max() * 1.08, threshold * 1.2)
+    for ax, edge in zip(axes.flat, edges):
+        sub = bands[bands["edge"] == edge]
+        for i, name in enumerate(series):
+            s = sub[sub["series"] == name].sort_values("begin")
+            t = (s["begin"] + s["end"]) / 2 / 60.0
+            model = name.split(" [")[0]  # "lift [calibrated]": lift under that preset
+            is_ref = model == ref
+            colour = style(model, i)["color"] if model == name else plt.cm.tab10(i % 10)
+            ax.fill_between(t, s["low"], s["high"], color=colour, alpha=0.18 if not is_ref else 0.12, lw=0,
+                            zorder=1 if is_ref else 2)
+            ax.plot(t, s["mean"], color=colour, label=name + (" (reference)" if is_ref else ""),
+                    lw=3.0 if is_ref else 1.4, zorder=2 if is_ref else 3)
+        ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)
+        ax.set_title(edge, loc="left", fontsize=10, fontweight="bold")
+        ax.set_ylim(0, ymax)
+        ax.set_ylabel("density (veh/km)")
+        ax.grid(alpha=0.3)
+    for ax in axes.flat[len(edges):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (min)")
+    if rows > 1 and len(edges) % cols:
+        axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
+        axes[-2][-1].set_xlabel("time (min)")
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    handles.append(plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.25))
+    labels.append("5-95 % of seeds")
+    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.0))
+    fig.suptitle(title, y=1.04, fontsize=11)
+    fig.tight_layout()
+    return save(fig, stem)
+
+
 def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path):
     """Per edge one panel (three or four in a row): the FD envelope and each model's (k, q) states."""
     n = len(edges)

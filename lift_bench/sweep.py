@@ -31,8 +31,6 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
-from distributed.diagnostics.plugin import WorkerPlugin
-
 from . import measures, schema, staging, store, workers
 from .config import SCENARIO_DIR
 from .errors import ModelRunError, UserError
@@ -359,17 +357,11 @@ def _client(scheduler: str | None, n_workers: int | None):
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
                           silence_logs=logging.CRITICAL) as cluster:
             with Client(cluster) as client:
-                client.register_plugin(_EndWithParent(os.getpid()), name="liftbench-end-with-parent")
+                client.run(_end_with, os.getpid())
                 yield client
 
 
-class _EndWithParent(WorkerPlugin):
-    """Worker plugin for a LocalCluster: a worker ends when the sweep's process is gone
+def _end_with(parent: int) -> None:
+    """Run on each worker of a LocalCluster: it ends when the sweep's process is gone
     (killed, even by SIGKILL), as ``workers`` does for its own processes."""
-
-    def __init__(self, parent: int):
-        self.parent = parent
-
-    def setup(self, worker):
-        threading.Thread(target=workers.watch_parent, args=(self.parent,), daemon=True,
-                         name="liftbench-parent-watch").start()
+    threading.Thread(target=workers.watch_parent, args=(parent,), daemon=True, name="liftbench-parent-watch").start()
