@@ -59,6 +59,8 @@ def user_errors(func):
     def wrapper(*args, **kwargs):
         try:
             return func(*args, **kwargs)
+        except typer.Exit:  # a command's own exit code
+            raise
         except UserError as exc:
             typer.echo(f"error: {exc}", err=True)
             raise typer.Exit(2) from None
@@ -298,7 +300,8 @@ def _compare_sweep(folder: Path, agg, ref, models, threshold, edges, top) -> Non
     typer.echo("density RMSE against the same seed's reference (veh/km): mean, sd and 95 % interval over seeds")
     typer.echo(rmse.to_string(index=False, float_format=number))
     typer.echo("\nRMSE, model a against model b: share of seeds a is lower, mean a - b, Wilcoxon p")
-    typer.echo(result.pairwise.to_string(index=False, float_format=number))
+    pairs = result.pairwise.assign(p_wilcoxon=[f"{p:.2g}" for p in result.pairwise["p_wilcoxon"]])
+    typer.echo(pairs.to_string(index=False, float_format=number))
     for name in result.missing:
         typer.echo(f"note: {name} is not complete and was left out", err=True)
     typer.echo(f"written: {result.folder}")

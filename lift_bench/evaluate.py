@@ -344,10 +344,10 @@ def compare_sweep(sweep_runs: SweepRuns, agg: float, ref: str | None, models, th
             frame.insert(0, "seed", run.manifest["seed"])
             frame.insert(1, "preset", run.manifest["preset"])
             frame.insert(2, "series", [sweep_runs.series(run, m) for m in frame["model"]])
-        per_seed.append(metrics[metrics["model"] != ref])
+        per_seed.append(metrics)
         shown.append(every_edge[every_edge["edge"].isin(selection.edges)])
     per_seed = pd.concat(per_seed, ignore_index=True)
-    series = list(dict.fromkeys(per_seed["series"]))
+    series = list(dict.fromkeys(per_seed.loc[per_seed["model"] != ref, "series"]))  # the reference is no contender
     wanted = [*selection.edges, seed_stats.NETWORK]
     summary = seed_stats.summary(per_seed[per_seed["edge"].isin(wanted)])
     pairs = seed_stats.pairwise(per_seed[per_seed["edge"].isin(wanted)], series)
@@ -357,7 +357,7 @@ def compare_sweep(sweep_runs: SweepRuns, agg: float, ref: str | None, models, th
         per_seed.to_csv(out / "metrics_per_seed.csv", index=False, float_format="%.3f")
         summary.to_csv(out / "metrics_ci.csv", index=False, float_format="%.3f")
         (out / "metrics_ci.md").write_text(markdown_table(summary))
-        pairs.to_csv(out / "pairwise.csv", index=False, float_format="%.4f")
+        pairs.to_csv(out / "pairwise.csv", index=False, float_format="%.4g")
         (out / "pairwise.md").write_text(markdown_table(pairs, digits=3))
         bands.to_csv(out / "density_bands.csv", index=False, float_format="%.3f")
         seeds = sorted({r.manifest["seed"] for r in sweep_runs.runs})

@@ -18,6 +18,7 @@ import pandas as pd
 from scipy import stats
 
 NETWORK = "(network)"  # the row over every edge and interval of the run
+PAIRWISE_COLUMNS = ["edge", "a", "b", "seeds", "a_better_share", "mean_a_minus_b", "p_wilcoxon"]
 SUMMARY_METRICS = ["rmse", "mae", "bias", "peak", "congested_min"]
 
 
@@ -65,7 +66,7 @@ def pairwise(per_seed: pd.DataFrame, series: list[str], metric: str = "rmse") ->
             rows.append({"edge": edge, "a": a, "b": b, "seeds": n,
                          "a_better_share": float(np.mean(diff < 0)) if n else math.nan,
                          "mean_a_minus_b": float(diff.mean()) if n else math.nan, "p_wilcoxon": p})
-    return pd.DataFrame(rows)
+    return pd.DataFrame(rows, columns=PAIRWISE_COLUMNS)
 
 
 def density_bands(aggs: pd.DataFrame, low: float = 5.0, high: float = 95.0) -> pd.DataFrame:
