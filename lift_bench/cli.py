@@ -337,17 +337,21 @@ def fd(
 @app.command()
 @user_errors
 def report(
-    scenario: str = typer.Argument("corridor", help="Scenario name, scenario YAML or .sumocfg."),
+    scenario: str = typer.Argument("corridor", help="Scenario name, scenario YAML, .sumocfg or a sweep folder."),
     agg: float = typer.Option(300, help="Aggregation period (s) of the density comparison."),
     fd_agg: float = typer.Option(60, help="Aggregation period (s) of the FD states."),
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     progress: bool = typer.Option(True, help="Show progress bars if a run is needed."),
     out: Path = typer.Option(RESULTS, help="Results root holding <scenario>/latest."),
 ):
-    """Write results/<scenario>/report.md: figures, metrics, parameters, versions (runs what is missing)."""
-    from .report import write_report
+    """Write results/<scenario>/report.md: figures, metrics, parameters, versions (runs what
+    is missing); for a sweep folder, SWEEP_DIR/report.md over its seeds."""
+    from .report import write_report, write_sweep_report
 
-    path = write_report(scenario, out, agg, fd_agg, ref, show_progress=progress)
+    if _is_sweep(scenario):
+        path = write_sweep_report(Path(scenario), agg, fd_agg, ref)
+    else:
+        path = write_report(scenario, out, agg, fd_agg, ref, show_progress=progress)
     typer.echo(f"written: {path}")
 
 

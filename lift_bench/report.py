@@ -1,7 +1,9 @@
 """``liftbench report``: the page a researcher attaches to a paper, for one scenario.
 
 Runs the scenario if it has no completed run yet, then (re)computes compare and fd on its
-latest run and writes ``results/<scenario>/report.md`` linking the figures of that run.
+latest run and writes ``results/<scenario>/report.md`` linking the figures of that run. On
+a sweep folder it writes ``SWEEP_DIR/report.md``: the bands, the metrics with their
+confidence intervals over seeds, the pairwise tests and the pooled traffic states.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ import yaml
 
 from . import analysis, measures, staging, store
 from .config import scenario_name
-from .evaluate import Run, markdown_table, compare, fd
+from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table
 from .models import BASE_PERIOD
 from .runner import execute, make_request
 
@@ -117,6 +119,63 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         yaml.safe_dump(m["params"], sort_keys=False).rstrip(),
         "```",
         "",
+        "## Versions",
+        "",
+        "```yaml",
+        yaml.safe_dump({**m["versions"], "git_revision": m["git_revision"]}, sort_keys=False).rstrip(),
+        "```",
+        "",
+    ]
+    staging.write_text(page, "\n".join(lines))
+    return page
+
+
+def write_sweep_report(folder: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,
+                       threshold: float = 60) -> Path:
+    """``SWEEP_DIR/report.md`` for a sweep's completed runs."""
+    measures.check_period(agg, BASE_PERIOD, "--agg")
+    measures.check_period(fd_agg, BASE_PERIOD, "--fd-agg")
+    runs = SweepRuns.load(Path(folder))
+    first = runs.runs[0]
+    ref = ref or first.reference
+    cmp = compare_sweep(runs, agg, ref, None, threshold)
+    fdr = fd(first, fd_agg, None, None, pooled=runs)
+    page = Path(folder) / "report.md"
+    rel = lambda path: Path(os.path.relpath(path, page.parent)).as_posix()  # noqa: E731
+    m = first.manifest
+    seeds = sorted({r.manifest["seed"] for r in runs.runs})
+    rmse = cmp.summary[(cmp.summary["metric"] == "rmse") & (cmp.summary["series"].str.split(" [", regex=False).str[0] != ref)]
+    rmse = rmse.drop(columns="metric")
+    lines = [
+        f"# liftbench sweep report: {m['scenario']}",
+        "",
+        f"Sweep `{Path(folder).resolve().name}`: scenario `{m['scenario_source']}`, {len(seeds)} seeds ({seeds[0]}..{seeds[-1]}), "
+        f"presets {', '.join(runs.presets)}, horizon {m['horizon_s']:g} s, models {', '.join(m['models'])}.",
+        "",
+        *([f"Left out (not complete): {', '.join(runs.missing)}.", ""] if runs.missing else []),
+        f"## Link density against {ref} over seeds ({agg / 60:g}-minute aggregation)",
+        "",
+        f"Each seed is compared with the same seed's `{ref}` ({REFERENCE_WORDS.get(ref, f'the {ref} model')}). "
+        f"Lines: mean density over the seeds; bands: 5th to 95th percentile of the seeds. Edges shown: "
+        f"{cmp.selection.reason}.",
+        "",
+        f"![density bands]({rel(cmp.figures[0])})",
+        "",
+        "Density RMSE (veh/km): mean, standard deviation and 95 % confidence interval of the mean over seeds "
+        "(Student's t); `(network)` is over every edge and interval.",
+        "",
+        markdown_table(rmse),
+        "Pairwise, on RMSE: the share of seeds on which `a` is lower than `b`, the mean of a - b, and the "
+        "two-sided Wilcoxon signed-rank p-value of the paired differences.",
+        "",
+        markdown_table(cmp.pairwise, digits=4),
+        f"Every metric (MAE, bias, peak, minutes congested) with its interval: `{rel(cmp.folder / 'metrics_ci.csv')}`.",
+        "",
+        f"## Traffic states of every seed against the fundamental diagram ({fd_agg:g}-s states)",
+        "",
+        *[f"![{p.stem}]({rel(p)})" for p in fdr.figures if p.suffix == ".png" and p.stem == "fd-overlay"],
+        "",
+        markdown_table(fdr.metrics, digits=3),
         "## Versions",
         "",
         "```yaml",

@@ -65,6 +65,9 @@ def test_a_sweep_on_a_local_cluster_gives_the_runs_of_liftbench_run(tmp_path, ca
     assert set(rmse["series"]) == {"lift", "meso"} and (rmse["seeds"] == 2).all()
     assert rmse.set_index("series").loc["meso", "mean"] == 0  # the reference, against itself
     assert (rmse["ci95_low"] <= rmse["mean"]).all() and (rmse["mean"] <= rmse["ci95_high"]).all()
+    assert cli.main(["report", str(folder), "--ref", "meso"]) == 0
+    page = (folder / "report.md").read_text()
+    assert "2 seeds (1..2)" in page and "compare-300s/density_band.png" in page and "p_wilcoxon" in page
     assert cli.main(["fd", str(folder), "--ref", "meso"]) == 0
     states = pd.read_csv(folder / "fd-60s" / "fd_metrics.csv")
     assert (folder / "fd-60s" / "fd-overlay.png").is_file() and set(states["model"]) == {"meso", "lift"}
