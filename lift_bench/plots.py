@@ -46,9 +46,7 @@ def save(fig, stem: Path, formats=("png", "svg")) -> list[Path]:
 def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: float, title: str, stem: Path):
     """One panel per edge: density over time, one line per model, the reference bold and
     underneath, so a model that matches it shows as a line with a black edge."""
-    rows, cols = _grid(len(edges))
-    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
-    ymax = max(agg["density"].max() * 1.08, threshold * 1.2)
+    fig, axes = _density_panels(edges, max(agg["density"].max() * 1.08, threshold * 1.2), threshold)
     for ax, edge in zip(axes.flat, edges):
         sub = agg[agg["edge"] == edge]
         for i, model in enumerate(models):
@@ -57,25 +55,8 @@ def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: flo
             is_ref = model == ref
             ax.plot(t, s["density"], label=model + (" (reference)" if is_ref else ""),
                     lw=3.2 if is_ref else 1.4, zorder=2 if is_ref else 3, **style(model, i))
-        ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)
-        ax.set_title(edge, loc="left", fontsize=10, fontweight="bold")
-        ax.set_ylim(0, ymax)
-        ax.set_ylabel("density (veh/km)")
-        ax.grid(alpha=0.3)
-    for ax in axes.flat[len(edges):]:
-        ax.set_visible(False)
-    for ax in axes[-1]:
-        ax.set_xlabel("time (min)")
-    if rows > 1 and len(edges) % cols:
-        axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
-        axes[-2][-1].set_xlabel("time (min)")
-    handles, labels = axes.flat[0].get_legend_handles_labels()
-    handles.append(plt.Line2D([], [], color="grey", ls="--", lw=0.9))
-    labels.append(f"threshold {threshold:g} veh/km")
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.0))
-    fig.suptitle(title, y=1.04, fontsize=11)
-    fig.tight_layout()
-    return save(fig, stem)
+    return _finish_density(fig, axes, [(plt.Line2D([], [], color="grey", ls="--", lw=0.9),
+                                        f"threshold {threshold:g} veh/km")], title, stem)
 
 
 def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float, title: str, stem: Path):
@@ -83,9 +64,7 @@ def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float
     density over seeds as a line and the band between the 5th and 95th percentile of the
     seeds as a shaded area; the reference drawn bold and underneath, as in
     ``density_evolution``. Where two bands overlap, the seeds do not tell the models apart."""
-    rows, cols = _grid(len(edges))
-    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
-    ymax = max(bands["high"].max() * 1.08, threshold * 1.2)
+    fig, axes = _density_panels(edges, max(bands["high"].max() * 1.08, threshold * 1.2), threshold)
     for ax, edge in zip(axes.flat, edges):
         sub = bands[bands["edge"] == edge]
         for i, name in enumerate(series):
@@ -98,6 +77,15 @@ def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float
                             zorder=1 if is_ref else 2)
             ax.plot(t, s["mean"], color=colour, label=name + (" (reference)" if is_ref else ""),
                     lw=3.0 if is_ref else 1.4, zorder=2 if is_ref else 3)
+    return _finish_density(fig, axes, [(plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.25), "5-95 % of seeds")],
+                           title, stem)
+
+
+def _density_panels(edges, ymax: float, threshold: float):
+    """The panels of a density figure, one per edge: title, axis, the threshold dashed."""
+    rows, cols = _grid(len(edges))
+    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
+    for ax, edge in zip(axes.flat, edges):
         ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)
         ax.set_title(edge, loc="left", fontsize=10, fontweight="bold")
         ax.set_ylim(0, ymax)
@@ -107,12 +95,19 @@ def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float
         ax.set_visible(False)
     for ax in axes[-1]:
         ax.set_xlabel("time (min)")
-    if rows > 1 and len(edges) % cols:
+    if len(axes) > 1 and len(edges) % len(axes[0]):  # the last panel above an empty one gets the time axis
         axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
         axes[-2][-1].set_xlabel("time (min)")
+    return fig, axes
+
+
+def _finish_density(fig, axes, extra, title: str, stem: Path):
+    """One legend for all panels (the first panel's lines and the ``extra`` (handle, label)
+    pairs), the title, and the files."""
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    handles.append(plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.25))
-    labels.append("5-95 % of seeds")
+    for handle, label in extra:
+        handles.append(handle)
+        labels.append(label)
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.0))
     fig.suptitle(title, y=1.04, fontsize=11)
     fig.tight_layout()

@@ -119,12 +119,7 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         yaml.safe_dump(m["params"], sort_keys=False).rstrip(),
         "```",
         "",
-        "## Versions",
-        "",
-        "```yaml",
-        yaml.safe_dump({**m["versions"], "git_revision": m["git_revision"]}, sort_keys=False).rstrip(),
-        "```",
-        "",
+        *_versions(m),
     ]
     staging.write_text(page, "\n".join(lines))
     return page
@@ -176,12 +171,14 @@ def write_sweep_report(folder: Path, agg: float = 300, fd_agg: float = 60, ref: 
         *[f"![{p.stem}]({rel(p)})" for p in fdr.figures if p.suffix == ".png" and p.stem == "fd-overlay"],
         "",
         markdown_table(fdr.metrics, digits=3),
-        "## Versions",
-        "",
-        "```yaml",
-        yaml.safe_dump({**m["versions"], "git_revision": m["git_revision"]}, sort_keys=False).rstrip(),
-        "```",
-        "",
+        *_versions(m),
     ]
     staging.write_text(page, "\n".join(lines))
     return page
+
+
+def _versions(manifest: dict) -> list[str]:
+    """The page's last section: package and SUMO versions and the git revision of the run."""
+    return ["## Versions", "", "```yaml",
+            yaml.safe_dump({**manifest["versions"], "git_revision": manifest["git_revision"]}, sort_keys=False).rstrip(),
+            "```", ""]
