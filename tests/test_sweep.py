@@ -222,3 +222,20 @@ def test_network_errors_cover_every_cell():
                         "density": [10.0, 13.0, 20.0, 16.0]})
     lift = seed_stats.network_errors(agg, "micro").set_index("model").loc["lift"]
     assert lift["rmse"] == pytest.approx(np.sqrt((9 + 16) / 2)) and lift["bias"] == pytest.approx(-0.5)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["sweep", "corridor", "--seeds", "9-1"], "--seeds 9-1: range 9-1 runs backwards"),
+    (["sweep", "corridor", "--seeds", "1,x"], "--seeds 1,x: expected seeds like"),
+    (["sweep", "corridor", "--params", "paper,nosuch"], "nosuch"),
+    (["sweep", "corridor", "--models", "lift,warp"], "unknown model 'warp'"),
+    (["sweep", "--resume", "."], "not a sweep folder"),
+    (["sweep", "corridor", "--resume", "."], "give the sweep folder only"),
+    (["sweep"], "a scenario is needed"),
+])
+def test_bad_sweep_input_is_one_line_and_exit_2_before_anything_is_written(tmp_path, monkeypatch, capsys, args, says):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main([*args, "--out", str(tmp_path / "results")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and says in err[0], err
+    assert not (tmp_path / "results").exists()
