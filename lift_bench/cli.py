@@ -199,6 +199,8 @@ def sweep(
         plan = sweeps.plan_for(scenario, sweeps.parse_seeds(seeds), tuple(_comma_list(params)),
                                tuple(chosen or MODELS), horizon)
         sweeps.pairs(plan, out)  # every seed and preset, checked before the folder exists
+        if scheduler:
+            sweeps.check_scheduler(scheduler)
         folder = sweeps.new_sweep(plan, out)
     typer.echo(f"sweep folder: {folder}")
     with _SweepDisplay(progress) as display:

@@ -337,6 +337,12 @@ def _point_latest(folder: Path) -> None:
     os.replace(tmp, link)
 
 
+def check_scheduler(scheduler: str) -> None:
+    """Refuse a scheduler address that cannot be reached (before a sweep folder exists)."""
+    with _client(scheduler, None):
+        pass
+
+
 @contextmanager
 def _client(scheduler: str | None, n_workers: int | None):
     """A Dask client: of the cluster at ``scheduler``, else of a LocalCluster with one
