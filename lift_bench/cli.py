@@ -23,6 +23,7 @@ app = typer.Typer(
     no_args_is_help=True,
     add_completion=False,
     pretty_exceptions_enable=False,
+    rich_markup_mode=None,  # help text is plain: "[default: ...]" is shown, not taken for markup
 )
 
 RESULTS = Path("results")
@@ -36,8 +37,19 @@ def _on_sigterm(signum, frame):
     raise _Terminated()
 
 
+def _show_version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"liftbench {__version__}")
+        raise typer.Exit()
+
+
 @app.callback()
-def _main() -> None:
+def _main(
+    version: bool = typer.Option(False, "--version", callback=_show_version, is_eager=True,
+                                 help="Show the version and exit."),
+) -> None:
     signal.signal(signal.SIGTERM, _on_sigterm)
 
 
@@ -94,8 +106,8 @@ def _internal_error(exc: Exception):
 def build(
     scenario: str = typer.Argument(..., help="Built-in scenario (corridor, lanedrop, grid), a scenario YAML or a .sumocfg."),
     out: Optional[Path] = typer.Option(None, help="Output folder [default: scenarios/generated/<name>]."),
-    seed: Optional[int] = typer.Option(None, help="Override the scenario's seed."),
-    horizon: Optional[float] = typer.Option(None, help="Override the horizon (s): departures after it are cut."),
+    seed: Optional[int] = typer.Option(None, help="Override the scenario's seed [default: the scenario's]."),
+    horizon: Optional[float] = typer.Option(None, help="Override the horizon (s): departures after it are cut [default: the scenario's]."),
 ):
     """Generate a scenario's SUMO files: plain XML, .net.xml (netconvert), routes, departures.csv."""
     from .config import SCENARIO_DIR, load_scenario, with_overrides
@@ -116,7 +128,7 @@ def run(
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     seed: Optional[int] = typer.Option(None, help="Departure seed [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name (configs/<name>.yaml) or path."),
-    sigma: Optional[float] = typer.Option(None, help="Override micro driver imperfection (Krauss sigma, 0..1)."),
+    sigma: Optional[float] = typer.Option(None, help="Override micro driver imperfection (Krauss sigma, 0..1) [default: the preset's]."),
     out: Path = typer.Option(RESULTS, help="Results root: the run goes to <out>/<scenario>/<run-id>/."),
     progress: bool = typer.Option(True, help="Show progress bars."),
 ):
@@ -141,7 +153,8 @@ def bench(
     params: str = typer.Option("paper", help="Parameter preset name or path."),
     repeat: int = typer.Option(3, min=1, max=100, help="Runs per model; the fastest counts."),
     sizes: Optional[str] = typer.Option(None, help="Grid scenarios: comma-separated sides to sweep, e.g. 5,10,15 "
-                                                   "(demand scaled with the side to keep the load)."),
+                                                   "(demand scaled with the side to keep the load) "
+                                                   "[default: none: the scenario's own size, no sweep]."),
     vehicles: Optional[int] = typer.Option(None, help="Grid scenarios: vehicles at the scenario's own size "
                                                       "[default: its demand]."),
     out: Path = typer.Option(RESULTS, help="With --sizes: results root; the sweep goes to <out>/<scenario>/bench/."),
@@ -179,7 +192,8 @@ def sweep(
     workers: Optional[int] = typer.Option(None, min=1, max=1024, help="Local cluster: worker processes "
                                                                       "[default: one per core]."),
     out: Path = typer.Option(RESULTS, help="Results root: the sweep goes to <out>/<scenario>/sweeps/<sweep-id>/."),
-    resume: Optional[Path] = typer.Option(None, help="A sweep folder to finish: runs what is missing or failed."),
+    resume: Optional[Path] = typer.Option(None, help="A sweep folder to finish: runs what is missing or failed "
+                                                       "[default: none: a new sweep]."),
     progress: bool = typer.Option(True, help="Show the progress display."),
 ):
     """Run a scenario over many seeds and presets on Dask, each model run a task; resumable."""
@@ -397,12 +411,36 @@ def clean(
     typer.echo(f"{len(removed)} removed")
 
 
+# what an option's value is, for the help: "--horizon SECONDS", not "--horizon <float>"
+METAVARS = {
+    "horizon": "SECONDS", "agg": "SECONDS", "fd_agg": "SECONDS", "seed": "N", "seeds": "SEEDS",
+    "repeat": "N", "vehicles": "N", "workers": "N", "top": "N", "cycles": "N", "models": "MODELS",
+    "params": "PRESET", "out": "DIR", "figures": "DIR", "resume": "SWEEP_DIR", "threshold": "VEH_PER_KM",
+    "sizes": "SIDES", "scheduler": "ADDRESS", "sigma": "X", "edges": "EDGES", "ref": "MODEL",
+    "scenario": "SCENARIO", "target": "TARGET",
+}
+
+
+def command():
+    """The click command of the app, with the metavars above (typer would show the
+    Python type)."""
+    group = typer.main.get_command(app)
+    for sub in group.commands.values():
+        for param in sub.params:
+            if param.param_type_name == "argument":
+                param.metavar = METAVARS.get(param.name, param.name.upper())
+                param.display_type_rich = lambda ctx: None  # the name says it: no "<str>" after it
+            elif not param.is_flag:
+                param.metavar = METAVARS.get(param.name, param.name.upper())
+    return group
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     """The ``liftbench`` entry point (``argv`` None: the process's arguments): the app, with
     usage errors (a missing argument, an option that is not a number) in one line and exit
     code 2; returns the exit code."""
     try:
-        code = app(args=argv, prog_name="liftbench", standalone_mode=False)
+        code = command().main(args=argv, prog_name="liftbench", standalone_mode=False)
     except typer.Abort:
         typer.echo("interrupted: stopped, nothing of it kept", err=True)
         return 130
