@@ -17,17 +17,20 @@ from .errors import UserError
 
 METRIC_COLUMNS = [
     "model", "edge", "rmse", "mae", "bias", "peak", "onset_min", "onset_diff_min",
-    "dissipation_min", "dissipation_diff_min", "congested_min",
+    "dissipation_min", "dissipation_censored", "dissipation_diff_min", "congested_min",
 ]
 
 
 def congestion_window(begin: np.ndarray, end: np.ndarray, density: np.ndarray, threshold: float):
-    """(onset, dissipation, minutes congested): begin of the first and end of the last
-    interval above ``threshold`` (NaN if none), and the total length of such intervals."""
+    """(onset, dissipation, minutes congested, censored): begin of the first and end of the
+    last interval above ``threshold`` (NaN if none), the total length of such intervals, and
+    whether the congestion lasts to the end of the series: then its dissipation is not seen,
+    only that it comes after the end (a censored time)."""
     above = density > threshold
     if not above.any():
-        return np.nan, np.nan, 0.0
-    return begin[above][0] / 60.0, end[above][-1] / 60.0, float((end - begin)[above].sum() / 60.0)
+        return np.nan, np.nan, 0.0, False
+    return (begin[above][0] / 60.0, end[above][-1] / 60.0, float((end - begin)[above].sum() / 60.0),
+            bool(above[-1]))
 
 
 def density_metrics(agg: pd.DataFrame, ref: str, threshold: float) -> pd.DataFrame:
@@ -46,17 +49,19 @@ def density_metrics(agg: pd.DataFrame, ref: str, threshold: float) -> pd.DataFra
         block = wide.loc[edge].sort_index()
         begin = block.index.to_numpy(dtype=float)
         end = ends.loc[edge].reindex(block.index).to_numpy(dtype=float)
-        r_on, r_off, _ = congestion_window(begin, end, block[ref].to_numpy(), threshold)
+        r_on, r_off, _, r_censored = congestion_window(begin, end, block[ref].to_numpy(), threshold)
         for model in models:
             d = block[model].to_numpy()
             diff = d - block[ref].to_numpy()
-            on, off, minutes = congestion_window(begin, end, d, threshold)
+            on, off, minutes, censored = congestion_window(begin, end, d, threshold)
             rows.append({
                 "model": model, "edge": edge,
                 "rmse": float(np.sqrt(np.mean(diff**2))), "mae": float(np.mean(np.abs(diff))),
                 "bias": float(np.mean(diff)), "peak": float(d.max()),
                 "onset_min": on, "onset_diff_min": on - r_on,
-                "dissipation_min": off, "dissipation_diff_min": off - r_off,
+                "dissipation_min": off, "dissipation_censored": censored,
+                # a difference of times one of which is only a lower bound is no number
+                "dissipation_diff_min": np.nan if censored or r_censored else off - r_off,
                 "congested_min": minutes,
             })
     return pd.DataFrame(rows, columns=METRIC_COLUMNS)

@@ -75,7 +75,9 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
             f"![density]({rel(cmp.figures[0])})",
             "",
             f"RMSE, MAE and bias in veh/km against {ref} (negative bias: congestion underestimated); onset and "
-            f"dissipation are the first and last interval above {threshold:g} veh/km, in minutes.",
+            f"dissipation are the first and last interval above {threshold:g} veh/km, in minutes; "
+            "dissipation_censored: still congested at the end of the run, so the dissipation time is only a "
+            "lower bound (and no difference is given).",
             "",
             markdown_table(cmp.metrics.drop(columns="reference")),
         ]

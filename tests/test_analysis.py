@@ -60,6 +60,15 @@ def test_density_metrics_by_hand():
     assert (m["dissipation_min"], m["dissipation_diff_min"]) == (15.0, 0.0)
     assert (m["congested_min"], metrics.loc["ref", "congested_min"]) == (5.0, 10.0)
     assert metrics.loc["ref", "rmse"] == 0.0
+    assert not m["dissipation_censored"]
+
+
+def test_congestion_at_the_end_of_the_run_is_a_censored_dissipation():
+    agg = pd.concat([density_rows("ref", [0, 70, 80, 10]), density_rows("m", [0, 50, 90, 95])])
+    metrics = analysis.density_metrics(agg, "ref", threshold=60).set_index("model")
+    assert metrics.loc["m", "dissipation_censored"] and metrics.loc["m", "dissipation_min"] == 20.0
+    assert math.isnan(metrics.loc["m", "dissipation_diff_min"])
+    assert not metrics.loc["ref", "dissipation_censored"]
 
 
 def test_density_metrics_without_congestion_and_without_reference():
