@@ -263,23 +263,27 @@ class _SweepDisplay:
         self.progress.update(self.task, completed=done, description=f"running {running} · failed {failed}")
 
 
-def _run_folder(target: Optional[str], default: str) -> Path:
+def _run_folder(target: Optional[str], results: Path) -> Path:
     from .config import scenario_name
     from .store import resolve_run
 
-    return resolve_run(scenario_name(target or default), default, RESULTS)
+    return resolve_run(scenario_name(target) if target is not None else None, results)
+
+
+RESULTS_OPTION = typer.Option(RESULTS, "--results", help="Results root to find runs by scenario name in.")
 
 
 @app.command()
 @user_errors
 def compare(
-    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run), a run folder or a sweep folder [default: corridor]."),
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run), a run folder or a sweep folder [default: the newest run]."),
     agg: float = typer.Option(300, help="Aggregation period (s), a multiple of the 60 s base period."),
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models to compare [default: all in the run]."),
     threshold: float = typer.Option(60, help="Congestion threshold (veh/km) for onset, dissipation, minutes congested."),
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges, else the --top densest]."),
     top: int = typer.Option(12, min=1, help="Without --edges or observed edges: show the N edges with the largest reference density."),
+    results: Path = RESULTS_OPTION,
 ):
     """Density figure, heat map and error metrics of every model against a reference."""
     from .analysis import travel_time_summary
@@ -288,7 +292,7 @@ def compare(
 
     if _is_sweep(target):
         return _compare_sweep(Path(target), agg, ref, models, threshold, edges, top)
-    run = Run.load(_run_folder(target, "corridor"))
+    run = Run.load(_run_folder(target, results))
     result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges), top)
     number = lambda v: f"{v:.1f}"  # noqa: E731
     typer.echo(f"edges shown: {result.selection.reason}")
@@ -326,12 +330,13 @@ def _compare_sweep(folder: Path, agg, ref, models, threshold, edges, top) -> Non
 @app.command()
 @user_errors
 def fd(
-    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run), a run folder or a sweep folder (its seeds pooled) [default: lanedrop]."),
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run), a run folder or a sweep folder (its seeds pooled) [default: the newest run]."),
     agg: float = typer.Option(60, help="Aggregation period (s) of the traffic states, a multiple of 60 s."),
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges]."),
     params: Optional[str] = typer.Option(None, help="Preset whose LIFT tau_f, tau_j build the FD [default: the run's]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
     ref: Optional[str] = typer.Option(None, help="Reference model, listed and drawn first [default: the scenario's]."),
+    results: Path = RESULTS_OPTION,
 ):
     """Flow-density states of every model against the theoretical fundamental diagram."""
     from .evaluate import Run
@@ -344,7 +349,7 @@ def fd(
         pooled = SweepRuns.load(Path(target))
         run = pooled.runs[0]
     else:
-        run = Run.load(_run_folder(target, "lanedrop"))
+        run = Run.load(_run_folder(target, results))
     result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models), ref, pooled)
     typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
     typer.echo(f"written: {result.folder}")

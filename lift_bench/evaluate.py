@@ -1,15 +1,17 @@
 """``compare`` and ``fd``: read a run folder (or a sweep's), compute the numbers, draw the
 figures, write them.
 
-Outputs go into the run folder: ``compare-<agg>s/`` (density.png/.svg, metrics.csv/.md,
-travel_times.csv) and ``fd-<agg>s/`` (fd-<model>.png/.svg, fd-overlay.png/.svg,
-fd_metrics.csv/.md). For a sweep folder, ``compare-<agg>s/`` holds the density bands over
+Outputs go into the run folder, named by their options (``output_name``):
+``compare-<agg>s-t<threshold>/`` (density.png/.svg, metrics.csv/.md, travel_times.csv) and
+``fd-<agg>s/`` (fd-<model>.png/.svg, fd-overlay.png/.svg, fd_metrics.csv/.md). For a sweep
+folder, ``compare-.../`` holds the density bands over
 seeds, every seed's metrics, their means with confidence intervals and the pairwise model
-comparison (``seed_stats``); ``fd-<agg>s/`` pools the traffic states of every seed.
+comparison (``seed_stats``); ``fd-.../`` pools the traffic states of every seed.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
@@ -152,7 +154,7 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
     metrics = per_edge[per_edge["edge"].isin(selection.edges)].reset_index(drop=True)
     network = analysis.network_metrics(every_edge, per_edge, ref)
     travel = analysis.route_travel_times(read_trips(run, models))
-    final = run.folder / f"compare-{agg:g}s"
+    final = run.folder / output_name("compare", agg, ref, run.reference, edges, threshold)
     metrics.insert(0, "reference", ref)
     with staging.replacing(final) as out:
         metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
@@ -170,6 +172,18 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
         heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
     return CompareResult(final, metrics, network, travel, selection, _moved(figures, out, final),
                          _moved(heatmaps, out, final))
+
+
+def output_name(kind: str, agg: float, ref: str, default_ref: str, edges, threshold: float | None = None) -> str:
+    """The output folder's name, from every option that changes its content, so another
+    choice never silently replaces it: ``compare-300s-t60``, ``compare-300s-t60-ref-lwr``,
+    ``fd-60s-edges-<hash>`` (metrics.csv names the edges)."""
+    name = f"{kind}-{agg:g}s" + (f"-t{threshold:g}" if threshold is not None else "")
+    if ref != default_ref:
+        name += f"-ref-{ref}"
+    if edges:
+        name += "-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8]
+    return name
 
 
 def _moved(paths: list[Path], tmp: Path, final: Path) -> list[Path]:
@@ -250,6 +264,9 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
     models = run.models(models)
     if ref in models:
         models = [ref, *(m for m in models if m != ref)]
+    name = output_name("fd", agg, ref, run.reference, edges)
+    if preset and preset != run.manifest["preset"]:
+        name += f"-params-{Path(preset).stem}"
     selection = run.edges(edges, ref)
     edges = selection.edges
     preset = preset or run.manifest["preset"]
@@ -265,7 +282,7 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
             rows.append({"model": model, "edge": edge, "capacity": fd_.capacity, "jam_density": fd_.jam_density,
                          **analysis.fd_deviation(s["density"], s["flow"], fd_)})
     metrics = pd.DataFrame(rows)
-    final = (pooled.folder if pooled is not None else run.folder) / f"fd-{agg:g}s"
+    final = (pooled.folder if pooled is not None else run.folder) / name
     seeds = f", {len(runs)} seeds pooled" if pooled is not None else ""
     with staging.replacing(final) as out:
         metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
@@ -352,7 +369,7 @@ def compare_sweep(sweep_runs: SweepRuns, agg: float, ref: str | None, models, th
     summary = seed_stats.summary(per_seed[per_seed["edge"].isin(wanted)])
     pairs = seed_stats.pairwise(per_seed[per_seed["edge"].isin(wanted)], series)
     bands = seed_stats.density_bands(pd.concat(shown, ignore_index=True))
-    final = sweep_runs.folder / f"compare-{agg:g}s"
+    final = sweep_runs.folder / output_name("compare", agg, ref, first.reference, edges, threshold)
     with staging.replacing(final) as out:
         per_seed.to_csv(out / "metrics_per_seed.csv", index=False, float_format="%.3f")
         summary.to_csv(out / "metrics_ci.csv", index=False, float_format="%.3f")

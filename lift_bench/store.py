@@ -225,9 +225,14 @@ def verify(folder: Path, manifest: dict, name: str) -> None:
                         f"(its sha256 differs from the one in {MANIFEST})")
 
 
-def resolve_run(target: str | None, default_scenario: str, root: Path) -> Path:
-    """A run folder from a scenario name (its latest run), a run folder path, or the default."""
-    target = target or default_scenario
+def resolve_run(target: str | None, root: Path) -> Path:
+    """A run folder from a run folder path, a scenario name (its latest run), or, with no
+    target, the newest latest run of any scenario under ``root``."""
+    if target is None:
+        runs = [link.resolve() for link in Path(root).glob(f"*/{LATEST}") if (link / MANIFEST).is_file()]
+        if not runs:
+            raise UserError(f"no completed run under {root} (run: liftbench run corridor)")
+        return max(runs, key=lambda run: start_key(run.name) or ("",))
     path = Path(target)
     if (path / MANIFEST).is_file():
         return path

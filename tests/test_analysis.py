@@ -142,7 +142,7 @@ def test_trapezoidal_fd_when_tau_f_exceeds_the_triangle():
 def test_compare_end_to_end(corridor_run):
     proc = liftbench("compare", str(corridor_run), "--agg", "300")
     assert proc.returncode == 0, proc.stderr
-    out = corridor_run / "compare-300s"
+    out = corridor_run / "compare-300s-t60"
     for name in ("density.png", "density.svg", "metrics.csv", "metrics.md", "travel_times.csv", "heatmap.png",
                  "network.csv", "edge_errors.csv"):
         assert (out / name).stat().st_size > 0, name
@@ -160,7 +160,7 @@ def test_compare_end_to_end(corridor_run):
 def test_fd_end_to_end(lanedrop_run):
     proc = liftbench("fd", str(lanedrop_run), "--agg", "60", "--edges", "E1,E2")
     assert proc.returncode == 0, proc.stderr
-    out = lanedrop_run / "fd-60s"
+    out = lanedrop_run / "fd-60s-edges-19073c74"  # the edges chosen are part of the name
     for name in ("fd-overlay.png", "fd-lift.png", "fd-micro.svg", "fd_metrics.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "fd_metrics.csv")
@@ -223,7 +223,7 @@ def test_lanedrop_is_judged_against_lwr_by_default(lanedrop_run, tmp_path):
     shows micro's table beside it."""
     proc = liftbench("compare", str(lanedrop_run), "--agg", "60")
     assert proc.returncode == 0, proc.stderr
-    metrics = pd.read_csv(lanedrop_run / "compare-60s" / "metrics.csv")
+    metrics = pd.read_csv(lanedrop_run / "compare-60s-t60" / "metrics.csv")
     assert set(metrics["reference"]) == {"lwr"}
     assert (metrics[metrics["model"] == "lwr"]["rmse"] == 0).all()
     assert (metrics[metrics["model"] == "micro"]["rmse"] > 0).all()

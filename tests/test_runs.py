@@ -121,4 +121,17 @@ def test_resolve_run_errors(tmp_path):
     from lift_bench.errors import UserError
 
     with pytest.raises(UserError, match="no completed run for scenario 'corridor'"):
-        store.resolve_run(None, "corridor", tmp_path)
+        store.resolve_run("corridor", tmp_path)
+    with pytest.raises(UserError, match="no completed run under"):
+        store.resolve_run(None, tmp_path)
+
+
+def test_without_a_target_the_newest_run_of_any_scenario_is_read(tmp_path):
+    """A bare ``liftbench fd`` after ``liftbench run corridor`` reads that run, whatever
+    the scenario."""
+    for scenario, run_id in (("lanedrop", "20261214-080000.000-s42"), ("corridor", "20261214-090000.000-s42")):
+        folder = tmp_path / scenario / run_id
+        folder.mkdir(parents=True)
+        (folder / store.MANIFEST).write_text("{}")
+        (tmp_path / scenario / store.LATEST).symlink_to(run_id)
+    assert store.resolve_run(None, tmp_path) == (tmp_path / "corridor" / "20261214-090000.000-s42").resolve()

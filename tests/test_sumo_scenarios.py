@@ -140,7 +140,7 @@ def test_a_run_of_a_sumocfg_drives_every_departure_in_every_model(user_folder, t
     proc = liftbench("compare", cfg, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "edges shown: the 12 of 24 edges with the largest mean micro density" in proc.stdout
-    assert "vht_h" in proc.stdout and (run / "compare-300s" / "heatmap.png").is_file()
+    assert "vht_h" in proc.stdout and (run / "compare-300s-t60" / "heatmap.png").is_file()
     proc = liftbench("report", cfg, "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     page = (tmp_path / "results" / "my" / "report.md").read_text()

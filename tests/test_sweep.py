@@ -58,7 +58,7 @@ def test_a_sweep_on_a_local_cluster_gives_the_runs_of_liftbench_run(tmp_path, ca
     capsys.readouterr()
     assert cli.main(["compare", str(folder), "--ref", "meso"]) == 0
     assert "2 seeds" in capsys.readouterr().out
-    result = folder / "compare-300s"
+    result = folder / "compare-300s-t60-ref-meso"
     assert (result / "density_band.png").stat().st_size > 10_000
     ci = pd.read_csv(result / "metrics_ci.csv")
     rmse = ci[(ci["metric"] == "rmse") & (ci["edge"] == seed_stats.NETWORK)]
@@ -67,10 +67,10 @@ def test_a_sweep_on_a_local_cluster_gives_the_runs_of_liftbench_run(tmp_path, ca
     assert (rmse["ci95_low"] <= rmse["mean"]).all() and (rmse["mean"] <= rmse["ci95_high"]).all()
     assert cli.main(["report", str(folder), "--ref", "meso"]) == 0
     page = (folder / "report.md").read_text()
-    assert "2 seeds (1..2)" in page and "compare-300s/density_band.png" in page and "p_wilcoxon" in page
+    assert "2 seeds (1..2)" in page and "compare-300s-t60-ref-meso/density_band.png" in page and "p_wilcoxon" in page
     assert cli.main(["fd", str(folder), "--ref", "meso"]) == 0
-    states = pd.read_csv(folder / "fd-60s" / "fd_metrics.csv")
-    assert (folder / "fd-60s" / "fd-overlay.png").is_file() and set(states["model"]) == {"meso", "lift"}
+    states = pd.read_csv(folder / "fd-60s-ref-meso" / "fd_metrics.csv")
+    assert (folder / "fd-60s-ref-meso" / "fd-overlay.png").is_file() and set(states["model"]) == {"meso", "lift"}
 
 
 def test_a_sweep_through_a_dask_scheduler_and_worker_on_loopback(tmp_path):
