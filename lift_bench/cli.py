@@ -105,18 +105,20 @@ def _internal_error(exc: Exception):
 @user_errors
 def build(
     scenario: str = typer.Argument(..., help="Built-in scenario (corridor, lanedrop, grid), a scenario YAML or a .sumocfg."),
-    out: Optional[Path] = typer.Option(None, help="Output folder [default: scenarios/generated/<name>]."),
+    out: Optional[Path] = typer.Option(None, help="Output folder [default: ./scenarios/generated/<name>, from the "
+                                                  "current folder, never inside the installed package]."),
     seed: Optional[int] = typer.Option(None, help="Override the scenario's seed [default: the scenario's]."),
     horizon: Optional[float] = typer.Option(None, help="Override the horizon (s): departures after it are cut [default: the scenario's]."),
 ):
     """Generate a scenario's SUMO files: plain XML, .net.xml (netconvert), routes, departures.csv."""
-    from .config import SCENARIO_DIR, load_scenario, with_overrides
+    from .config import load_scenario, with_overrides
     from .runner import check_out_root
     from .scenarios import build as build_scenario
 
     sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
-    check_out_root(out or SCENARIO_DIR)
-    built = build_scenario(sc, out or SCENARIO_DIR / "generated" / sc.name)
+    folder = out or Path("scenarios") / "generated" / sc.name
+    check_out_root(folder)
+    built = build_scenario(sc, folder)
     typer.echo(f"built {sc.name} (seed {sc.seed}) in {built.folder}")
 
 
@@ -383,8 +385,9 @@ def calibrate(
     sigma: Optional[float] = typer.Option(None, help="Micro driver imperfection for the tests [default: the preset's]."),
     seeds: int = typer.Option(3, max=100, help="Micro runs with seeds seed, seed+1, ... (they differ when sigma > 0)."),
     cycles: Optional[int] = typer.Option(None, help="Signal cycles per run [default: 12 signalized, 4 motorway]."),
-    out: Optional[Path] = typer.Option(None, help="Preset to write [default: configs/<scenario>-calibrated.yaml]."),
-    figures: Path = typer.Option(RESULTS / "calibration", help="Folder for the fit figure."),
+    out: Optional[Path] = typer.Option(None, help="Preset to write [default: <figures>/<scenario>-calibrated.yaml; "
+                                                  "configs/<scenario>-calibrated.yaml replaces the shipped one]."),
+    figures: Path = typer.Option(RESULTS / "calibration", help="Folder for the fit figure (and the preset)."),
 ):
     """Measure micro SUMO on small test networks and derive MESO and LIFT parameters from it."""
     from .calibration import calibrate as run_calibration

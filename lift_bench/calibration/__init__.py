@@ -16,7 +16,7 @@ from pathlib import Path
 import yaml
 
 from ..config import CorridorLayout, load_scenario
-from ..presets import PRESET_DIR, ModelParams, load_preset
+from ..presets import ModelParams, load_preset
 from .. import staging, workers
 from ..errors import UserError
 from ..sumo_tools import sumo_version
@@ -73,7 +73,9 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
         with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
             meso_served = workers.in_fresh_process(meso_served_per_green, sc, probe, exp, Path(tmp), sc.seed)
     params, reasons = derive(measured, base, l_eff, sc.speed, green, yellow, meso_served)
-    preset_path = Path(out) if out else PRESET_DIR / f"{sc.name}-calibrated.yaml"
+    # by default beside the figure, never over the tracked configs/*-calibrated.yaml (every
+    # later manifest would say "-dirty"); --out configs/<name>-calibrated.yaml replaces one
+    preset_path = Path(out) if out else Path(figure_dir) / f"{sc.name}-calibrated.yaml"
     provenance = {
         "command": f"liftbench calibrate {scenario}" + (f" --sigma {sigma:g}" if sigma is not None else ""),
         "scenario": sc.source,
