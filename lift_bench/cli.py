@@ -360,21 +360,24 @@ def fd(
 @app.command()
 @user_errors
 def report(
-    scenario: str = typer.Argument("corridor", help="Scenario name, scenario YAML, .sumocfg or a sweep folder."),
+    target: str = typer.Argument("corridor", help="Scenario name, scenario YAML or .sumocfg (its newest run with "
+                                                  "--params), a run folder, or a sweep folder."),
+    params: str = typer.Option("paper", help="For a scenario: the preset whose newest run is reported (run if "
+                                             "there is none)."),
     agg: float = typer.Option(300, help="Aggregation period (s) of the density comparison."),
     fd_agg: float = typer.Option(60, help="Aggregation period (s) of the FD states."),
     ref: Optional[str] = typer.Option(None, help="Reference model [default: the scenario's: lwr for lanedrop, micro for corridor]."),
     progress: bool = typer.Option(True, help="Show progress bars if a run is needed."),
-    out: Path = typer.Option(RESULTS, help="Results root holding <scenario>/latest."),
+    out: Path = typer.Option(RESULTS, help="Results root holding the scenario's runs."),
 ):
-    """Write results/<scenario>/report.md: figures, metrics, parameters, versions (runs what
-    is missing); for a sweep folder, SWEEP_DIR/report.md over its seeds."""
+    """Write RUN_DIR/report.md (figures, metrics, parameters, versions; runs only what is
+    missing) and list it in results/<scenario>/report.md; for a sweep, SWEEP_DIR/report.md."""
     from .report import write_report, write_sweep_report
 
-    if _is_sweep(scenario):
-        path = write_sweep_report(Path(scenario), agg, fd_agg, ref)
+    if _is_sweep(target):
+        path = write_sweep_report(Path(target), agg, fd_agg, ref)
     else:
-        path = write_report(scenario, out, agg, fd_agg, ref, show_progress=progress)
+        path = write_report(target, out, agg, fd_agg, ref, show_progress=progress, preset=params)
     typer.echo(f"written: {path}")
 
 

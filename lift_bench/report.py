@@ -1,9 +1,13 @@
-"""``liftbench report``: the page a researcher attaches to a paper, for one scenario.
+"""``liftbench report``: the page a researcher attaches to a paper, for one run.
 
-Runs the scenario if it has no completed run yet, then (re)computes compare and fd on its
-latest run and writes ``results/<scenario>/report.md`` linking the figures of that run. On
-a sweep folder it writes ``SWEEP_DIR/report.md``: the bands, the metrics with their
-confidence intervals over seeds, the pairwise tests and the pooled traffic states.
+The page goes into the run folder (``RUN_DIR/report.md``, beside the figures it links), and
+``results/<scenario>/report.md`` lists the newest report of each preset, so a report with
+``--params calibrated`` keeps the paper one beside it. A scenario's report reads its newest
+complete run with that preset and runs one only if there is none; a run folder is reported
+as it is. On a sweep folder it writes ``SWEEP_DIR/report.md``: the bands, the metrics with
+their confidence intervals over seeds, the pairwise tests and the pooled traffic states.
+Wall times are left out: the models of a run share the machine, and ``liftbench bench``
+measures them one at a time.
 """
 
 from __future__ import annotations
@@ -14,18 +18,42 @@ from pathlib import Path
 import yaml
 
 from . import analysis, measures, staging, store
-from .config import scenario_name
 from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table
 from .models import BASE_PERIOD
 from .runner import execute, make_request
 
 
-def ensure_run(scenario: str, root: Path, show_progress: bool) -> Path:
-    """The latest run of ``scenario`` (a name or a scenario file), made if there is none."""
-    latest = root / scenario_name(scenario) / store.LATEST
-    if (latest / store.MANIFEST).is_file():
-        return latest.resolve()
-    return execute(make_request(scenario, None, None, None, "paper", root), show_progress)
+def _runs(root: Path, scenario: str) -> dict[Path, Path]:
+    """The complete runs of ``scenario`` under ``root``: resolved folder -> the path it was
+    found by (its own name, or ``latest`` when that points at a run kept elsewhere)."""
+    found: dict[Path, Path] = {}
+    for manifest in sorted(Path(root, scenario).glob(f"*/{store.MANIFEST}")):
+        folder = manifest.parent
+        if folder.name.startswith("."):
+            continue
+        key = folder.resolve()
+        if key not in found or found[key].name == store.LATEST:
+            found[key] = folder
+    return found
+
+
+def _newest(folders):
+    return max(folders, key=lambda f: store.start_key(f.resolve().name) or ("",), default=None)
+
+
+def newest_run(root: Path, scenario: str, preset: str) -> Path | None:
+    """The newest complete run of ``scenario`` under ``root`` made with ``preset`` (its name)."""
+    return _newest([f for f in _runs(root, scenario).values() if store.read_manifest(f).get("preset") == preset])
+
+
+def ensure_run(target: str, root: Path, preset: str, show_progress: bool) -> Path:
+    """The run to report: ``target`` itself if it is a run folder, else the newest run of
+    the scenario it names with ``preset``, made if there is none."""
+    if (Path(target) / store.MANIFEST).is_file():
+        return Path(target)
+    request = make_request(target, None, None, None, preset, root)
+    found = newest_run(root, request.scenario.name, request.preset)
+    return found if found is not None else execute(request, show_progress)
 
 
 REFERENCE_WORDS = {
@@ -34,30 +62,28 @@ REFERENCE_WORDS = {
 }
 
 
-def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,
-                 threshold: float = 60, show_progress: bool = True) -> Path:
+def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,
+                 threshold: float = 60, show_progress: bool = True, preset: str = "paper") -> Path:
     """``ref`` None: the scenario's reference model; the other reference, where it ran, gets
-    its own table. The periods are checked before a run that may be needed starts."""
+    its own table. The periods are checked before a run that may be needed starts. Returns
+    the page in the run folder; ``results/<scenario>/report.md`` is updated to list it."""
     measures.check_period(agg, BASE_PERIOD, "--agg")
     measures.check_period(fd_agg, BASE_PERIOD, "--fd-agg")
-    run = Run.load(ensure_run(scenario, root, show_progress))
+    run = Run.load(ensure_run(target, root, preset, show_progress))
     models = run.manifest["models"]
     ref = ref or run.reference
     has_ref = ref in models
     cmp = compare(run, agg, ref, None, threshold) if has_ref else None
     fdr = fd(run, fd_agg, None, None)
     m = run.manifest
-    page = Path(root) / m["scenario"] / "report.md"
+    page = run.folder / "report.md"
     rel = lambda path: Path(os.path.relpath(path, page.parent)).as_posix()  # noqa: E731
     lines = [
         f"# liftbench report: {m['scenario']}",
         "",
         f"Run `{m['run_id']}`: scenario `{m['scenario_source']}`, seed {m['seed']}, horizon {m['horizon_s']:g} s, "
-        f"parameter preset `{m['preset']}`, models {', '.join(models)}.",
-        "",
-        "| model | wall time (s) | peak memory (MiB) |",
-        "|---|---|---|",
-        *[f"| {k} | {v['wall_time_s']:.2f} | {v['peak_rss_mib']:.0f} |" for k, v in m["model_stats"].items()],
+        f"parameter preset `{m['preset']}`, models {', '.join(models)}. (Wall times: `liftbench bench`, "
+        "which runs each model alone; here they shared the machine.)",
         "",
     ]
     notes = m.get("notes") or []
@@ -124,7 +150,23 @@ def write_report(scenario: str, root: Path, agg: float = 300, fd_agg: float = 60
         *_versions(m),
     ]
     staging.write_text(page, "\n".join(lines))
+    write_index(Path(root), m["scenario"])
     return page
+
+
+def write_index(root: Path, scenario: str) -> Path:
+    """``results/<scenario>/report.md``: a link to the newest report of each preset."""
+    by_preset: dict[str, list[Path]] = {}
+    for folder in _runs(root, scenario).values():
+        if (folder / "report.md").is_file():
+            by_preset.setdefault(store.read_manifest(folder).get("preset", "?"), []).append(folder)
+    index = Path(root) / scenario / "report.md"
+    lines = [f"# liftbench reports: {scenario}", "", "The newest report of each parameter preset:", ""]
+    for preset, folders in sorted(by_preset.items()):
+        link = Path(os.path.relpath(_newest(folders) / "report.md", index.parent)).as_posix()
+        lines.append(f"- `{preset}`: [{link}]({link})")
+    staging.write_text(index, "\n".join(lines) + "\n")
+    return index
 
 
 def write_sweep_report(folder: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,

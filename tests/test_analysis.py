@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 from pathlib import Path
@@ -170,20 +171,24 @@ def test_fd_end_to_end(lanedrop_run):
 
 def report_on(run, scenario: str, tmp_path):
     """``liftbench report`` on a results root whose latest run of ``scenario`` is ``run``:
-    (root, report text)."""
+    (root, report text). The page is in the run folder; the scenario's index links it."""
     root = tmp_path / "results"
     (root / scenario).mkdir(parents=True)
     os.symlink(run, root / scenario / "latest")
     proc = liftbench("report", scenario, "--out", str(root), "--no-progress")
     assert proc.returncode == 0, proc.stderr
-    return root, (root / scenario / "report.md").read_text()
+    assert "run complete" not in proc.stdout  # the run there is reported, none is made
+    index = (root / scenario / "report.md").read_text()
+    assert "`paper`: [latest/report.md](latest/report.md)" in index, index
+    return root, (run / "report.md").read_text()
 
 
 def test_report_end_to_end(corridor_run, tmp_path):
     root, text = report_on(corridor_run, "corridor", tmp_path)
     assert "![density]" in text and "| lift | L1 |" in text and "tau_f" in text and "eclipse-sumo" in text
+    assert "wall time (s)" not in text and "liftbench bench" in text
     for link in [line.split("(")[1].rstrip(")") for line in text.splitlines() if line.startswith("![")]:
-        assert (root / "corridor" / link).is_file(), link
+        assert (corridor_run / link).is_file(), link
 
 
 @pytest.mark.parametrize(
@@ -230,3 +235,23 @@ def test_lanedrop_is_judged_against_lwr_by_default(lanedrop_run, tmp_path):
     _, text = report_on(lanedrop_run, "lanedrop", tmp_path)
     assert "Reference: `lwr`" in text and "(the scenario's reference)" in text
     assert "### The same against micro" in text
+
+
+def test_a_calibrated_report_keeps_the_paper_report_beside_it(tmp_path):
+    """Each report goes into its run's folder; the scenario's index lists the newest of
+    each preset, and neither report makes a run when one is there."""
+    root = tmp_path / "results"
+    for preset in ("paper", "calibrated"):
+        proc = liftbench("run", "corridor", "--params", preset, "--models", "micro,lift", "--horizon", "600",
+                         "--out", str(root), "--no-progress")
+        assert proc.returncode == 0, proc.stderr
+    runs = {json.loads(m.read_text())["preset"]: m.parent for m in root.glob("corridor/2*/manifest.json")}
+    for preset in ("paper", "calibrated"):
+        proc = liftbench("report", "corridor", "--params", preset, "--out", str(root), "--no-progress")
+        assert proc.returncode == 0 and "run complete" not in proc.stdout, proc.stderr
+    assert set(runs) == {"paper", "corridor-calibrated"}
+    for preset, run in runs.items():
+        assert f"parameter preset `{preset}`" in (run / "report.md").read_text()
+    index = (root / "corridor" / "report.md").read_text()
+    assert f"`paper`: [{runs['paper'].name}/report.md]" in index
+    assert f"`corridor-calibrated`: [{runs['corridor-calibrated'].name}/report.md]" in index

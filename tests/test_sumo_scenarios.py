@@ -143,7 +143,8 @@ def test_a_run_of_a_sumocfg_drives_every_departure_in_every_model(user_folder, t
     assert "vht_h" in proc.stdout and (run / "compare-300s-t60" / "heatmap.png").is_file()
     proc = liftbench("report", cfg, "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    page = (tmp_path / "results" / "my" / "report.md").read_text()
+    page = (run / "report.md").read_text()
+    assert "report.md" in (tmp_path / "results" / "my" / "report.md").read_text()
     assert "## What to know before reading the numbers" in page and "heat map" in page
 
 
