@@ -359,6 +359,28 @@ def fd(
 
 @app.command()
 @user_errors
+def timespace(
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder "
+                                                      "[default: the newest run]."),
+    route: Optional[str] = typer.Option(None, help="Comma-separated edges of the route, in order [default: the "
+                                                   "route the most vehicles take]."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
+    ref: Optional[str] = typer.Option(None, help="Reference model, drawn first [default: the scenario's]."),
+    agg: float = typer.Option(60, help="Aggregation period (s), a multiple of 60 s."),
+    results: Path = RESULTS_OPTION,
+):
+    """Time-space diagram of a route: density by time and distance, per model, and its
+    difference to the reference."""
+    from .evaluate import Run
+    from .views.timespace import timespace as draw_timespace
+
+    run = Run.load(_run_folder(target, results))
+    folder, _ = draw_timespace(run, _comma_list(route), _comma_list(models), ref, agg)
+    typer.echo(f"written: {folder}")
+
+
+@app.command()
+@user_errors
 def report(
     target: str = typer.Argument("corridor", help="Scenario name, scenario YAML or .sumocfg (its newest run with "
                                                   "--params), a run folder, or a sweep folder."),
@@ -428,7 +450,7 @@ METAVARS = {
     "repeat": "N", "vehicles": "N", "workers": "N", "top": "N", "cycles": "N", "models": "MODELS",
     "params": "PRESET", "out": "DIR", "figures": "DIR", "resume": "SWEEP_DIR", "threshold": "VEH_PER_KM",
     "sizes": "SIDES", "scheduler": "ADDRESS", "sigma": "X", "edges": "EDGES", "ref": "MODEL",
-    "scenario": "SCENARIO", "target": "TARGET",
+    "scenario": "SCENARIO", "target": "TARGET", "route": "EDGES",
 }
 
 

@@ -72,3 +72,18 @@ def road_movements(edge) -> list:
         if cars and target.getFunction() == "" and road_lanes(target):
             out.append((target, cars))
     return out
+
+
+def internal_path(net, conn) -> tuple[float, float]:
+    """Length and free travel time of the internal lane chain of a connection (0 if none;
+    the net read with its internal edges)."""
+    length = time = 0.0
+    via = conn.getViaLaneID()
+    while via:
+        lane = net.getLane(via)
+        length += lane.getLength()
+        time += lane.getLength() / lane.getSpeed()
+        nxt = [c.getViaLaneID() for c in lane.getOutgoing() if c.getViaLaneID()]
+        via = nxt[0] if nxt else ""
+    return length, time
+

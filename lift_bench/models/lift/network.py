@@ -14,7 +14,7 @@ from pathlib import Path
 import sumolib
 
 from ...errors import UserError
-from ...sumo_tools import road_edges, road_lanes, road_movements
+from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .signals import Signal
 
 
@@ -96,7 +96,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
         signalized = []
         for target, connections in road_movements(edge):
             conn = min(connections, key=lambda c: c.getFromLane().getIndex())
-            length, time = _internal_path(net, conn)
+            length, time = internal_path(net, conn)
             signal = None
             if conn.getTLSID():
                 phases, offset = programs[conn.getTLSID()]
@@ -160,16 +160,3 @@ def _programs(net) -> dict[str, tuple[list[tuple[float, str]], float]]:
         phases = [(float(p.duration), p.state) for p in chosen.getPhases()]
         programs[tls.getID()] = (phases, float(chosen.getOffset()))
     return programs
-
-
-def _internal_path(net, conn) -> tuple[float, float]:
-    """Length and free travel time of the internal lane chain of a connection (0 if none)."""
-    length = time = 0.0
-    via = conn.getViaLaneID()
-    while via:
-        lane = net.getLane(via)
-        length += lane.getLength()
-        time += lane.getLength() / lane.getSpeed()
-        nxt = [c.getViaLaneID() for c in lane.getOutgoing() if c.getViaLaneID()]
-        via = nxt[0] if nxt else ""
-    return length, time

@@ -1,0 +1,52 @@
+"""The time-space diagram: drawn from the edge series it shows, along the route's true
+geometry."""
+
+from __future__ import annotations
+
+import pandas as pd
+import pytest
+import sumolib
+
+from lift_bench import cli
+from lift_bench.evaluate import Run
+from lift_bench.views import timespace as ts
+
+
+def test_the_main_route_is_the_one_most_vehicles_take(tmp_path):
+    path = tmp_path / "departures.csv"
+    path.write_text("id,route,depart,depart_lane,type,edges\n"
+                    "a,r,0,0,car,A B\nb,r,1,0,car,A B C\nc,r,2,0,car,A B C\nd,r,3,0,car,X\n")
+    assert ts.main_route(path) == ("A", "B", "C")
+
+
+def test_route_geometry_is_edge_lengths_and_junction_lanes(corridor_run):
+    run = Run.load(corridor_run)
+    route = ts.route_geometry(run.net, ("L1", "L2", "L3"))
+    net = sumolib.net.readNet(str(run.net))
+    lengths = [net.getEdge(e).getLength() for e in route.edges]
+    assert [e - s for s, e in zip(route.starts, route.ends)] == pytest.approx(lengths)
+    gaps = [b - a for a, b in zip(route.ends, route.starts[1:])]
+    assert all(10 < g < 20 for g in gaps), gaps  # the corridor's 15 m intersections
+
+
+def test_the_time_space_density_is_the_edge_series_it_was_drawn_from(corridor_run, tmp_path):
+    """Every cell of every model's matrix is that model's density on that edge and interval
+    in edges.csv (aggregated to the diagram's period), and the figure is written."""
+    assert cli.main(["timespace", str(corridor_run), "--agg", "300"]) == 0
+    folder = corridor_run / "timespace-300s-L0-L6"
+    assert (folder / "timespace.png").stat().st_size > 50_000
+    run = Run.load(corridor_run)
+    agg = run.aggregated(run.models(None), run.all_edges, 300)
+    drawn = pd.read_csv(folder / "timespace.csv")
+    route = ts.route_geometry(run.net, ts.main_route(corridor_run / "scenario" / "departures.csv"))
+    for model in run.models(None):
+        times, matrix = ts.density_matrix(drawn, model, route)
+        assert times[0] == 0 and times[-1] == run.manifest["horizon_s"]
+        for i, edge in enumerate(route.edges):
+            series = agg[(agg["model"] == model) & (agg["edge"] == edge)].sort_values("begin")["density"]
+            assert matrix[i] == pytest.approx(series.to_numpy(), abs=1e-3), (model, edge)
+
+
+def test_a_route_that_is_not_connected_is_refused(corridor_run, capsys):
+    assert cli.main(["timespace", str(corridor_run), "--route", "L1,L3"]) == 2
+    assert "no connection from L1 to L3" in capsys.readouterr().err
