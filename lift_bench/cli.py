@@ -381,6 +381,26 @@ def timespace(
 
 @app.command()
 @user_errors
+def ncurves(
+    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder "
+                                                      "[default: the newest run]."),
+    edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges, "
+                                                   "else the 12 densest]."),
+    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
+    ref: Optional[str] = typer.Option(None, help="Reference model, drawn bold [default: the scenario's]."),
+    results: Path = RESULTS_OPTION,
+):
+    """Cumulative counts at the upstream and downstream end of each edge, every model."""
+    from .evaluate import Run
+    from .views.ncurves import ncurves as draw_ncurves
+
+    run = Run.load(_run_folder(target, results))
+    folder, _ = draw_ncurves(run, _comma_list(edges), _comma_list(models), ref)
+    typer.echo(f"written: {folder}")
+
+
+@app.command()
+@user_errors
 def report(
     target: str = typer.Argument("corridor", help="Scenario name, scenario YAML or .sumocfg (its newest run with "
                                                   "--params), a run folder, or a sweep folder."),

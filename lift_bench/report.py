@@ -21,6 +21,8 @@ from . import analysis, measures, staging, store
 from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table
 from .models import BASE_PERIOD
 from .runner import execute, make_request
+from .views.ncurves import ncurves
+from .views.timespace import timespace
 
 
 def _runs(root: Path, scenario: str) -> dict[Path, Path]:
@@ -131,7 +133,25 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
         ]
     else:
         lines += [f"(No `{ref}` run in this folder: the comparison against it is left out.)", ""]
+    space_folder, space_figures = timespace(run, None, None, ref if has_ref else None, agg)
+    count_folder, count_figures = ncurves(run, None, None, ref if has_ref else None)
     lines += [
+        f"## Where and when the queues are: time-space diagram ({agg / 60:g}-minute density)",
+        "",
+        f"Along the route most vehicles take ({space_folder.name.split('-', 2)[2]}); each model beside its "
+        "difference to the reference (red: denser). A queue spilling back is a dark region reaching down.",
+        "",
+        *[f"![time-space]({rel(p)})" for p in space_figures if p.suffix == ".png"],
+        "",
+        "## Cumulative counts at each edge's ends (N-curves)",
+        "",
+        "Solid: vehicles in at the upstream end, dashed: out at the downstream end, drawn oblique (less a "
+        "constant flow); the vertical gap is the vehicles on the edge. From each model's 60 s edge counts.",
+        "",
+        *[f"![N-curves]({rel(p)})" for p in count_figures if p.suffix == ".png"],
+        "",
+        f"The numbers: `{rel(space_folder / 'timespace.csv')}`, `{rel(count_folder / 'ncurves.csv')}`.",
+        "",
         f"## Traffic states against the fundamental diagram ({fd_agg:g}-s states)",
         "",
         f"Edges shown: {fdr.selection.reason}.",

@@ -50,3 +50,37 @@ def test_the_time_space_density_is_the_edge_series_it_was_drawn_from(corridor_ru
 def test_a_route_that_is_not_connected_is_refused(corridor_run, capsys):
     assert cli.main(["timespace", str(corridor_run), "--route", "L1,L3"]) == 2
     assert "no connection from L1 to L3" in capsys.readouterr().err
+
+
+def test_n_curves_are_the_counts_of_edgedata_and_tripinfo(corridor_run):
+    """Per model: at the horizon, U on each edge is everything that came onto it in its
+    edgeData (departed + entered) and D everything that went off it; on the entry edge L0, U
+    is the vehicles tripinfo shows inserted there, on the last edge L6, D those that arrived."""
+    import csv
+    import xml.etree.ElementTree as ET
+
+    from lift_bench.views import ncurves as nc
+
+    assert cli.main(["ncurves", str(corridor_run), "--edges", "L0,L4,L6"]) == 0
+    (folder,) = corridor_run.glob("ncurves-edges-*")
+    assert (folder / "ncurves.png").stat().st_size > 50_000
+    drawn = pd.read_csv(folder / "ncurves.csv")
+    with open(corridor_run / "scenario" / "departures.csv", newline="") as fh:
+        routes = {row["id"]: row["edges"].split() for row in csv.DictReader(fh)}
+    for model in Run.load(corridor_run).models(None):
+        final = drawn[drawn["model"] == model].groupby("edge").last()
+        totals = {}
+        for edge in ET.parse(corridor_run / model / "edgedata.xml").iter("edge"):
+            t = totals.setdefault(edge.get("id"), [0.0, 0.0])
+            t[0] += float(edge.get("departed", 0)) + float(edge.get("entered", 0))
+            t[1] += float(edge.get("arrived", 0)) + float(edge.get("left", 0))
+        for edge in ("L0", "L4", "L6"):
+            assert (final.loc[edge, "upstream"], final.loc[edge, "downstream"]) == pytest.approx(totals[edge], abs=1e-6)
+        trips = list(ET.parse(corridor_run / model / "tripinfo.xml").iter("tripinfo"))
+        inserted = sum(float(t.get("depart")) >= 0 and routes[t.get("id")][0] == "L0" for t in trips)
+        arrived = sum(float(t.get("arrival")) >= 0 and routes[t.get("id")][-1] == "L6" for t in trips)
+        assert final.loc["L0", "upstream"] == pytest.approx(inserted, abs=0.5 if model == "lwr" else 0), model
+        assert final.loc["L6", "downstream"] == pytest.approx(arrived, abs=0.5 if model == "lwr" else 0), model
+    curve = nc.counts(corridor_run / "lift" / "edgedata.xml", ["L4"])
+    queue, _ = nc.largest_queue(curve)
+    assert queue == max(curve["upstream"] - curve["downstream"]) and queue >= 0

@@ -1,0 +1,115 @@
+"""Cumulative vehicle counts (N-curves) at the upstream and downstream end of edges.
+
+U(t) counts the vehicles that came onto the edge by t (entered from upstream, or departed
+on it), D(t) those that went off it (left downstream, or arrived on it). At any time the
+vertical gap U - D is the vehicles on the edge; the horizontal gap between U and D at one
+count is a vehicle's time on it (first in, first out). Counts come from each model's
+edgeData at its 60 s base period, so a curve is exact at every period end and says nothing
+about the order of vehicles within a period. The lwr model's fluid counts are fractions.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .. import staging
+from ..models import EDGEDATA
+from ..plots import _grid, save, style
+
+FLOWS = {"upstream": ("departed", "entered"), "downstream": ("arrived", "left")}
+
+
+def counts(edgedata: Path, edges) -> pd.DataFrame:
+    """Per edge and period end: the cumulative counts ``upstream`` (U) and ``downstream``
+    (D), starting from 0 at the first period's begin."""
+    wanted, rows, first = set(edges), [], None
+    for _, interval in ET.iterparse(edgedata, events=("end",)):
+        if interval.tag != "interval":
+            continue
+        begin, end = float(interval.get("begin")), float(interval.get("end"))
+        first = begin if first is None else first
+        seen = {}
+        for edge in interval.iter("edge"):
+            if edge.get("id") in wanted:
+                seen[edge.get("id")] = {side: sum(float(edge.get(k, 0)) for k in keys) for side, keys in FLOWS.items()}
+        for edge_id in edges:  # an edge without vehicles in a period may be left out of it
+            rows.append((edge_id, end, *(seen.get(edge_id, {}).get(side, 0.0) for side in FLOWS)))
+        interval.clear()
+    flows = pd.DataFrame(rows, columns=["edge", "time", *FLOWS])
+    start = pd.DataFrame({"edge": list(edges), "time": first if first is not None else 0.0, "upstream": 0.0,
+                          "downstream": 0.0})
+    out = pd.concat([start, flows], ignore_index=True)
+    out[list(FLOWS)] = out.groupby("edge", sort=False)[list(FLOWS)].cumsum()
+    return out
+
+
+def largest_queue(curves: pd.DataFrame) -> tuple[float, float]:
+    """(vehicles, time) at the most vehicles on the edge, U - D."""
+    on = (curves["upstream"] - curves["downstream"]).to_numpy()
+    i = int(np.argmax(on))
+    return float(on[i]), float(curves["time"].iloc[i])
+
+
+def draw(curves: dict[str, pd.DataFrame], edges, ref: str, title: str, stem: Path) -> list[Path]:
+    """One axis per edge: U solid and D dashed for every model, the reference bold; each
+    model's label gives its largest number of vehicles on the edge and when. The curves
+    are drawn oblique, less a background count q0 t (q0: the reference's mean inflow on the
+    edge), so that gaps of a few vehicles show on counts of thousands; a gap between U and
+    D is unchanged by it."""
+    import matplotlib.pyplot as plt
+
+    models = [ref, *(m for m in curves if m != ref)] if ref in curves else list(curves)
+    rows, cols = _grid(len(edges))
+    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.8 * rows + 0.8), sharex=True, squeeze=False)
+    for ax, edge in zip(axes.flat, edges):
+        base = curves[ref if ref in curves else models[0]]
+        base = base[base["edge"] == edge]
+        q0 = float(base["upstream"].iloc[-1] / (base["time"].iloc[-1] - base["time"].iloc[0]))
+        for i, model in enumerate(models):
+            c = curves[model][curves[model]["edge"] == edge]
+            queue, at = largest_queue(c)
+            lw = 2.8 if model == ref else 1.3
+            colour = style(model, i)["color"]
+            t = c["time"].to_numpy()
+            ax.plot(t / 60.0, c["upstream"] - q0 * t, color=colour, lw=lw,
+                    label=f"{model}: up to {queue:.0f} on it at a period end ({at / 60:.0f} min)")
+            ax.plot(t / 60.0, c["downstream"] - q0 * t, color=colour, lw=lw, ls="--")
+            if model == ref:
+                row = c[c["time"] == at].iloc[0]
+                ax.annotate("", xy=(at / 60.0, row["downstream"] - q0 * at), xytext=(at / 60.0, row["upstream"] - q0 * at),
+                            arrowprops={"arrowstyle": "<->", "color": "grey"})
+        ax.set_title(f"{edge}  (less {q0 * 3600:.0f} veh/h x t)", loc="left", fontsize=10, fontweight="bold")
+        ax.set_ylabel("vehicles, oblique")
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="upper left", frameon=False)
+    for ax in axes.flat[len(edges):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time (min)")
+    fig.suptitle(title + "\nsolid: upstream end (in), dashed: downstream end (out); arrow: the reference's "
+                 "largest number on the edge", fontsize=10)
+    fig.tight_layout()
+    return save(fig, stem)
+
+
+def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:
+    """Write ``RUN_DIR/ncurves[-edges-<hash>]/`` with ncurves.csv (model, edge, time,
+    upstream, downstream) and the figure; return the folder and figures."""
+    models = run.models(models)
+    ref = ref or run.reference
+    selection = run.edges(edges, ref)
+    curves = {m: counts(run.folder / m / EDGEDATA, selection.edges) for m in models}
+    name = "ncurves" + ("-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8] if edges else "")
+    final = run.folder / name
+    with staging.replacing(final) as out:
+        table = pd.concat([c.assign(model=m) for m, c in curves.items()], ignore_index=True)
+        table[["model", "edge", "time", "upstream", "downstream"]].to_csv(out / "ncurves.csv", index=False,
+                                                                          float_format="%.3f")
+        title = f"{run.manifest['scenario']}: cumulative counts per edge (edges: {selection.reason})"
+        figures = draw(curves, selection.edges, ref, title, out / "ncurves")
+    return final, [final / p.name for p in figures]
