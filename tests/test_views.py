@@ -3,6 +3,7 @@ geometry."""
 
 from __future__ import annotations
 
+import numpy as np
 import pandas as pd
 import pytest
 import sumolib
@@ -53,9 +54,12 @@ def test_a_route_that_is_not_connected_is_refused(corridor_run, capsys):
 
 
 def test_n_curves_are_the_counts_of_edgedata_and_tripinfo(corridor_run):
-    """Per model: at the horizon, U on each edge is everything that came onto it in its
-    edgeData (departed + entered) and D everything that went off it; on the entry edge L0, U
-    is the vehicles tripinfo shows inserted there, on the last edge L6, D those that arrived."""
+    """Per model, at vehicle resolution where it has vehicles: D, at every period end, is
+    every vehicle that left the edge before it in the model's edgeData (arrived + left), and
+    U at the horizon what came onto it (departed + entered; a vehicle on the junction just
+    upstream at the horizon is counted in U only). On the entry edge L0, U is the vehicles
+    tripinfo shows inserted there; on the last edge L6, D those that arrived. lwr's counts
+    are its edgeData's."""
     import csv
     import xml.etree.ElementTree as ET
 
@@ -68,19 +72,27 @@ def test_n_curves_are_the_counts_of_edgedata_and_tripinfo(corridor_run):
     with open(corridor_run / "scenario" / "departures.csv", newline="") as fh:
         routes = {row["id"]: row["edges"].split() for row in csv.DictReader(fh)}
     for model in Run.load(corridor_run).models(None):
-        final = drawn[drawn["model"] == model].groupby("edge").last()
-        totals = {}
-        for edge in ET.parse(corridor_run / model / "edgedata.xml").iter("edge"):
-            t = totals.setdefault(edge.get("id"), [0.0, 0.0])
-            t[0] += float(edge.get("departed", 0)) + float(edge.get("entered", 0))
-            t[1] += float(edge.get("arrived", 0)) + float(edge.get("left", 0))
+        curves = drawn[drawn["model"] == model]
+        final = curves.groupby("edge").last()
+        periods = {}
+        for interval in ET.parse(corridor_run / model / "edgedata.xml").iter("interval"):
+            for edge in interval.iter("edge"):
+                periods.setdefault(edge.get("id"), []).append(
+                    (float(interval.get("end")), float(edge.get("departed", 0)) + float(edge.get("entered", 0)),
+                     float(edge.get("arrived", 0)) + float(edge.get("left", 0))))
         for edge in ("L0", "L4", "L6"):
-            assert (final.loc[edge, "upstream"], final.loc[edge, "downstream"]) == pytest.approx(totals[edge], abs=1e-6)
+            ends, ins, outs = map(np.array, zip(*periods[edge]))
+            assert final.loc[edge, "downstream"] == pytest.approx(outs.sum(), abs=1e-6), (model, edge)
+            assert -1e-6 <= final.loc[edge, "upstream"] - ins.sum() <= 2, (model, edge)
+            if model != "lwr":
+                stays = pd.read_csv(corridor_run / model / "stays.csv")
+                left = np.sort(stays.loc[stays["edge"] == edge, "out"].dropna())
+                assert list(np.searchsorted(left, ends, side="left")) == list(np.cumsum(outs)), (model, edge)
         trips = list(ET.parse(corridor_run / model / "tripinfo.xml").iter("tripinfo"))
         inserted = sum(float(t.get("depart")) >= 0 and routes[t.get("id")][0] == "L0" for t in trips)
         arrived = sum(float(t.get("arrival")) >= 0 and routes[t.get("id")][-1] == "L6" for t in trips)
         assert final.loc["L0", "upstream"] == pytest.approx(inserted, abs=0.5 if model == "lwr" else 0), model
         assert final.loc["L6", "downstream"] == pytest.approx(arrived, abs=0.5 if model == "lwr" else 0), model
-    curve = nc.counts(corridor_run / "lift" / "edgedata.xml", ["L4"])
+    curve = nc.stay_counts(corridor_run / "lift" / "stays.csv", ["L4"], Run.load(corridor_run).manifest["horizon_s"])
     queue, _ = nc.largest_queue(curve)
-    assert queue == max(curve["upstream"] - curve["downstream"]) and queue >= 0
+    assert queue == max(curve["upstream"] - curve["downstream"]) and queue >= 1

@@ -2,7 +2,10 @@
 
 ``run(built, params, horizon, out, progress)`` simulates a built scenario until ``horizon``
 seconds and writes, into folder ``out``, SUMO-schema ``edgedata.xml`` at BASE_PERIOD and
-``tripinfo.xml``; ``progress(t)`` is called with the simulated time as it advances. A
+``tripinfo.xml``, and, where the model has vehicles, ``stays.csv``: per vehicle and edge
+when it came onto the edge (crossed the stop line upstream, or departed) and when it left it
+(empty if still on it at the horizon); ``progress(t)`` is called with the simulated time as
+it advances. A
 module may have ``check(built, params)``, run before any model starts, that raises a
 UserError for input the model cannot run on (SUMO's models check their own input).
 """
@@ -14,6 +17,8 @@ import importlib
 BASE_PERIOD = 60.0
 EDGEDATA = "edgedata.xml"
 TRIPINFO = "tripinfo.xml"
+STAYS = "stays.csv"
+STAY_COLUMNS = ["vehicle", "edge", "in", "out"]
 
 # model name -> "module:function", imported lazily so that a worker process loads only the
 # engine it runs (libsumo is large, and one simulation per process).

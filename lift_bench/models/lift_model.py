@@ -12,9 +12,9 @@ from pathlib import Path
 
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
-from . import BASE_PERIOD, EDGEDATA, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
 from .lift import Departure, Engine, check_routes, read_network
-from .lift.output import EdgeSums, write_outputs
+from .lift.output import EdgeSums, Observers, StayLog, write_outputs
 
 
 def read_departures(path: Path) -> list[Departure]:
@@ -41,20 +41,24 @@ def route_set(departures: Path) -> set[tuple[str, ...]]:
         return {tuple(row["edges"].split()) for row in csv.DictReader(fh)}
 
 
-def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None, period: float | None = None):
+def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None, period: float | None = None,
+             stays: Path | None = None):
     """(network, result, vehicle length, sums): with a ``period``, the edge sums are built
-    as the engine runs and the result keeps no visits; without, it keeps them all."""
+    as the engine runs (and ``stays``, if given, is written) and the result keeps no visits;
+    without, it keeps them all."""
     mix = built.vehicle_mix
     network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
     departures = read_departures(built.departures)
     sums = EdgeSums(network, period, horizon, departures) if period else None
+    observer = Observers(sums, StayLog(stays, departures)) if sums is not None and stays is not None else sums
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
-                    observer=sums)
+                    observer=observer)
     return network, engine.run(horizon, progress), mix.length, sums
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    network, result, vehicle_length, sums = simulate(built, params.lift, horizon, progress, BASE_PERIOD)
+    network, result, vehicle_length, sums = simulate(built, params.lift, horizon, progress, BASE_PERIOD,
+                                                     out / STAYS)
     write_outputs(out, result, network, sums, vehicle_length, EDGEDATA, TRIPINFO)

@@ -2,21 +2,26 @@
 
 Outputs in the model's folder: ``edgedata.xml`` (SUMO ``edgeData`` at the base period, all
 edges in every interval), ``tripinfo.xml`` (unfinished trips included, and vehicles SUMO
-never inserted, see ``tripinfo.complete``) and ``sumo.log``.
+never inserted, see ``tripinfo.complete``), ``vehroutes.xml`` (each vehicle's route with
+the time it left each edge), ``stays.csv`` derived from it, and ``sumo.log``.
 libsumo holds one simulation per process: call this only in a worker process.
 """
 
 from __future__ import annotations
 
+import csv
 import os
 import sys
+import xml.etree.ElementTree as ET
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable
 
 from ..scenarios import BuiltScenario
 from ..sumo_tools import binary
-from . import BASE_PERIOD, EDGEDATA, TRIPINFO, tripinfo
+from . import BASE_PERIOD, EDGEDATA, STAY_COLUMNS, STAYS, TRIPINFO, tripinfo
+
+VEHROUTES = "vehroutes.xml"
 
 Progress = Callable[[float], None]
 
@@ -81,6 +86,9 @@ def run_sumo(
         "--precision", "4",
         "--tripinfo-output", str(out / TRIPINFO),
         "--tripinfo-output.write-unfinished", "true",
+        "--vehroute-output", str(out / VEHROUTES),
+        "--vehroute-output.exit-times", "true",
+        "--vehroute-output.write-unfinished", "true",
         "--log", str(out / "sumo.log"),
         "--no-step-log", "true",
         "--duration-log.statistics", "true",
@@ -101,3 +109,26 @@ def run_sumo(
     finally:
         libsumo.close()
     tripinfo.complete(out / TRIPINFO, built.departures, horizon)
+    write_stays(out / VEHROUTES, out / STAYS)
+
+
+def write_stays(vehroutes: Path, path: Path) -> None:
+    """``stays.csv`` from SUMO's vehroute output with exit times: a vehicle comes onto the
+    first edge of its route at its departure and onto each next one as it leaves the one
+    before (-1: not left by the end; the first such edge is where it still is)."""
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(STAY_COLUMNS)
+        for _, vehicle in ET.iterparse(vehroutes, events=("end",)):
+            if vehicle.tag != "vehicle":
+                continue
+            route = vehicle.find("route")
+            if route is not None and route.get("exitTimes"):
+                came = vehicle.get("depart")
+                for edge, left in zip(route.get("edges").split(), route.get("exitTimes").split()):
+                    still_on = float(left) < 0
+                    writer.writerow([vehicle.get("id"), edge, came, "" if still_on else left])
+                    if still_on:
+                        break
+                    came = left
+            vehicle.clear()

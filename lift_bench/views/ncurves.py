@@ -1,11 +1,12 @@
 """Cumulative vehicle counts (N-curves) at the upstream and downstream end of edges.
 
-U(t) counts the vehicles that came onto the edge by t (entered from upstream, or departed
-on it), D(t) those that went off it (left downstream, or arrived on it). At any time the
-vertical gap U - D is the vehicles on the edge; the horizontal gap between U and D at one
-count is a vehicle's time on it (first in, first out). Counts come from each model's
-edgeData at its 60 s base period, so a curve is exact at every period end and says nothing
-about the order of vehicles within a period. The lwr model's fluid counts are fractions.
+U(t) counts the vehicles that came onto the edge by t (crossed the stop line upstream, or
+departed on it), D(t) those that went off it (crossed its stop line, or arrived). At any
+time the vertical gap U - D is the vehicles on the edge (and on the junction just upstream
+of it); the horizontal gap between U and D at one count is a vehicle's time on it (first in,
+first out). Counts come at vehicle resolution from each model's ``stays.csv`` (SUMO's
+exit times, LIFT's own records). The lwr model is a fluid and has no vehicles: its counts
+come from its edgeData, exact at every 60 s period end and fractions of vehicles.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import numpy as np
 import pandas as pd
 
 from .. import staging
-from ..models import EDGEDATA
+from ..models import EDGEDATA, STAYS
 from ..plots import _grid, save, style
 
 FLOWS = {"upstream": ("departed", "entered"), "downstream": ("arrived", "left")}
@@ -46,6 +47,22 @@ def counts(edgedata: Path, edges) -> pd.DataFrame:
     out = pd.concat([start, flows], ignore_index=True)
     out[list(FLOWS)] = out.groupby("edge", sort=False)[list(FLOWS)].cumsum()
     return out
+
+
+def stay_counts(stays: Path, edges, horizon: float) -> pd.DataFrame:
+    """U and D of each edge at every time a vehicle came onto or left it, from 0 at time 0
+    to the horizon."""
+    table = pd.read_csv(stays, dtype={"vehicle": str, "edge": str})
+    frames = []
+    for edge in edges:
+        sub = table[table["edge"] == edge]
+        ins = np.sort(sub["in"].to_numpy(dtype=float))
+        outs = np.sort(sub["out"].dropna().to_numpy(dtype=float))
+        times = np.unique(np.concatenate([[0.0], ins, outs, [horizon]]))
+        frames.append(pd.DataFrame({"edge": edge, "time": times,
+                                    "upstream": np.searchsorted(ins, times, side="right").astype(float),
+                                    "downstream": np.searchsorted(outs, times, side="right").astype(float)}))
+    return pd.concat(frames, ignore_index=True)
 
 
 def largest_queue(curves: pd.DataFrame) -> tuple[float, float]:
@@ -76,9 +93,9 @@ def draw(curves: dict[str, pd.DataFrame], edges, ref: str, title: str, stem: Pat
             lw = 2.8 if model == ref else 1.3
             colour = style(model, i)["color"]
             t = c["time"].to_numpy()
-            ax.plot(t / 60.0, c["upstream"] - q0 * t, color=colour, lw=lw,
-                    label=f"{model}: up to {queue:.0f} on it at a period end ({at / 60:.0f} min)")
-            ax.plot(t / 60.0, c["downstream"] - q0 * t, color=colour, lw=lw, ls="--")
+            ax.plot(t / 60.0, c["upstream"] - q0 * t, color=colour, lw=lw, drawstyle="steps-post",
+                    label=f"{model}: up to {queue:.0f} on it ({at / 60:.0f} min)")
+            ax.plot(t / 60.0, c["downstream"] - q0 * t, color=colour, lw=lw, ls="--", drawstyle="steps-post")
             if model == ref:
                 row = c[c["time"] == at].iloc[0]
                 ax.annotate("", xy=(at / 60.0, row["downstream"] - q0 * at), xytext=(at / 60.0, row["upstream"] - q0 * at),
@@ -103,7 +120,9 @@ def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:
     models = run.models(models)
     ref = ref or run.reference
     selection = run.edges(edges, ref)
-    curves = {m: counts(run.folder / m / EDGEDATA, selection.edges) for m in models}
+    horizon = run.manifest["horizon_s"]
+    curves = {m: stay_counts(run.folder / m / STAYS, selection.edges, horizon) if (run.folder / m / STAYS).is_file()
+              else counts(run.folder / m / EDGEDATA, selection.edges) for m in models}
     name = "ncurves" + ("-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8] if edges else "")
     final = run.folder / name
     with staging.replacing(final) as out:

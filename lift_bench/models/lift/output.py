@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import csv
 import math
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from .. import STAY_COLUMNS
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
@@ -99,6 +101,49 @@ class EdgeSums:
         final = leg == self._last_leg[vehicle]
         _tally(table, exit_[left & final] // period, ARRIVED)
         _tally(table, exit_[left & ~final] // period, LEFT)
+
+
+class StayLog:
+    """``stays.csv`` written as the engine runs (an observer, like ``EdgeSums``): a stay
+    when its vehicle leaves the link, those still on a link at the horizon at the end. A
+    vehicle comes onto a link when it crosses the stop line upstream (or is admitted),
+    as in SUMO's exit times."""
+
+    FLUSH = 8192
+
+    def __init__(self, path: Path, departures):
+        self._file = open(path, "w", newline="")
+        self._writer = csv.writer(self._file, lineterminator="\n")
+        self._writer.writerow(STAY_COLUMNS)
+        self._ids = [d.id for d in departures]
+        self._rows: list = []
+
+    def exited(self, lid: str, visit) -> None:
+        self._rows.append((self._ids[visit.vehicle], lid, f"{visit.entry:.3f}", f"{visit.exit:.3f}"))
+        if len(self._rows) >= self.FLUSH:
+            self._writer.writerows(self._rows)
+            self._rows.clear()
+
+    def close(self, on_links: dict) -> None:
+        for lid, visits in on_links.items():
+            self._rows += [(self._ids[v.vehicle], lid, f"{v.entry:.3f}", "") for v in visits]
+        self._writer.writerows(self._rows)
+        self._file.close()
+
+
+class Observers:
+    """Several observers of one engine, called in turn."""
+
+    def __init__(self, *observers):
+        self.observers = observers
+
+    def exited(self, lid: str, visit) -> None:
+        for observer in self.observers:
+            observer.exited(lid, visit)
+
+    def close(self, on_links: dict) -> None:
+        for observer in self.observers:
+            observer.close(on_links)
 
 
 def _tally(table: dict, periods: np.ndarray, field: int) -> None:
