@@ -28,7 +28,8 @@ def style(model: str, index: int) -> dict:
     return MODEL_STYLE.get(model, {"color": _EXTRA[index % len(_EXTRA)]})
 
 
-def _grid(n: int):
+def panel_grid(n: int):
+    """(rows, columns) for ``n`` panels of a page-wide figure: one column up to three, else two."""
     cols = 1 if n <= 3 else 2
     return math.ceil(n / cols), cols
 
@@ -83,7 +84,7 @@ def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float
 
 def _density_panels(edges, ymax: float, threshold: float):
     """The panels of a density figure, one per edge: title, axis, the threshold dashed."""
-    rows, cols = _grid(len(edges))
+    rows, cols = panel_grid(len(edges))
     fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
     for ax, edge in zip(axes.flat, edges):
         ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)

@@ -20,7 +20,7 @@ import pandas as pd
 
 from .. import staging
 from ..models import EDGEDATA, STAYS
-from ..plots import _grid, save, style
+from ..plots import panel_grid, save, style
 
 FLOWS = {"upstream": ("departed", "entered"), "downstream": ("arrived", "left")}
 
@@ -81,7 +81,7 @@ def draw(curves: dict[str, pd.DataFrame], edges, ref: str, title: str, stem: Pat
     import matplotlib.pyplot as plt
 
     models = [ref, *(m for m in curves if m != ref)] if ref in curves else list(curves)
-    rows, cols = _grid(len(edges))
+    rows, cols = panel_grid(len(edges))
     fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.8 * rows + 0.8), sharex=True, squeeze=False)
     for ax, edge in zip(axes.flat, edges):
         base = curves[ref if ref in curves else models[0]]
