@@ -20,7 +20,7 @@ from ..config import CorridorLayout, Scenario
 from ..presets import MesoParams, MicroParams
 from ..models.meso import meso_options
 from ..models.micro import micro_options, micro_setup
-from ..models.sumo_run import console_to, run_sumo
+from ..models.sumo_run import VEHROUTES, console_to, run_sumo
 from ..scenarios.common import BuiltScenario, element, netconvert, vtype_element, write_xml
 from ..scenarios.routes import read_vehicles, write_departures
 from .estimators import Green
@@ -149,18 +149,16 @@ class _Observer:
 def meso_served_per_green(scenario: Scenario, meso: MesoParams, exp: Experiment, folder: Path, seed: int) -> float:
     """Worker body: MESO on the same test network; mean vehicles it serves per green.
 
-    Exit times from the approach come from SUMO's vehroute output with exit times (meso
-    has no induction loops)."""
+    Exit times from the approach come from the vehroute output with exit times that every
+    SUMO run writes (meso has no induction loops); -1 is an exit that did not happen."""
     import xml.etree.ElementTree as ET
 
     built = build_experiment(scenario, exp, folder, seed)
-    routes = folder / "out" / "vehroutes.xml"
-    options = [*meso_options(meso), "--vehroute-output", str(routes), "--vehroute-output.exit-times", "true"]
     with console_to(folder / "out" / "console.log"):
-        run_sumo(built, folder / "out", built.horizon, meso.step, options, lambda t: None)
+        run_sumo(built, folder / "out", built.horizon, meso.step, meso_options(meso), lambda t: None)
     exits = sorted(
         float(edges.get("exitTimes").split()[0])
-        for edges in ET.parse(routes).getroot().iter("route") if edges.get("exitTimes")
+        for edges in ET.parse(folder / "out" / VEHROUTES).getroot().iter("route") if edges.get("exitTimes")
     )
     counts = [sum(1 for t in exits if onset <= t < onset + exp.cycle) for onset, _ in exp.greens()]
     return sum(counts) / len(counts)
