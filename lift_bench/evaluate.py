@@ -181,9 +181,12 @@ def output_name(kind: str, agg: float, ref: str, default_ref: str, edges, thresh
     name = f"{kind}-{agg:g}s" + (f"-t{threshold:g}" if threshold is not None else "")
     if ref != default_ref:
         name += f"-ref-{ref}"
-    if edges:
-        name += "-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8]
-    return name
+    return name + edges_tag(edges)
+
+
+def edges_tag(edges) -> str:
+    """``-edges-<hash>`` for edges chosen by hand (their order counts), else nothing."""
+    return "-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8] if edges else ""
 
 
 def _moved(paths: list[Path], tmp: Path, final: Path) -> list[Path]:

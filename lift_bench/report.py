@@ -39,13 +39,9 @@ def _runs(root: Path, scenario: str) -> dict[Path, Path]:
     return found
 
 
-def _newest(folders):
-    return max(folders, key=lambda f: store.start_key(f.resolve().name) or ("",), default=None)
-
-
 def newest_run(root: Path, scenario: str, preset: str) -> Path | None:
     """The newest complete run of ``scenario`` under ``root`` made with ``preset`` (its name)."""
-    return _newest([f for f in _runs(root, scenario).values() if store.read_manifest(f).get("preset") == preset])
+    return store.newest([f for f in _runs(root, scenario).values() if store.read_manifest(f).get("preset") == preset])
 
 
 def ensure_run(target: str, root: Path, preset: str, show_progress: bool) -> Path:
@@ -183,7 +179,7 @@ def write_index(root: Path, scenario: str) -> Path:
     index = Path(root) / scenario / "report.md"
     lines = [f"# liftbench reports: {scenario}", "", "The newest report of each parameter preset:", ""]
     for preset, folders in sorted(by_preset.items()):
-        link = Path(os.path.relpath(_newest(folders) / "report.md", index.parent)).as_posix()
+        link = Path(os.path.relpath(store.newest(folders) / "report.md", index.parent)).as_posix()
         lines.append(f"- `{preset}`: [{link}]({link})")
     staging.write_text(index, "\n".join(lines) + "\n")
     return index

@@ -40,9 +40,28 @@ ERROR_LOG = "error.log"
 _RUN_ID = re.compile(r"(\d{8}-\d{6})(?:\.(\d{3}))?-s\d+(?:-(\d+))?")
 
 
-def new_run_id(seed: int) -> str:
+def timestamp() -> str:
+    """UTC now to the millisecond, as run and sweep ids begin: ``20261214-054403.123``."""
     now = datetime.now(timezone.utc)
-    return f"{now:%Y%m%d-%H%M%S}.{now.microsecond // 1000:03d}-s{seed}"
+    return f"{now:%Y%m%d-%H%M%S}.{now.microsecond // 1000:03d}"
+
+
+def new_run_id(seed: int) -> str:
+    return f"{timestamp()}-s{seed}"
+
+
+def newest(folders):
+    """The folder whose name is the latest run id (None if there is none)."""
+    return max(folders, key=lambda f: start_key(Path(f).resolve().name) or ("",), default=None)
+
+
+def point_latest(folder: Path) -> None:
+    """Point ``latest`` beside ``folder`` at it, in one atomic replace."""
+    link = folder.parent / LATEST
+    tmp = folder.parent / f".{LATEST}.{os.getpid()}.tmp"
+    tmp.unlink(missing_ok=True)
+    tmp.symlink_to(folder.name)
+    os.replace(tmp, link)
 
 
 def start_key(name: str):
@@ -83,7 +102,7 @@ def staged_run(root: Path, scenario: str, run_id: str):
         shutil.rmtree(folder, ignore_errors=True)
         raise
     except BaseException as exc:
-        kept = _keep_failed(folder, parent, final.name)
+        kept = keep_failed(folder, parent, final.name)
         raise ModelRunError(f"{describe(exc)} ({f'logs kept in {kept}' if kept else 'its folder was removed'})") from None
     staging.release(folder)
     _publish(folder, final)
@@ -105,8 +124,11 @@ def _reserve(parent: Path, run_id: str) -> tuple[Path, Path]:
     raise ModelRunError(f"{parent}: no free run id for {run_id}")
 
 
-def _keep_failed(folder: Path, parent: Path, name: str) -> Path | None:
+def keep_failed(folder: Path, parent: Path, name: str) -> Path | None:
+    """Keep a failed run's staging ``folder`` as ``parent/.failed-<name>`` (replacing an older
+    one) with the traceback in ``error.log``; None if the folder went away."""
     failed = parent / f"{FAILED}{name}"
+    shutil.rmtree(failed, ignore_errors=True)
     try:
         (folder / ERROR_LOG).write_text(traceback.format_exc())
         staging.release(folder)
@@ -139,10 +161,7 @@ def _publish(folder: Path, final: Path) -> None:
             mine, theirs = start_key(final.name), start_key(current)
             if mine is not None and theirs is not None and theirs > mine:
                 return  # a newer run finished first: latest stays with it
-        tmp = parent / f".{LATEST}.{os.getpid()}.tmp"
-        tmp.unlink(missing_ok=True)
-        tmp.symlink_to(final.name)
-        os.replace(tmp, link)
+        point_latest(final)
 
 
 def clean(root: Path) -> tuple[list[Path], list[Path]]:
@@ -203,10 +222,10 @@ def read_manifest(run_dir: Path) -> dict:
 
 def checksums(folder: Path, names: list[str]) -> dict[str, str]:
     """sha256 of each named file of a run folder, for the manifest."""
-    return {name: _sha256(folder / name) for name in names}
+    return {name: file_sha256(folder / name) for name in names}
 
 
-def _sha256(path: Path) -> str:
+def file_sha256(path: Path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
@@ -217,7 +236,7 @@ def verify(folder: Path, manifest: dict, name: str) -> None:
     if expected is None:
         return
     try:
-        actual = _sha256(Path(folder) / name)
+        actual = file_sha256(Path(folder) / name)
     except OSError as exc:
         raise UserError(f"{Path(folder) / name}: cannot read: {exc.strerror}") from None
     if actual != expected:
@@ -232,7 +251,7 @@ def resolve_run(target: str | None, root: Path) -> Path:
         runs = [link.resolve() for link in Path(root).glob(f"*/{LATEST}") if (link / MANIFEST).is_file()]
         if not runs:
             raise UserError(f"no completed run under {root} (run: liftbench run corridor)")
-        return max(runs, key=lambda run: start_key(run.name) or ("",))
+        return newest(runs)
     path = Path(target)
     if (path / MANIFEST).is_file():
         return path

@@ -19,7 +19,6 @@ cluster (whose workers must see the same file system). Only this module knows Da
 from __future__ import annotations
 
 import dataclasses
-import hashlib
 import json
 import logging
 import os
@@ -28,7 +27,6 @@ import threading
 import time
 from contextlib import contextmanager
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from pathlib import Path
 
 from . import measures, schema, staging, store, workers
@@ -98,7 +96,7 @@ def scenario_file(scenario: str) -> Path:
 def scenario_digest(scenario: str) -> str | None:
     """sha256 of the scenario's file (None if it is gone)."""
     try:
-        return hashlib.sha256(scenario_file(scenario).read_bytes()).hexdigest()
+        return store.file_sha256(scenario_file(scenario))
     except (OSError, UserError):
         return None
 
@@ -146,8 +144,7 @@ def new_sweep(plan: SweepPlan, out_root: Path) -> Path:
                         out_root).scenario.name
     parent = store.confined(out_root, name, SWEEPS)
     parent.mkdir(parents=True, exist_ok=True)
-    now = datetime.now(timezone.utc)
-    stem = f"{now:%Y%m%d-%H%M%S}.{now.microsecond // 1000:03d}"
+    stem = store.timestamp()
     for suffix in range(1000):
         folder = parent / (stem if suffix == 0 else f"{stem}-{suffix}")
         try:
@@ -211,10 +208,7 @@ def run_model(pair: Pair, built: BuiltScenario, model: str) -> dict:
         r = pair.request
         stats = workers.in_subprocess(run_one, model, built, r.params, r.horizon, tmp)
     except BaseException as exc:
-        failed = pair.partial / f"{store.FAILED}{model}"
-        shutil.rmtree(failed, ignore_errors=True)
-        staging.release(tmp)
-        tmp.rename(failed)
+        failed = store.keep_failed(tmp, pair.partial, model)
         if isinstance(exc, (UserError, ModelRunError)):
             raise ModelRunError(f"{pair.name}/{model}: {exc} (logs kept in {failed})") from None
         raise
@@ -310,7 +304,7 @@ def execute(folder: Path, scheduler: str | None, n_workers: int | None, on_progr
             write_state(folder, plan, states)
             report()
     if not failed:
-        _point_latest(Path(folder))
+        store.point_latest(Path(folder))  # sweeps/latest: the newest complete sweep
     done = sum(s["state"] == "done" for s in states.values())
     return Outcome(Path(folder), done - skipped, failed, skipped, time.perf_counter() - start)
 
@@ -326,15 +320,6 @@ def _running(client, prefix: str) -> int:
     except Exception:  # the scheduler is going away: the count is only for the display
         return 0
     return sum(1 for keys in processing.values() for k in keys if str(k).startswith(f"{prefix}-run-"))
-
-
-def _point_latest(folder: Path) -> None:
-    """``sweeps/latest`` names the newest complete sweep."""
-    link = folder.parent / store.LATEST
-    tmp = folder.parent / f".{store.LATEST}.{os.getpid()}.tmp"
-    tmp.unlink(missing_ok=True)
-    tmp.symlink_to(folder.name)
-    os.replace(tmp, link)
 
 
 def check_scheduler(scheduler: str) -> None:

@@ -60,10 +60,15 @@ def _portable(exc: BaseException) -> BaseException:
         return ModelRunError(f"{type(exc).__name__}: {exc}")
 
 
-def _child(func, args, channel, parent: int) -> None:
-    global _channel
+def _become_worker(parent: int) -> None:
+    """Ignore Ctrl-C (the parent ends its workers) and end when ``parent`` dies."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     threading.Thread(target=watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
+
+
+def _child(func, args, channel, parent: int) -> None:
+    global _channel
+    _become_worker(parent)
     _channel = channel
     try:
         channel.send(("done", func(*args)))
@@ -154,8 +159,7 @@ def in_subprocess(func, *args):
 
 
 def _subprocess_main(job: str, result: str, parent: str) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    threading.Thread(target=watch_parent, args=(int(parent),), name="parent-watch", daemon=True).start()
+    _become_worker(int(parent))
     func, args = pickle.loads(Path(job).read_bytes())
     try:
         outcome = ("done", func(*args))

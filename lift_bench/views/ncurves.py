@@ -11,7 +11,6 @@ come from its edgeData, exact at every 60 s period end and fractions of vehicles
 
 from __future__ import annotations
 
-import hashlib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import numpy as np
 import pandas as pd
 
 from .. import staging
+from ..evaluate import edges_tag
 from ..models import EDGEDATA, STAYS
 from ..plots import panel_grid, save, style
 
@@ -123,8 +123,7 @@ def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:
     horizon = run.manifest["horizon_s"]
     curves = {m: stay_counts(run.folder / m / STAYS, selection.edges, horizon) if (run.folder / m / STAYS).is_file()
               else counts(run.folder / m / EDGEDATA, selection.edges) for m in models}
-    name = "ncurves" + ("-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8] if edges else "")
-    final = run.folder / name
+    final = run.folder / f"ncurves{edges_tag(edges)}"
     with staging.replacing(final) as out:
         table = pd.concat([c.assign(model=m) for m, c in curves.items()], ignore_index=True)
         table[["model", "edge", "time", "upstream", "downstream"]].to_csv(out / "ncurves.csv", index=False,
