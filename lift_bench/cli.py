@@ -200,6 +200,7 @@ def sweep(
 ):
     """Run a scenario over many seeds and presets on Dask, each model run a task; resumable."""
     from . import sweep as sweeps
+    from .progress import SweepDisplay
     from .runner import make_request
 
     if resume is not None:
@@ -219,7 +220,7 @@ def sweep(
             sweeps.check_scheduler(scheduler)
         folder = sweeps.new_sweep(plan, out)
     typer.echo(f"sweep folder: {folder}")
-    with _SweepDisplay(progress) as display:
+    with SweepDisplay(progress) as display:
         try:
             outcome = sweeps.execute(folder, scheduler, workers, display.update)
         except KeyboardInterrupt as exc:
@@ -236,33 +237,6 @@ def sweep(
         typer.echo(f"rerun the failed ones with: liftbench sweep --resume {folder}", err=True)
         raise typer.Exit(1)
     typer.echo(f"sweep complete: {folder}")
-
-
-class _SweepDisplay:
-    """One bar: model runs done of all, with running and failed counts and the time left."""
-
-    def __init__(self, enabled: bool):
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.completed:.0f}/"
-                                 "{task.total:.0f} runs"), TimeElapsedColumn(), TextColumn("left"),
-                                 TimeRemainingColumn(), disable=not enabled)
-        self.task = None
-
-    def __enter__(self):
-        self.progress.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        return self.progress.__exit__(*exc)
-
-    def stop(self):
-        self.progress.stop()
-
-    def update(self, done: int, running: int, failed: int, total: int) -> None:
-        if self.task is None:
-            self.task = self.progress.add_task("", total=total)
-        self.progress.update(self.task, completed=done, description=f"running {running} · failed {failed}")
 
 
 def _run_folder(target: Optional[str], results: Path) -> Path:

@@ -26,6 +26,7 @@ from .presets import ModelParams, load_preset
 from .errors import ModelRunError, UserError
 from .models import BASE_PERIOD, EDGEDATA, MODELS, TRIPINFO, check, notes, runner
 from .models.sumo_run import console_to
+from .progress import RunDisplay
 from .scenarios import BuiltScenario, build
 from .scenarios.common import read_build_info
 
@@ -114,7 +115,7 @@ def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, 
 def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> dict:
     """Run every requested model in parallel worker processes; return per-model stats."""
     tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m)) for m in request.models}
-    with _ProgressDisplay(request.models, request.horizon, show_progress) as display:
+    with RunDisplay(request.models, request.horizon, show_progress) as display:
         return workers.run_tasks(tasks, display.update)
 
 
@@ -151,29 +152,6 @@ def sumo_error(folder: Path) -> str | None:
         if errors:
             return errors[-1][:300]
     return None
-
-
-class _ProgressDisplay:
-    """One bar per model (rich), fed from the workers' (model, simulated time) messages."""
-
-    def __init__(self, models, horizon, enabled):
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-        self.progress = Progress(
-            TextColumn("{task.description:>9}"), BarColumn(), TextColumn("{task.completed:>6.0f}/{task.total:.0f} s"),
-            TimeElapsedColumn(), disable=not enabled, transient=False,
-        )
-        self.tasks = {m: self.progress.add_task(m, total=horizon) for m in models}
-
-    def __enter__(self):
-        self.progress.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        return self.progress.__exit__(*exc)
-
-    def update(self, model: str, t: float) -> None:
-        self.progress.update(self.tasks[model], completed=t)
 
 
 def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict) -> dict:
