@@ -7,8 +7,10 @@ round, and the fastest of each counts. Peak memory is that model's own process (
 and imports included). Speeds are compared as ratios from the same run.
 
 A size sweep (``sizes``) runs a grid scenario at several sizes with the demand scaled to
-keep the load per link: vehicles in proportion to the side (entries grow with the side,
-random walks lengthen with it, links grow with its square). Cost is set against
+keep the load: the vehicle-link events per road edge of the scenario at its own size. The
+random walks lengthen less than the side (on the 5, 10 and 15 grids at a count in
+proportion to the side, 268, 229 and 200 events per edge), so the count is set from a
+first build at that proportion, and the sized scenario built again. Cost is set against
 vehicle-link events (the links of every departure's route), the work any model must do.
 """
 
@@ -54,8 +56,7 @@ def benchmark(request: RunRequest, repeat: int = 1) -> Bench:
     with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
         built = build(sc, Path(tmp) / "scenario")
         check_models(built, request)
-        with open(built.departures, newline="") as fh:
-            routes = [len(row["edges"].split()) for row in csv.DictReader(fh)]
+        routes = route_lengths(built)
         runs: dict[str, list[dict]] = {m: [] for m in request.models}
         for k in range(repeat):  # round by round, so a slow spell of the machine hits every model
             for model in request.models:
@@ -69,7 +70,8 @@ def benchmark(request: RunRequest, repeat: int = 1) -> Bench:
 
 def resized(request: RunRequest, size: int | None, vehicles: int | None) -> RunRequest:
     """The request on its grid at ``size`` (None: its own), with ``vehicles`` (None: its
-    demand's) at the grid's own size, scaled in proportion to the side."""
+    demand's) at the grid's own size, scaled in proportion to the side (``at_load`` then
+    sets the count that keeps the load)."""
     sc = request.scenario
     if not isinstance(sc.layout, GridLayout):
         raise UserError(f"--sizes/--vehicles: scenario {sc.name!r} is of kind {sc.kind}; only a grid has a size")
@@ -86,12 +88,42 @@ def resized(request: RunRequest, size: int | None, vehicles: int | None) -> RunR
     return dataclasses.replace(request, scenario=scenario)
 
 
+def route_lengths(built) -> list[int]:
+    """The links of each departure's route."""
+    with open(built.departures, newline="") as fh:
+        return [len(row["edges"].split()) for row in csv.DictReader(fh)]
+
+
+def load(request: RunRequest) -> float:
+    """Vehicle-link events per road edge of the request's scenario, built."""
+    import sumolib
+
+    from .sumo_tools import road_edges
+
+    with tempfile.TemporaryDirectory(prefix="liftbench-load-") as tmp:
+        built = build(request.scenario, Path(tmp) / "scenario")
+        return sum(route_lengths(built)) / len(road_edges(sumolib.net.readNet(str(built.net))))
+
+
+def at_load(request: RunRequest, target: float) -> RunRequest:
+    """The request with its vehicle count scaled so that its load is ``target``."""
+    demand = request.scenario.demand
+    count = round(demand.vehicles * target / load(request))
+    if not 1 <= count <= MAX_DEPARTURES:
+        raise UserError(f"--sizes: {count} vehicles at size {request.scenario.layout.size} (to keep the load) "
+                        f"must be in [1, {MAX_DEPARTURES}]")
+    scenario = dataclasses.replace(request.scenario, demand=dataclasses.replace(demand, vehicles=count))
+    return dataclasses.replace(request, scenario=scenario)
+
+
 def sweep(request: RunRequest, sides, vehicles: int | None, repeat: int, on_bench=None) -> list[Bench]:
-    """A Bench per grid side (every side checked before the first runs); ``on_bench(bench)``
-    as each one completes."""
+    """A Bench per grid side at the load of the scenario's own size (every side checked
+    before the first runs); ``on_bench(bench)`` as each one completes."""
+    sized = [resized(request, side, vehicles) for side in sides]
+    target = load(resized(request, None, vehicles))
     benches = []
-    for sized in [resized(request, side, vehicles) for side in sides]:
-        benches.append(benchmark(sized, repeat))
+    for first_guess in sized:
+        benches.append(benchmark(at_load(first_guess, target), repeat))
         if on_bench is not None:
             on_bench(benches[-1])
     return benches

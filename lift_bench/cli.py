@@ -155,7 +155,7 @@ def bench(
     params: str = typer.Option("paper", help="Parameter preset name or path."),
     repeat: int = typer.Option(3, min=1, max=100, help="Runs per model; the fastest counts."),
     sizes: Optional[str] = typer.Option(None, help="Grid scenarios: comma-separated sides to sweep, e.g. 5,10,15 "
-                                                   "(demand scaled with the side to keep the load) "
+                                                   "(demand scaled to keep the vehicle-link events per road edge) "
                                                    "[default: none: the scenario's own size, no sweep]."),
     vehicles: Optional[int] = typer.Option(None, help="Grid scenarios: vehicles at the scenario's own size "
                                                       "[default: its demand]."),

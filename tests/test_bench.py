@@ -8,6 +8,7 @@ import math
 import pytest
 
 from lift_bench import bench
+from lift_bench.runner import make_request
 
 from .conftest import liftbench
 
@@ -31,9 +32,6 @@ def test_size_sweep_writes_table_ratios_exponents_and_figure(tmp_path):
     folder = tmp_path / "grid" / "bench"
     rows = list(csv.DictReader(open(folder / "bench.csv")))
     assert [(r["model"], r["size"]) for r in rows] == [("lift", "2"), ("meso-ltm", "2"), ("lift", "3"), ("meso-ltm", "3")]
-    # 400 at the grid's own 4x4, scaled with the side: 200 and 300, of which the first 600 s of
-    # the profile [1, 2, 3, 3, 2, 1] per 600 s hold a twelfth
-    assert [r["vehicles"] for r in rows[::2]] == ["17", "25"]
     assert int(rows[2]["vehicle_link_events"]) > int(rows[0]["vehicle_link_events"]) > 0
     assert all(float(r["wall_s"]) > 0 and float(r["peak_mib"]) > 0 for r in rows)
     ratios = list(csv.DictReader(open(folder / "ratios.csv")))
@@ -42,6 +40,19 @@ def test_size_sweep_writes_table_ratios_exponents_and_figure(tmp_path):
     assert set(exponents) == {"lift", "meso-ltm"} and all(math.isfinite(v) for v in exponents.values())
     assert (folder / "bench.png").stat().st_size > 0
     assert "cost exponent of lift in vehicle-link events" in proc.stdout
+
+
+def test_a_size_sweep_keeps_the_load_of_the_scenarios_own_size():
+    """Vehicle-link events per road edge at 2x2 and 6x6 within 3 % of the 4x4 grid's at 400
+    vehicles; a count in proportion to the side is 6 and 9 % off (the walks do not lengthen
+    with the side)."""
+    request = make_request("grid", ["lift"], 3600.0, None, "paper", "results")
+    target = bench.load(bench.resized(request, None, 400))
+    for side in (2, 6):
+        proportional = bench.resized(request, side, 400)
+        kept = bench.at_load(proportional, target)
+        assert bench.load(kept) == pytest.approx(target, rel=0.03)
+        assert abs(bench.load(kept) - target) < abs(bench.load(proportional) - target)
 
 
 @pytest.mark.parametrize("args,message", [

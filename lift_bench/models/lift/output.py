@@ -165,17 +165,21 @@ def write_edgedata(path: Path, intervals, links, horizon: float, period: float, 
                    model: str) -> None:
     """SUMO ``meandata`` XML: every link (a LinkSpec) in every period, from per-link dicts
     period index -> row (a sequence in the row order above). Written one period at a
-    time: the whole text of a large network would be the run's memory peak."""
+    time: the whole text of a large network would be the run's memory peak. Links x
+    periods elements make it cost more than the engine on a large network, so what does
+    not change with the period (the id, an empty link's element) is formatted once."""
     n = int(math.ceil(horizon / period - 1e-9))
-    quoted = [(quoteattr(lid), spec, intervals[lid]) for lid, spec in links.items()]
+    per_link = [(f'        <edge id={quoteattr(lid)} ', spec, intervals[lid]) for lid, spec in links.items()]
+    empty = [opening + 'sampledSeconds="0.00" ' + _counts(EMPTY_ROW) + "/>" for opening, _, _ in per_link]
     with open(path, "w") as fh:
         fh.write('<?xml version="1.0" encoding="UTF-8"?>\n\n<meandata>\n')
         for k in range(n):
             begin, end = k * period, min((k + 1) * period, horizon)
             lines = [f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">']
-            for lid, spec, table in quoted:
-                lines.append("        " + _edge_element(lid, spec, table.get(k) or EMPTY_ROW, end - begin,
-                                                        vehicle_length))
+            for (opening, spec, table), blank in zip(per_link, empty):
+                row = table.get(k)
+                lines.append(blank if row is None or row[0] <= 0 and not any(row[3:]) else
+                             opening + _edge_attributes(spec, row, end - begin, vehicle_length))
             lines.append("    </interval>\n")
             fh.write("\n".join(lines))
         fh.write("</meandata>\n")
@@ -188,23 +192,26 @@ def _count(value) -> str:
     return str(value) if isinstance(value, int) else f"{value:.3f}"
 
 
-def _edge_element(lid: str, spec, row, period, vehicle_length) -> str:
-    """One ``<edge>`` element; ``lid`` quoted already."""
-    sampled, dist, waiting, departed, arrived, entered, left = row
-    counts = (f'departed="{_count(departed)}" arrived="{_count(arrived)}" '
-              f'entered="{_count(entered)}" left="{_count(left)}" laneChangedFrom="0" laneChangedTo="0"')
+def _counts(row) -> str:
+    return (f'departed="{_count(row[DEPARTED])}" arrived="{_count(row[ARRIVED])}" entered="{_count(row[ENTERED])}" '
+            f'left="{_count(row[LEFT])}" laneChangedFrom="0" laneChangedTo="0"')
+
+
+def _edge_attributes(spec, row, period, vehicle_length) -> str:
+    """One ``<edge>`` element's attributes and its end."""
+    sampled, dist, waiting = row[0], row[1], row[2]
     if sampled <= 0:
-        return f'<edge id={lid} sampledSeconds="0.00" {counts}/>'
+        return f'sampledSeconds="0.00" {_counts(row)}/>'
     density = sampled / (period * spec.length) * 1000.0
     speed = dist / sampled
     occupancy = sampled * vehicle_length / (period * spec.length * spec.lanes) * 100.0
     traveltime = spec.length / speed if speed > 0 else period
     time_loss = sampled - dist / spec.speed
     return (
-        f'<edge id={lid} sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
+        f'sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
         f'density="{density:.4f}" laneDensity="{density / spec.lanes:.4f}" occupancy="{occupancy:.4f}" '
         f'waitingTime="{waiting:.4f}" timeLoss="{time_loss:.4f}" speed="{speed:.4f}" '
-        f'speedRelative="{speed / spec.speed:.4f}" {counts}/>'
+        f'speedRelative="{speed / spec.speed:.4f}" {_counts(row)}/>'
     )
 
 
