@@ -132,6 +132,8 @@ def run(
     params: str = typer.Option("paper", help="Parameter preset name (configs/<name>.yaml) or path."),
     sigma: Optional[float] = typer.Option(None, help="Override micro driver imperfection (Krauss sigma, 0..1) [default: the preset's]."),
     out: Path = typer.Option(RESULTS, help="Results root: the run goes to <out>/<scenario>/<run-id>/."),
+    trajectories: bool = typer.Option(False, help="Record micro's vehicle positions each second (fcd.xml, "
+                                                  "large) for timespace --trajectories."),
     progress: bool = typer.Option(True, help="Show progress bars."),
 ):
     """Build a scenario and run every model on the same departures; store edge series."""
@@ -139,7 +141,7 @@ def run(
 
     from .store import read_manifest
 
-    request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma)
+    request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma, trajectories)
     folder = execute(request, show_progress=progress)
     for note in read_manifest(folder)["notes"]:
         typer.echo(f"note: {note}", err=True)
@@ -341,6 +343,8 @@ def timespace(
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
     ref: Optional[str] = typer.Option(None, help="Reference model, drawn first [default: the scenario's]."),
     agg: float = typer.Option(60, help="Aggregation period (s), a multiple of 60 s."),
+    trajectories: bool = typer.Option(False, help="Draw micro's (if the run recorded them: run --trajectories) "
+                                                  "and LIFT's vehicle trajectories over the density."),
     results: Path = RESULTS_OPTION,
 ):
     """Time-space diagram of a route: density by time and distance, per model, and its
@@ -349,7 +353,9 @@ def timespace(
     from .views.timespace import timespace as draw_timespace
 
     run = Run.load(_run_folder(target, results))
-    folder, _ = draw_timespace(run, _comma_list(route), _comma_list(models), ref, agg)
+    folder, _, notes = draw_timespace(run, _comma_list(route), _comma_list(models), ref, agg, trajectories)
+    for note in notes:
+        typer.echo(f"note: {note}", err=True)
     typer.echo(f"written: {folder}")
 
 

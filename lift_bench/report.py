@@ -129,7 +129,7 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
         ]
     else:
         lines += [f"(No `{ref}` run in this folder: the comparison against it is left out.)", ""]
-    space_folder, space_figures = timespace(run, None, None, ref if has_ref else None, agg)
+    space_folder, space_figures, _ = timespace(run, None, None, ref if has_ref else None, agg)
     count_folder, count_figures = ncurves(run, None, None, ref if has_ref else None)
     lines += [
         f"## Where and when the queues are: time-space diagram ({agg / 60:g}-minute density)",

@@ -39,11 +39,12 @@ class RunRequest:
     models: tuple[str, ...]
     horizon: float
     out_root: Path
+    trajectories: bool = False  # micro writes FCD (``models.FCD``)
 
 
 def make_request(
     scenario: str, models: list[str] | None, horizon: float | None, seed: int | None,
-    preset: str, out_root: Path, sigma: float | None = None,
+    preset: str, out_root: Path, sigma: float | None = None, trajectories: bool = False,
 ) -> RunRequest:
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
     if horizon is not None and not (horizon > 0 and horizon % BASE_PERIOD == 0):  # nan and inf too
@@ -64,7 +65,7 @@ def make_request(
         if not 0 <= sigma <= 1:
             raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
         params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
-    return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root))
+    return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root), trajectories)
 
 
 def check_out_root(root: Path) -> None:
@@ -114,12 +115,14 @@ def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, 
 
 def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> dict:
     """Run every requested model in parallel worker processes; return per-model stats."""
-    tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m)) for m in request.models}
+    tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m, request.trajectories))
+             for m in request.models}
     with RunDisplay(request.models, request.horizon, show_progress) as display:
         return workers.run_tasks(tasks, display.update)
 
 
-def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path) -> dict:
+def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path,
+            trajectories: bool = False) -> dict:
     """Worker body: run one model, console output to ``console.log``; return wall time and
     memory. The cyclic garbage collector is off: the engines make no reference cycles, but
     their millions of small records made it rescan the heap again and again (1.5 of 5 s of
@@ -129,7 +132,7 @@ def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: floa
         with console_to(out / "console.log"):
             gc.disable()  # see below
             start = time.perf_counter()
-            runner(model)(built, params, horizon, out, workers.report)
+            runner(model, trajectories)(built, params, horizon, out, workers.report)
             wall = time.perf_counter() - start
     except UserError as exc:
         raise UserError(f"model {model}: {exc}") from None
@@ -174,6 +177,7 @@ def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict
         "preset": request.preset,
         "params": dataclasses.asdict(request.params),
         "models": list(request.models),
+        "trajectories": request.trajectories,
         "observed_edges": list(sc.observed_edges),
         "reference": sc.reference,
         "model_stats": stats,

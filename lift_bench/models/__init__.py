@@ -19,6 +19,7 @@ EDGEDATA = "edgedata.xml"
 TRIPINFO = "tripinfo.xml"
 STAYS = "stays.csv"
 STAY_COLUMNS = ["vehicle", "edge", "in", "out"]
+FCD = "fcd.xml"  # micro's vehicle positions each second, written only when a run records trajectories
 
 # model name -> "module:function", imported lazily so that a worker process loads only the
 # engine it runs (libsumo is large, and one simulation per process).
@@ -30,10 +31,13 @@ _RUNNERS = {
     "lwr": "lwr_model:run",
 }
 MODELS = tuple(_RUNNERS)
+# the runners that also record vehicle trajectories, where a model writes them as an output
+# of its own (LIFT's come from its stays, see ``views.trajectories``)
+_TRAJECTORY_RUNNERS = {"micro": "micro:run_with_trajectories"}
 
 
-def runner(name: str):
-    module, func = _RUNNERS[name].split(":")
+def runner(name: str, trajectories: bool = False):
+    module, func = (_TRAJECTORY_RUNNERS.get(name, _RUNNERS[name]) if trajectories else _RUNNERS[name]).split(":")
     return getattr(importlib.import_module(f"{__name__}.{module}"), func)
 
 

@@ -14,7 +14,9 @@ from pathlib import Path
 
 from ..presets import MicroParams, ModelParams
 from ..scenarios import BuiltScenario
+from . import FCD
 from .sumo_run import Progress, run_sumo
+
 
 def micro_options(p: MicroParams) -> list[str]:
     return [
@@ -34,6 +36,15 @@ def micro_setup(p: MicroParams):
     return setup
 
 
-def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress) -> None:
+def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
+        trajectories: bool = False) -> None:
     p = params.micro
-    run_sumo(built, out, horizon, p.step, micro_options(p), progress, micro_setup(p))
+    fcd = ["--fcd-output", str(out / FCD), "--fcd-output.attributes", "lane,pos", "--device.fcd.period", "1"]
+    run_sumo(built, out, horizon, p.step, micro_options(p) + (fcd if trajectories else []), progress, micro_setup(p))
+
+
+def run_with_trajectories(built: BuiltScenario, params: ModelParams, horizon: float, out: Path,
+                          progress: Progress) -> None:
+    """``run``, also writing FCD: each vehicle's lane and position every second (large: a
+    run writes it only when asked, for ``timespace --trajectories``)."""
+    run(built, params, horizon, out, progress, trajectories=True)

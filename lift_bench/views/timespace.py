@@ -4,7 +4,9 @@ reference beside it.
 
 Edges are drawn at their true lengths, one after another along the route; the internal
 lanes of the junctions between them are thin grey bands (no edge data is measured on them).
-A queue that spills back shows as a dark region growing downwards in y over time.
+A queue that spills back shows as a dark region growing downwards in y over time. With
+trajectories (``views.trajectories``), micro's and LIFT's vehicles are drawn over their
+density, at most ``MAX_PATHS`` per panel (every k-th, in order of arrival on the route).
 """
 
 from __future__ import annotations
@@ -21,6 +23,9 @@ from .. import measures, staging
 from ..errors import UserError
 from ..plots import save
 from ..sumo_tools import internal_path, road_movements
+
+
+MAX_PATHS = 400
 
 
 @dataclass(frozen=True)
@@ -77,9 +82,11 @@ def density_matrix(table: pd.DataFrame, model: str, route: Route) -> tuple[np.nd
     return np.append(begins, ends[-1]), wide.to_numpy(dtype=float)
 
 
-def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: Path) -> list[Path]:
-    """One row per model (reference first): its density, and (but for the reference) its
-    difference to the reference, red where it is denser."""
+def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: Path,
+         paths: dict | None = None) -> list[Path]:
+    """One row per model (reference first): its density, with its vehicles' ``paths`` over
+    it where given (model -> list of (time, distance) arrays), and (but for the reference)
+    its difference to the reference, red where it is denser."""
     import matplotlib.pyplot as plt
 
     models = [ref, *(m for m in models if m != ref)] if ref in models else list(models)
@@ -104,6 +111,8 @@ def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: 
             for (_, y1), (y0, _) in zip(y_bounds, y_bounds[1:]):
                 if y0 > y1:
                     ax.axhspan(y1, y0, color="lightgrey", lw=0)
+            if ax is axes[row][0] and paths and paths.get(model):
+                label += _draw_paths(ax, paths[model])
             ax.set_title(label, loc="left", fontsize=10, fontweight="bold")
             ax.set_ylabel("along the route")
             ax.set_yticks([(s + e) / 2 for s, e in y_bounds], route.edges, fontsize=7)
@@ -115,21 +124,51 @@ def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: 
     return save(fig, stem)
 
 
-def timespace(run, route_edges, models, ref: str | None, agg: float) -> tuple[Path, list[Path]]:
-    """Write ``RUN_DIR/timespace-<agg>s-<route>/`` with the figure and the matrices
-    (timespace.csv: model, edge, begin, end, density); return the folder and figures."""
+def _draw_paths(ax, paths: list) -> str:
+    """Draw every k-th of ``paths`` (at most MAX_PATHS); return what the title says of them."""
+    ordered = sorted(paths, key=lambda p: p[0, 0])
+    k = -(-len(ordered) // MAX_PATHS)
+    for path in ordered[::k]:
+        ax.plot(path[:, 0] / 60.0, path[:, 1], color="black", lw=0.35, alpha=0.55)
+    return f", {len(ordered[::k])} vehicles" + (f" (every {k}th)" if k > 1 else "")
+
+
+def timespace(run, route_edges, models, ref: str | None, agg: float,
+              trajectories: bool = False) -> tuple[Path, list[Path], list[str]]:
+    """Write ``RUN_DIR/timespace-<agg>s-<route>[-trajectories]/`` with the figure and the
+    matrices (timespace.csv: model, edge, begin, end, density); return the folder, the
+    figures and notes (a model whose trajectories the run did not record)."""
     measures.check_period(agg, run.manifest["base_period_s"], "--agg")
     models = run.models(models)
     ref = ref or run.reference
     edges = tuple(route_edges) if route_edges else main_route(run.folder / "scenario" / "departures.csv")
     route = route_geometry(run.net, edges)
     agg_table = run.aggregated(models, list(route.edges), agg)
-    label = f"{edges[0]}-{edges[-1]}"
+    label = f"{edges[0]}-{edges[-1]}" + ("-trajectories" if trajectories else "")
+    paths, notes = vehicle_paths(run, route, models) if trajectories else ({}, [])
     final = run.folder / f"timespace-{agg:g}s-{label}"
     with staging.replacing(final) as out:
         agg_table[["model", "edge", "begin", "end", "density"]].to_csv(out / "timespace.csv", index=False,
                                                                         float_format="%.3f")
         title = (f"{run.manifest['scenario']}: {agg / 60:g}-minute density along the route {' '.join(edges)} "
                  f"(y: distance from its start; grey: junctions)")
-        figures = draw(agg_table, route, models, ref, title, out / "timespace")
-    return final, [final / p.name for p in figures]
+        figures = draw(agg_table, route, models, ref, title, out / "timespace", paths)
+    return final, [final / p.name for p in figures], notes
+
+
+def vehicle_paths(run, route: Route, models) -> tuple[dict, list[str]]:
+    """The trajectories of the chosen models that have them: micro's FCD (if the run
+    recorded it) and LIFT's stays."""
+    from ..models import FCD, STAYS
+    from .trajectories import fcd_paths, lift_paths
+
+    paths, notes = {}, []
+    if "micro" in models:
+        if (run.folder / "micro" / FCD).is_file():
+            paths["micro"] = fcd_paths(run.folder / "micro" / FCD, route)
+        else:
+            notes.append(f"micro: run {run.folder.name} has no {FCD} (record it with: liftbench run ... --trajectories)")
+    if "lift" in models:
+        paths["lift"] = lift_paths(run.folder / "lift" / STAYS, run.net, run.manifest["effective_length"], route,
+                                   run.manifest["horizon_s"])
+    return paths, notes
