@@ -191,7 +191,10 @@ def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title
 
 
 def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Path):
-    """Left: micro stop-line crossings per green and the LIFT schedule fitted to them.
+    """Left: micro stop-line crossings per green, the LIFT schedule fitted to them, and
+    micro's saturated discharge line; the gap between the two lines is said on the figure
+    (LIFT has no start-up: after its first vehicle it discharges at the saturation headway,
+    where micro's next vehicles still accelerate from a stop).
     Right: start of each queued vehicle against its distance to the stop line, and the fit."""
     fig, (left, right) = plt.subplots(1, 2, figsize=(12, 4.4))
     for g in greens:
@@ -201,13 +204,21 @@ def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Pat
     k = np.arange(1, n + 1)
     left.plot(k, lift.reaction + (k - 1) * lift.tau_f, color="tab:blue",
               label=f"LIFT: {lift.reaction:.2f} s + (k-1) x {lift.tau_f:.3f} s")
+    intercept = measured.saturation_intercept.mean
+    left.plot(k, intercept + (k - 1) * lift.tau_f, color="grey", ls=":",
+              label=f"micro saturated discharge: {intercept:.2f} s + (k-1) x {lift.tau_f:.3f} s")
+    left.text(0.98, 0.03, f"LIFT runs {intercept - lift.reaction:.1f} s ahead of micro after the first vehicle:\n"
+              "micro's next vehicles still accelerate from a stop (start-up\nlost time); LIFT's first crosses after "
+              "the reaction time, then\none every tau_f (the paper's rule, which has no start-up)",
+              transform=left.transAxes, ha="right", va="bottom", fontsize=8,
+              bbox={"facecolor": "white", "alpha": 0.8, "lw": 0})
     if green is not None:
         left.axhline(green, color="tab:green", ls="--", lw=1, label=f"end of green ({green:g} s)")
         left.axhline(green + yellow, color="goldenrod", ls="--", lw=1, label=f"end of yellow ({green + yellow:g} s)")
     left.scatter([], [], s=12, color="black", alpha=0.35, label="micro crossings")
     left.set_xlabel("vehicle in the green (k)")
     left.set_ylabel("stop-line crossing after green onset (s)")
-    left.legend(fontsize=8)
+    left.legend(fontsize=8, loc="upper left")
     left.grid(alpha=0.3)
     d = np.array([s[0] for g in greens for s in g.starts])
     t = np.array([s[1] - g.onset for g in greens for s in g.starts])
