@@ -73,7 +73,7 @@ class _Link:
     exit_times: deque = field(default_factory=deque)  # exact due times of the latest exits, oldest first
     exits_dropped: int = 0  # exits older than exit_times[0], no longer needed
     entries: int = 0
-    demand: deque = field(default_factory=deque)  # vehicles whose route starts here, not yet in
+    demand: deque | tuple = ()  # vehicles whose route starts here, not yet in (a deque where there are any)
     visits: list = field(default_factory=list)  # every Visit, in entry order (none kept with an observer)
     prev_entry: float = -INF  # exact due time of the last entry: the headway clock
     prev_exit: float = -INF  # exact due time of the last exit
@@ -93,6 +93,19 @@ class _Link:
     head_next: "_Link | None" = None  # the link the head goes to next (None: none, or no head)
     head_move: object = None  # the movement it takes there
     preds: tuple = ()  # the _Links of spec.predecessors
+    # the spec's fields the events read, held on the link itself: one object less to reach
+    # per event (on a 15x15 grid, whose links no longer fit the cache, that is time)
+    id: str = field(init=False)
+    order: int = field(init=False)
+    lanes: int = field(init=False)
+    storage: float = field(init=False)
+    space_tt: float = field(init=False)
+    free_time: float = field(init=False)  # length / speed: from the upstream end to the stop line
+
+    def __post_init__(self):
+        spec = self.spec
+        self.id, self.order, self.lanes = spec.id, spec.order, spec.lanes
+        self.storage, self.space_tt, self.free_time = spec.storage, spec.space_tt, spec.length / spec.speed
 
     def entry_supply(self, delay: float = 0.0) -> float:
         """Earliest time the next vehicle may enter: headway since the last entry, and room.
@@ -115,7 +128,7 @@ class _Link:
         link behind a 15 m intersection.
         """
         earliest = self.prev_entry + self.headway
-        x = self.entries + 1 - self.spec.storage
+        x = self.entries + 1 - self.storage
         if x <= EPS:
             return earliest
         k = math.ceil(x - EPS)
@@ -125,7 +138,7 @@ class _Link:
         e_k = self.exit_times[i]
         gap = e_k - self.exit_times[i - 1] if i >= 1 else self.headway
         ramp = min(self.headway, gap) * (k - x)
-        return max(earliest, e_k, e_k + self.spec.space_tt - ramp - delay)
+        return max(earliest, e_k, e_k + self.space_tt - ramp - delay)
 
 
 @dataclass(frozen=True)
@@ -179,7 +192,10 @@ class Engine:
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
-            self.links[dep.route[0]].demand.append(index)
+            link = self.links[dep.route[0]]
+            if not link.demand:
+                link.demand = deque()
+            link.demand.append(index)
         for link in self._ordered(self.links.values()):
             self._schedule_entry(link)
 
@@ -243,7 +259,7 @@ class Engine:
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
         if self.observer is not None:
-            self.observer.exited(link.spec.id, visit)
+            self.observer.exited(link.id, visit)
         # the first of this green, from a stop at the red
         onset = link.exit_onset
         if visit.ready < onset and link.prev_exit < onset:
@@ -271,8 +287,7 @@ class Engine:
         self._reschedule(new_heads, None, link)
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
-        spec = link.spec
-        visit = Visit(vehicle, leg, t, due, arrive, arrive + spec.length / spec.speed, next(self._seq))
+        visit = Visit(vehicle, leg, t, due, arrive, arrive + link.free_time, next(self._seq))
         link.queue.append(visit)
         if self.observer is None:
             link.visits.append(visit)
@@ -280,7 +295,7 @@ class Engine:
         # count the entry, and forget exits that no later entry's room can depend on (exit
         # k - 1 of the next entry's k)
         link.entries += 1
-        keep_from = math.ceil(link.entries + 1 - spec.storage - EPS) - 1
+        keep_from = math.ceil(link.entries + 1 - link.storage - EPS) - 1
         exit_times = link.exit_times
         while exit_times and link.exits_dropped + 1 < keep_from:
             exit_times.popleft()
@@ -362,7 +377,7 @@ class Engine:
             link.exit_onset = onset
             link.exit_version += 1
             if key is not None:
-                heapq.heappush(self._heap, (key[0], EXIT, supply, link.spec.order, next(self._seq), link,
+                heapq.heappush(self._heap, (key[0], EXIT, supply, link.order, next(self._seq), link,
                                             link.exit_version))
 
     def _signal_step(self, link: _Link, signal, ready: float, t: float) -> tuple[float, float, float]:
@@ -399,7 +414,7 @@ class Engine:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
         vehicle of a discharge that started at a red, then tau_f (``tau_turn`` on a
         turning movement), each divided by the lanes."""
-        lanes = link.spec.lanes
+        lanes = link.lanes
         if 1 <= link.discharged <= len(self.startup_headways):
             return self.startup_headways[link.discharged - 1] / lanes
         if self.tau_turn is not None and movement is not None and movement.turn:
@@ -435,7 +450,7 @@ class Engine:
             link.entry_key = key
             link.entry_version += 1
             if key is not None:
-                heapq.heappush(self._heap, (key[0], ENTRY, key[1], link.spec.order, next(self._seq), link,
+                heapq.heappush(self._heap, (key[0], ENTRY, key[1], link.order, next(self._seq), link,
                                             link.entry_version))
 
     @staticmethod

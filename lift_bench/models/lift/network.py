@@ -18,7 +18,7 @@ from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .signals import Signal
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class LinkSpec:
     id: str
     order: int
@@ -30,7 +30,7 @@ class LinkSpec:
     predecessors: tuple[str, ...]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Movement:
     internal_length: float
     internal_time: float  # free travel time over the internal lane(s)

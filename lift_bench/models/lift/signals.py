@@ -9,7 +9,7 @@ GREEN = frozenset("GgOo")  # 'o'/'O': signal off, the movement is uncontrolled
 GREEN_OR_YELLOW = GREEN | {"y", "Y"}
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, slots=True)
 class Signal:
     """Green windows of one movement, repeating every ``cycle`` seconds from ``offset``.
 
