@@ -126,7 +126,7 @@ def build(
 @user_errors
 def run(
     scenario: str = typer.Argument(..., help="Built-in scenario (corridor, lanedrop, grid), a scenario YAML or a .sumocfg."),
-    models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all: micro,meso,meso-ltm,lift,lwr]."),
+    models: Optional[str] = typer.Option(None, help=f"Comma-separated models [default: all installed: {','.join(MODELS)}]."),
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     seed: Optional[int] = typer.Option(None, help="Departure seed [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name (configs/<name>.yaml) or path."),

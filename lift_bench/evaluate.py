@@ -23,7 +23,7 @@ from . import analysis, measures, plots, seed_stats, staging, store, sweep
 from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
 from .errors import UserError
-from .models import MODELS, TRIPINFO
+from .models import KNOWN_MODELS, TRIPINFO
 from .scenarios.routes import vehicle_mix
 from .sumo_tools import road_lanes
 
@@ -46,7 +46,7 @@ class Run:
     @classmethod
     def load(cls, folder: Path) -> "Run":
         manifest = store.read_manifest(folder)
-        unknown = [m for m in manifest["models"] if m not in MODELS]
+        unknown = [m for m in manifest["models"] if m not in KNOWN_MODELS]
         if unknown or not SCENARIO_NAME.fullmatch(manifest["scenario"]):
             what = f"model {unknown[0]!r} is unknown" if unknown else f"scenario {manifest['scenario']!r} is not a valid name"
             raise UserError(f"{folder / store.MANIFEST}: {what}")

@@ -99,6 +99,25 @@ class LwrParams:
     max_step: float = field(1.0, check=_step(), doc="largest time step (s); also capped by the shortest free travel time")
 
 
+UXSIM_CORES = ("python", "cpp")
+
+
+def _one_of(options):
+    def check(value) -> str | None:
+        return None if value in options else f"must be one of {', '.join(options)}"
+
+    return check
+
+
+@dataclass(frozen=True, kw_only=True)
+class UxsimParams:
+    """The UXsim peer model. Its fundamental diagram is LIFT's (the ``lift`` section's tau_f
+    and tau_j, the route file's vehicle length; see ``models.uxsim_model``), so only the
+    core that runs it is its own."""
+
+    core: str = field("python", check=_one_of(UXSIM_CORES), doc="UXsim's Python core or its C++ core")
+
+
 @dataclass(frozen=True, kw_only=True)
 class ModelParams:
     """A scenario's parameters. micro, meso and lift are required: a missing section would
@@ -109,6 +128,7 @@ class ModelParams:
     meso: MesoParams = field()
     lift: LiftParams = field()
     lwr: LwrParams = field(LwrParams())
+    uxsim: UxsimParams = field(UxsimParams())
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -24,7 +24,7 @@ from . import __version__, measures, store, workers
 from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
 from .presets import ModelParams, load_preset
 from .errors import ModelRunError, UserError
-from .models import BASE_PERIOD, EDGEDATA, MODELS, TRIPINFO, check, notes, runner
+from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, notes, runner
 from .models.sumo_run import console_to
 from .progress import RunDisplay
 from .scenarios import BuiltScenario, build
@@ -54,9 +54,12 @@ def make_request(
     if sc.horizon % BASE_PERIOD:
         raise UserError(f"{sc.source}: horizon: {sc.horizon:g} s is not a multiple of {BASE_PERIOD:g} s")
     chosen = tuple(models) if models else MODELS
-    unknown = [m for m in chosen if m not in MODELS]
+    unknown = [m for m in chosen if m not in KNOWN_MODELS]
     if unknown:
         raise UserError(f"--models: unknown model {unknown[0]!r} (choose from {', '.join(MODELS)})")
+    missing = [m for m in chosen if m not in MODELS]
+    if missing:
+        raise UserError(f"--models: {missing[0]} is a peer model that is not installed; install it with: {PEER_EXTRA}")
     if len(set(chosen)) != len(chosen):
         raise UserError("--models: a model is named twice")
     p = load_preset(preset, sc.name, sc.kind)

@@ -119,3 +119,34 @@ def built_scenario(folder: Path, net: Path, departures, horizon: float, length: 
     vehicles, _ = read_vehicles(routes)
     write_departures(vehicles, folder / "departures.csv")
     return BuiltScenario(name, folder, horizon, 0)
+
+
+def cross_net(folder: Path, cycle_states, length: float = 300.0, speed: float = 12.5) -> Path:
+    """W -> J -> E and S -> J -> N, crossing at J, signalized by the phases ``cycle_states``
+    ((duration, state) pairs, state characters: W->E, S->N): a two-phase junction."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder.mkdir(parents=True, exist_ok=True)
+    write_xml(folder / "x.nod.xml", "nodes", [
+        element("node", id="w", x=-length, y=0.0, type="priority"),
+        element("node", id="J", x=0.0, y=0.0, type="traffic_light", tl="J"),
+        element("node", id="e", x=length, y=0.0, type="priority"),
+        element("node", id="s", x=0.0, y=-length, type="priority"),
+        element("node", id="n", x=0.0, y=length, type="priority"),
+    ])
+    write_xml(folder / "x.edg.xml", "edges", [
+        element("edge", id=e, from_=f, to=t, numLanes=1, speed=speed) for e, f, t in
+        (("W", "w", "J"), ("E", "J", "e"), ("S", "s", "J"), ("N", "J", "n"))
+    ])
+    moves = (("W", "E"), ("S", "N"))
+    write_xml(folder / "x.con.xml", "connections", [
+        element("connection", from_=a, to=b, fromLane=0, toLane=0) for a, b in moves
+    ])
+    tll = [element("tlLogic", close=False, id="J", type="static", programID="0", offset=0.0)]
+    tll += [element("phase", indent=2, duration=float(d), state=s) for d, s in cycle_states]
+    tll += ["    </tlLogic>"]
+    tll += [element("connection", from_=a, to=b, fromLane=0, toLane=0, tl="J", linkIndex=i)
+            for i, (a, b) in enumerate(moves)]
+    write_xml(folder / "x.tll.xml", "tlLogics", tll)
+    return netconvert(folder, "x", {"node-files": "x.nod.xml", "edge-files": "x.edg.xml",
+                                    "connection-files": "x.con.xml", "tllogic-files": "x.tll.xml"})

@@ -13,6 +13,7 @@ UserError for input the model cannot run on (SUMO's models check their own input
 from __future__ import annotations
 
 import importlib
+import importlib.util
 
 BASE_PERIOD = 60.0
 EDGEDATA = "edgedata.xml"
@@ -29,8 +30,13 @@ _RUNNERS = {
     "meso-ltm": "meso:run_ltm",
     "lift": "lift_model:run",
     "lwr": "lwr_model:run",
+    "uxsim": "uxsim_model:run",
 }
-MODELS = tuple(_RUNNERS)
+# peer models: the package an optional extra installs for each
+PEERS = {"uxsim": "uxsim"}
+PEER_EXTRA = 'pip install -e ".[peers]"'
+KNOWN_MODELS = tuple(_RUNNERS)  # every model a run folder may hold
+MODELS = tuple(m for m in _RUNNERS if m not in PEERS or importlib.util.find_spec(PEERS[m]) is not None)
 # the runners that also record vehicle trajectories, where a model writes them as an output
 # of its own (LIFT's come from its stays, see ``views.trajectories``)
 _TRAJECTORY_RUNNERS = {"micro": "micro:run_with_trajectories"}

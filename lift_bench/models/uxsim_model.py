@@ -1,0 +1,327 @@
+"""UXsim (toruseo/UXsim) as a peer model: Newell's simplified car-following on links, on
+the built network and the departures every other model drives. An optional extra
+(``pip install -e ".[peers]"``); UXsim is imported only inside the functions that run it.
+
+Network (``plan``): one UXsim node per SUMO junction and one UXsim link per road edge, with
+its car lanes and speed. UXsim has no internal lanes: the internal lane that leads into an
+edge (that of its straight predecessor, else its longest) is extra length at the start of
+the edge's link, so it is travelled and stores vehicles as in SUMO, and the edge's measures
+count only the part behind it. UXsim's node model (no conflicts between movements, merges
+shared by ``merge_priority``, here the lanes) stands in for SUMO's junctions.
+
+Fundamental diagram, from the preset's ``lift`` section (as the lwr model's): jam density
+per lane 1 / l_eff; UXsim's reaction time is tau_j, from which it derives its wave speed
+w = 1 / (reaction time x jam density per lane) = l_eff / tau_j and its time step (reaction
+time x deltan, with deltan = 1: no platoons); its capacity is then the triangular
+diagram's, u w k_j / (u + w) = lanes / (l_eff / u + tau_j). Where LIFT's tau_f is longer,
+each link's outflow is capped at lanes / tau_f (``capacity_out``).
+
+Signals: a signalized junction's node carries its fixed-time ``tlLogic`` (phases, offset:
+UXsim and SUMO both put the cycle at (t - offset) mod cycle), and each incoming link the
+phases in which its movements are green (yellow too with ``yellow_is_green``). UXsim
+signals a whole link, so a plan that gives two movements of one edge different greens is
+refused. UXsim's phase i lasts its duration plus one time step (``Node.signal_control``
+switches once the elapsed time exceeds it), so each phase is given one step shorter.
+
+Demand: one vehicle per departure, its route enforced, so UXsim does no route choice. A
+trip ends when the vehicle reaches its destination node, so a route that passes its last
+junction before its end is refused.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UserError
+from ..presets import ModelParams
+from ..scenarios import BuiltScenario
+from ..sumo_tools import road_movements
+from . import BASE_PERIOD, EDGEDATA, STAY_COLUMNS, STAYS, TRIPINFO
+from .lift import Network, read_network
+from .lift.network import first_program
+from .lift.output import route_length, write_edgedata
+from .lift.signals import GREEN, GREEN_OR_YELLOW
+from .lift_model import read_departures
+from .tripinfo import Trip, write_tripinfo
+
+INSTALL = 'pip install -e ".[peers]"'
+STANDING = 0.1  # m/s: below it a vehicle is waiting (SUMO's waitingTime threshold)
+
+
+def available() -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec("uxsim") is not None
+
+
+def _uxsim():
+    if not available():
+        raise UserError(f"UXsim is not installed; install the peer models with: {INSTALL}")
+    import uxsim
+
+    return uxsim
+
+
+@dataclass(frozen=True)
+class PeerLink:
+    edge: str
+    start: str  # junction ids
+    end: str
+    lead_in: float  # m of internal lane at the link's start, before the edge proper
+    signal_group: tuple[int, ...]  # phases of ``end``'s signal in which it may leave (() unsignalized)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The UXsim network of a SUMO net: nodes (junction id -> (x, y, phase durations,
+    offset), no phases if unsignalized) and links, in the net's edge order."""
+
+    nodes: dict[str, tuple[float, float, tuple[float, ...], float]]
+    links: dict[str, PeerLink]
+
+
+def plan(net_file: Path, network: Network, yellow_is_green: bool) -> Plan:
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
+    allowed = GREEN_OR_YELLOW if yellow_is_green else GREEN
+    programs = {tls.getID(): first_program(tls) for tls in net.getTrafficLights()}
+    nodes, links = {}, {}
+    for lid in network.links:
+        edge = net.getEdge(lid)
+        for junction in (edge.getFromNode(), edge.getToNode()):
+            x, y = junction.getCoord()
+            nodes.setdefault(junction.getID(), (x, y, (), 0.0))
+        groups, tls_ids = set(), set()
+        for target, connections in road_movements(edge):
+            if target.getID() not in network.links:
+                continue
+            for conn in connections:
+                program = programs.get(conn.getTLSID()) if conn.getTLSID() else None
+                if program is None:
+                    groups.add(())
+                    continue
+                tls_ids.add(conn.getTLSID())
+                groups.add(tuple(i for i, p in enumerate(program.getPhases())
+                                 if p.state[conn.getTLLinkIndex()] in allowed))
+        if len(groups) > 1 or len(tls_ids) > 1:
+            raise UserError(f"edge {lid}: its movements have different greens; UXsim signals a whole link and "
+                            "cannot express a movement-level plan")
+        group = next(iter(groups), ())
+        if tls_ids:
+            program = programs[next(iter(tls_ids))]
+            junction = edge.getToNode().getID()
+            x, y, _, _ = nodes[junction]
+            nodes[junction] = (x, y, tuple(float(p.duration) for p in program.getPhases()),
+                               float(program.getOffset()))
+        links[lid] = PeerLink(lid, edge.getFromNode().getID(), edge.getToNode().getID(),
+                              _lead_in(network, lid), group)
+    return Plan(nodes, links)
+
+
+def _lead_in(network: Network, lid: str) -> float:
+    """The internal lane before link ``lid``: its straight predecessor's, else the longest."""
+    into = [(m.turn, -m.internal_length) for (a, b), m in network.movements.items() if b == lid]
+    return -min(into)[1] if into else 0.0
+
+
+def check(built: BuiltScenario, params: ModelParams) -> None:
+    """UXsim installed, a plan UXsim can express, and routes whose trips end where they should."""
+    _uxsim()
+    network = read_network(built.net, built.vehicle_mix.effective_length, params.lift.tau_j,
+                           params.lift.yellow_is_green)
+    layout = plan(built.net, network, params.lift.yellow_is_green)
+    _check_routes(layout, read_departures(built.departures))
+
+
+def _check_routes(layout: Plan, departures) -> None:
+    for dep in departures:
+        ends = [layout.links[e].end for e in dep.route]
+        if ends[-1] in ends[:-1]:
+            raise UserError(f"vehicle {dep.id}: its route passes its last junction {ends[-1]} before its end, "
+                            "where UXsim would end its trip")
+
+
+def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
+    """(the UXsim World with every departure in it, the network, the plan, departures)."""
+    uxsim = _uxsim()
+    p, mix = params.lift, built.vehicle_mix
+    network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
+    layout = plan(built.net, network, p.yellow_is_green)
+    departures = read_departures(built.departures)
+    _check_routes(layout, departures)
+    world = uxsim.World(name="", deltan=1, reaction_time=p.tau_j, tmax=horizon, random_seed=built.seed,
+                        print_mode=0, save_mode=0, show_mode=0, show_progress=0,
+                        cpp=params.uxsim.core == "cpp")
+    step = p.tau_j
+    for name, (x, y, phases, offset) in layout.nodes.items():
+        if phases:
+            world.addNode(name, x, y, signal=[max(d - step, 0.0) for d in phases], signal_offset=offset)
+        else:
+            world.addNode(name, x, y)
+    for lid, link in layout.links.items():
+        spec = network.links[lid]
+        free_flow = spec.lanes / (mix.effective_length / spec.speed + p.tau_j)
+        world.addLink(lid, link.start, link.end, length=spec.length + link.lead_in, free_flow_speed=spec.speed,
+                      jam_density_per_lane=1.0 / mix.effective_length, number_of_lanes=spec.lanes,
+                      merge_priority=spec.lanes, signal_group=list(link.signal_group) or [0],
+                      capacity_out=spec.lanes / p.tau_f if p.tau_f > 1.0 / free_flow * spec.lanes else None)
+    for dep in departures:
+        if dep.depart < horizon:
+            vehicle = world.addVehicle(layout.links[dep.route[0]].start, layout.links[dep.route[-1]].end,
+                                       dep.depart, name=dep.id)
+            vehicle.enforce_route(list(dep.route))
+    return world, network, layout, departures
+
+
+def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    world, network, layout, departures = build_world(built, params, horizon)
+    t = 0.0
+    while t < horizon:
+        t = min(t + BASE_PERIOD, horizon)
+        world.exec_simulation(until_t=t)
+        progress(t)
+    logs = vehicle_logs(world, departures, layout)
+    tables, per_vehicle = edge_sums(logs, network, layout, params.lift.tau_j, horizon, BASE_PERIOD)
+    write_edgedata(out / EDGEDATA, tables, network.links, horizon, BASE_PERIOD, built.vehicle_mix.length, "uxsim")
+    write_stays(out / STAYS, logs, departures, horizon)
+    write_tripinfo(out / TRIPINFO, trips(logs, departures, network, per_vehicle), horizon)
+
+
+@dataclass(frozen=True)
+class Logs:
+    """What UXsim recorded, per departure (in ``departures`` order): its stays (edge, time
+    it came onto the link, time it left or None) and its arrival (None: none); and one row
+    per vehicle and time step on a link: vehicle, time, link (index in the plan), position
+    on the link, speed."""
+
+    stays: list
+    arrived: list
+    vehicle: np.ndarray
+    t: np.ndarray
+    link: np.ndarray
+    x: np.ndarray
+    v: np.ndarray
+
+
+def vehicle_logs(world, departures, layout: Plan) -> Logs:
+    index = {lid: k for k, lid in enumerate(layout.links)}
+    by_name = {veh.name: veh for veh in world.VEHICLES.values()}
+    stays, arrived, rows = [], [], []
+    for i, dep in enumerate(departures):
+        veh = by_name.get(dep.id)
+        if veh is None:  # departs at or after the horizon
+            stays.append([]), arrived.append(None)
+            continue
+        route = [(float(t), link) for t, link in veh.log_t_link]
+        mine, end = [], None
+        for (t, link), nxt in zip(route, route[1:] + [None]):
+            if link == "end":
+                end = t
+            elif link != "home":
+                mine.append((link.name, t, nxt[0] if nxt is not None else None))
+        stays.append(mine), arrived.append(end)
+        links = np.array([index[link.name] if link != -1 else -1 for link in veh.log_link], dtype=np.int64)
+        on = links >= 0
+        if on.any():
+            rows.append((np.full(on.sum(), i), np.asarray(veh.log_t, float)[on], links[on],
+                         np.asarray(veh.log_x, float)[on], np.asarray(veh.log_v, float)[on]))
+    columns = [np.concatenate([r[c] for r in rows]) if rows else np.empty(0) for c in range(5)]
+    return Logs(stays, arrived, columns[0].astype(np.int64), columns[1], columns[2].astype(np.int64), *columns[3:])
+
+
+def edge_sums(logs: Logs, network: Network, layout: Plan, step: float, horizon: float, period: float):
+    """(per edge: period index -> edgeData row, see ``lift.output``; per departure:
+    [waiting time, time loss]). A row stands for the step from its time on; the distance
+    of a step that crosses onto the next link (or ends the trip) is split between the two
+    links. Only the part of a link behind its lead-in is the edge."""
+    lids = list(layout.links)
+    lead = np.array([layout.links[lid].lead_in for lid in lids])
+    total = lead + np.array([network.links[lid].length for lid in lids])
+    speed = np.array([network.links[lid].speed for lid in lids])[logs.link]
+    vehicle, link, x = logs.vehicle, logs.link, logs.x
+    n = len(x)
+    next_same_vehicle = np.zeros(n, bool)
+    next_same_vehicle[:-1] = vehicle[1:] == vehicle[:-1]
+    next_same_link = np.zeros(n, bool)
+    next_same_link[:-1] = next_same_vehicle[:-1] & (link[1:] == link[:-1])
+    arrived = np.array([a is not None for a in logs.arrived], bool)
+    leaves = (next_same_vehicle & ~next_same_link) | (~next_same_vehicle & arrived[vehicle])
+    x_next = np.where(next_same_link, np.append(x[1:], 0.0), np.where(leaves, total[link], x))
+    came_on = np.zeros(n, bool)  # the first row on a link the vehicle crossed onto from another
+    came_on[1:] = next_same_vehicle[:-1] & ~next_same_link[:-1]
+    t_before = np.append(logs.t[:1], logs.t[:-1])
+
+    def on_edge(position):
+        return np.maximum(position - lead[link], 0.0)
+
+    n_periods = int(math.ceil(horizon / period - 1e-9))
+    size = len(lids) * n_periods
+
+    def keys(t):
+        return link * n_periods + np.minimum(np.floor_divide(t, period).astype(np.int64), n_periods - 1)
+
+    counted = logs.t < horizon
+    edge_rows = counted & (x >= lead[link])
+    standing = logs.v < STANDING
+    came = came_on & (t_before < horizon)
+    sampled = np.bincount(keys(logs.t)[edge_rows], minlength=size) * step
+    distance = (np.bincount(keys(logs.t)[counted], (on_edge(x_next) - on_edge(x))[counted], minlength=size)
+                + np.bincount(keys(t_before)[came], on_edge(x)[came], minlength=size))
+    waiting = np.bincount(keys(logs.t)[edge_rows & standing], minlength=size) * step
+    per_vehicle = np.zeros((len(logs.stays), 2))
+    moved = (x_next - x) + np.where(came_on, x, 0.0)
+    np.add.at(per_vehicle[:, 0], vehicle[counted & standing], step)
+    np.add.at(per_vehicle[:, 1], vehicle[counted], (step - moved / speed)[counted])
+    return _tables(lids, n_periods, sampled, distance, waiting, _counts(logs, lids, n_periods, horizon)), per_vehicle
+
+
+def _counts(logs: Logs, lids: list, n_periods: int, horizon: float) -> np.ndarray:
+    """Departed, arrived, entered and left per (link, period) key, from the stays: a vehicle
+    comes onto a link as it enters it (its stop-line crossing upstream), and leaves it as
+    it enters the next one or ends its trip."""
+    index = {lid: k for k, lid in enumerate(lids)}
+    counts = np.zeros((4, len(lids) * n_periods), dtype=np.int64)
+    for stays, end in zip(logs.stays, logs.arrived):
+        for leg, (lid, t_in, t_out) in enumerate(stays):
+            base = index[lid] * n_periods
+            if t_in < horizon:
+                counts[0 if leg == 0 else 2, base + int(t_in // BASE_PERIOD)] += 1
+            if t_out is not None and t_out < horizon:
+                last = leg == len(stays) - 1 and end is not None
+                counts[1 if last else 3, base + int(t_out // BASE_PERIOD)] += 1
+    return counts
+
+
+def _tables(lids, n_periods, sampled, distance, waiting, counts) -> dict:
+    tables = {lid: {} for lid in lids}
+    for key in np.flatnonzero((sampled > 0) | counts.any(axis=0)):
+        lid, k = divmod(int(key), n_periods)
+        tables[lids[lid]][k] = [float(sampled[key]), float(distance[key]), float(waiting[key]),
+                                *(int(c) for c in counts[:, key])]
+    return tables
+
+
+def write_stays(path: Path, logs: Logs, departures, horizon: float) -> None:
+    """``stays.csv``: per vehicle and edge, when it came onto the link and when it left it
+    (empty if still on it at the horizon)."""
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(STAY_COLUMNS)
+        for dep, stays in zip(departures, logs.stays):
+            writer.writerows((dep.id, lid, f"{t_in:.3f}", f"{t_out:.3f}" if t_out is not None and t_out <= horizon else "")
+                             for lid, t_in, t_out in stays if t_in < horizon)
+
+
+def trips(logs: Logs, departures, network: Network, per_vehicle: np.ndarray):
+    for i, dep in enumerate(departures):
+        stays = logs.stays[i]
+        inserted = stays[0][1] if stays else None
+        yield Trip(dep.id, dep.vtype, dep.depart, inserted, logs.arrived[i],
+                   route_length(network, dep.route[: len(stays)]) if stays else 0.0, *per_vehicle[i].tolist())
