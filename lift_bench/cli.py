@@ -134,6 +134,8 @@ def run(
     out: Path = typer.Option(RESULTS, help="Results root: the run goes to <out>/<scenario>/<run-id>/."),
     trajectories: bool = typer.Option(False, help="Record micro's vehicle positions each second (fcd.xml, "
                                                   "large) for timespace --trajectories."),
+    uxsim_core: Optional[str] = typer.Option(None, help="The uxsim model's core: python or cpp [default: the "
+                                                        "preset's, python]."),
     progress: bool = typer.Option(True, help="Show progress bars."),
 ):
     """Build a scenario and run every model on the same departures; store edge series."""
@@ -141,7 +143,7 @@ def run(
 
     from .store import read_manifest
 
-    request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma, trajectories)
+    request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma, trajectories, uxsim_core)
     folder = execute(request, show_progress=progress)
     for note in read_manifest(folder)["notes"]:
         typer.echo(f"note: {note}", err=True)
@@ -450,7 +452,7 @@ METAVARS = {
     "repeat": "N", "vehicles": "N", "workers": "N", "top": "N", "cycles": "N", "models": "MODELS",
     "params": "PRESET", "out": "DIR", "figures": "DIR", "resume": "SWEEP_DIR", "threshold": "VEH_PER_KM",
     "sizes": "SIDES", "scheduler": "ADDRESS", "sigma": "X", "edges": "EDGES", "ref": "MODEL",
-    "scenario": "SCENARIO", "target": "TARGET", "route": "EDGES",
+    "scenario": "SCENARIO", "target": "TARGET", "route": "EDGES", "uxsim_core": "CORE",
 }
 
 

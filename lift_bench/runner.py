@@ -22,7 +22,7 @@ import pandas as pd
 
 from . import __version__, measures, store, workers
 from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
-from .presets import ModelParams, load_preset
+from .presets import UXSIM_CORES, ModelParams, load_preset
 from .errors import ModelRunError, UserError
 from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, notes, runner
 from .models.sumo_run import console_to
@@ -45,6 +45,7 @@ class RunRequest:
 def make_request(
     scenario: str, models: list[str] | None, horizon: float | None, seed: int | None,
     preset: str, out_root: Path, sigma: float | None = None, trajectories: bool = False,
+    uxsim_core: str | None = None,
 ) -> RunRequest:
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
     if horizon is not None and not (horizon > 0 and horizon % BASE_PERIOD == 0):  # nan and inf too
@@ -68,6 +69,10 @@ def make_request(
         if not 0 <= sigma <= 1:
             raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
         params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
+    if uxsim_core is not None:
+        if uxsim_core not in UXSIM_CORES:
+            raise UserError(f"--uxsim-core {uxsim_core}: must be one of {', '.join(UXSIM_CORES)}")
+        params = dataclasses.replace(params, uxsim=dataclasses.replace(params.uxsim, core=uxsim_core))
     return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root), trajectories)
 
 

@@ -113,11 +113,11 @@ def busy_grid(tmp_path_factory):
 
 
 @pytest.mark.parametrize("scenario", ["corridor", "busy_grid"])
-@pytest.mark.parametrize("batch, held", [(1024, 131072), (7, 20), (1, 1)])
-def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, batch, held):
+@pytest.mark.parametrize("held, chunk", [(65536, 4096), (20, 7), (1, 1)])
+def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, held, chunk):
     """The numpy batches of ``lift.trajectory`` give the sums of a plain stay-by-stay pass
-    (tests/trajectory_reference.py), whatever the batch sizes: per link (``BATCH``), and
-    all links at once when they hold ``HELD`` stays together."""
+    (tests/trajectory_reference.py), whatever the batch size: every link's stays together,
+    ``held`` at a time, ``chunk`` per numpy pass."""
     from lift_bench.models.lift.output import EdgeSums
 
     from .trajectory_reference import reference_sums
@@ -125,7 +125,7 @@ def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, 
     built = request.getfixturevalue(scenario)
     p = load_preset("paper").for_scenario("corridor").lift
     network, kept, _, _ = lift_model.simulate(built, p, built.horizon)
-    sums_class = type("Sized", (EdgeSums,), {"BATCH": batch, "HELD": held})
+    sums_class = type("Sized", (EdgeSums,), {"HELD": held, "HELD_PER_LINK": 0, "CHUNK": chunk})
     sums = sums_class(network, BASE_PERIOD, built.horizon, kept.departures)
     exits = sorted((v.exit_seq, lid, v) for lid, visits in kept.visits.items() for v in visits if v.exit is not None)
     for _, lid, visit in exits:  # in the engine's order, as when streaming

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import math
+from array import array
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
@@ -13,7 +14,7 @@ from .. import STAY_COLUMNS
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
-from .trajectory import add_stays, empty_row
+from .trajectory import add_stays, add_to_rows
 
 # A per-period row of a link's table is a list: sampled seconds, distance, stationary time
 # (``trajectory``'s first three fields), then the counts.
@@ -25,82 +26,116 @@ class EdgeSums:
     vehicle: [stationary time, time loss] over its links and the links it reached (for
     tripinfo). Built as the engine runs (it is the engine's ``observer``): a stay is added
     after the vehicle left the link, and at the horizon for those still on one, so visits
-    are kept only in a short buffer per link and memory does not grow with the horizon.
+    are kept only in a short buffer and memory does not grow with the horizon.
 
     A stay's trajectory needs the exit times of the vehicles ahead of it that were still on
     the link when it arrived; FIFO means they all left before it, so each link keeps only
-    the exits that a later arrival may still find ahead. Per link, stays are added in FIFO
-    order, in batches (``trajectory.add_stays``, in numpy: one Python pass per stay and
-    segment cost as much as the engine itself on a congested grid): a link's batch goes
-    when it holds ``BATCH`` stays, and every link's when all of them hold ``HELD`` together,
-    so memory stays bounded on any network. Large batches are faster (on the 30k-trip
-    10x10 grid, 1024 instead of 256 saved 0.5 s of 3.3)."""
+    the exits that a later arrival may still find ahead. Stays are held until there are
+    ``held`` of them, then added together, every link's at once (``trajectory.add_stays``,
+    in numpy: one Python pass per stay and segment cost as much as the engine itself on a
+    congested grid, and one numpy pass per link made the cost grow with links x flushes).
+    ``held`` is HELD, or HELD_PER_LINK per link on a larger network, so memory stays bounded
+    by the network and a flush costs the same per stay on any network; they are added
+    ``CHUNK`` at a time, which bounds the numpy pass's own arrays."""
 
-    BATCH = 1024
-    HELD = 131072
+    HELD = 65536
+    HELD_PER_LINK = 64
+    CHUNK = 4096  # stays per numpy pass: its arrays (segments, pieces) are the memory peak
 
     def __init__(self, network: Network, period: float, horizon: float, departures):
         self.network, self.period, self.horizon = network, period, horizon
-        self.tables: dict[str, dict[int, list]] = {lid: {} for lid in network.links}
+        self.links = list(network.links)
+        self.tables: dict[str, dict[int, list]] = {lid: {} for lid in self.links}
         self.per_vehicle = np.zeros((len(departures), 2))  # stationary time, time loss
         self.reached = np.zeros(len(departures), dtype=np.int64)  # links of its route the vehicle got onto
+        self.held = max(self.HELD, self.HELD_PER_LINK * len(self.links))
+        self._index = {lid: i for i, lid in enumerate(self.links)}
+        self._tables = [self.tables[lid] for lid in self.links]
+        specs = [network.links[lid] for lid in self.links]
+        self._speed = np.array([spec.speed for spec in specs])
+        self._length = np.array([spec.length for spec in specs])
+        self._spacing = np.array([network.effective_length / spec.lanes for spec in specs])
         self._last_leg = np.array([len(d.route) - 1 for d in departures], dtype=np.int64)
-        # per link: the exits a later arrival may find ahead, the latest arrival so far, and
-        # the visits that left it and are not added yet
-        self._state = {lid: [np.empty(0), -math.inf, []] for lid in network.links}
-        self._held = 0  # visits in the links' batches
+        # per link: the exits a later arrival may find ahead, and the latest arrival so far
+        self._ahead = [np.empty(0)] * len(self.links)
+        self._seen = [-math.inf] * len(self.links)
+        self._pending = _Stays()  # the stays not added yet
 
     def exited(self, lid: str, visit) -> None:
-        pending = self._state[lid][2]
-        pending.append(visit)
-        self._held += 1
-        if len(pending) >= self.BATCH:
-            self._flush(lid, pending)
-        elif self._held >= self.HELD:
-            for link, (_, _, held) in self._state.items():
-                self._flush(link, held)
-
-    def _flush(self, lid: str, pending: list) -> None:
-        self._add(lid, pending, False)
-        self._held -= len(pending)
-        pending.clear()
+        pending = self._pending
+        pending.append(self._index[lid], visit.vehicle, visit.leg, visit.arrive, visit.exit)
+        if len(pending.link) >= self.held:
+            self._add(pending)
+            self._pending = _Stays()
 
     def close(self, on_links: dict) -> None:
         """Add the stays not added yet: those that left, then those still on a link at the
-        horizon, per link in FIFO order."""
+        horizon (in FIFO order: after the link's others)."""
+        stays, self._pending = self._pending, _Stays()
         for lid, visits in on_links.items():
-            self._flush(lid, self._state[lid][2])
-            self._add(lid, list(visits), True)
+            i = self._index[lid]
+            for v in visits:
+                stays.append(i, v.vehicle, v.leg, v.arrive, math.inf)
+        self._add(stays)
 
-    def _add(self, lid: str, visits: list, still_on: bool) -> None:
-        if not visits:
+    def _add(self, stays: "_Stays") -> None:
+        if not len(stays.link):
             return
-        spec, state, horizon, period = self.network.links[lid], self._state[lid], self.horizon, self.period
-        if still_on:
-            fields = np.array([(v.vehicle, v.leg, v.arrive, math.inf) for v in visits])
-        else:
-            fields = np.array([(v.vehicle, v.leg, v.arrive, v.exit) for v in visits])
-        vehicle, leg = fields[:, 0].astype(np.int64), fields[:, 1].astype(np.int64)
-        arrive, exit_ = fields[:, 2], fields[:, 3]
+        order = np.argsort(np.frombuffer(stays.link, np.int64), kind="stable")  # per link, in the order they came
+        link, vehicle, leg, arrive, exit_ = (np.frombuffer(c, np.int64 if c.typecode == "q" else np.float64)[order]
+                                             for c in (stays.link, stays.vehicle, stays.leg, stays.arrive, stays.exit))
+        horizon, period = self.horizon, self.period
         np.maximum.at(self.reached, vehicle, leg + 1)
-        # only stays that began before the horizon count, and only their arrivals drop exits
-        seen = np.maximum.accumulate(np.concatenate([[state[1]], np.where(arrive < horizon, arrive, -math.inf)]))[1:]
+        # per link: the exits its stays may find ahead; only stays that began before the
+        # horizon count, and only their arrivals drop exits
+        counted_arrive = np.where(arrive < horizon, arrive, -math.inf)
+        touched, starts = np.unique(link, return_index=True)
+        first_ahead, own = np.empty(len(link), np.int64), np.empty(len(link), np.int64)
+        parts, base = [], 0
+        for i, a, b in zip(touched.tolist(), starts.tolist(), [*starts[1:].tolist(), len(link)]):
+            ahead = self._ahead[i]
+            seen = np.maximum(np.maximum.accumulate(counted_arrive[a:b]), self._seen[i])
+            exits = np.concatenate((ahead, exit_[a:b]))
+            first_ahead[a:b] = base + np.searchsorted(exits, seen, side="right")
+            own[a:b] = base + len(ahead) + np.arange(b - a)
+            self._ahead[i] = exits[np.searchsorted(exits, seen[-1], side="right"):]
+            self._seen[i] = float(seen[-1])
+            parts.append(exits)
+            base += len(exits)
         end = np.minimum(exit_, horizon)
-        table = self.tables[lid]
-        standing, distance, state[0] = add_stays(table, state[0], arrive, seen, exit_, end, spec.speed, spec.length,
-                                                 self.network.effective_length / spec.lanes, period)
-        state[1] = seen[-1]
+        speed, length, spacing, exits = self._speed[link], self._length[link], self._spacing[link], np.concatenate(parts)
+        standing, distance = np.empty(len(link)), np.empty(len(link))
+        for a in range(0, len(link), self.CHUNK):  # a stay's sums need only its own fields and ``exits``
+            b = a + self.CHUNK
+            standing[a:b], distance[a:b] = add_stays(self._tables, exits, link[a:b], first_ahead[a:b], own[a:b],
+                                                     arrive[a:b], end[a:b], speed[a:b], length[a:b], spacing[a:b],
+                                                     period)
         counted = arrive < horizon
         np.add.at(self.per_vehicle, (vehicle[counted], 0), standing[counted])
-        np.add.at(self.per_vehicle, (vehicle[counted], 1),
-                  (end - arrive)[counted] - distance[counted] / spec.speed)
+        np.add.at(self.per_vehicle, (vehicle[counted], 1), (end - arrive)[counted] - distance[counted] / speed[counted])
         first = leg == 0
-        _tally(table, arrive[counted & first] // period, DEPARTED)
-        _tally(table, arrive[counted & ~first] // period, ENTERED)
         left = counted & (exit_ < horizon)
         final = leg == self._last_leg[vehicle]
-        _tally(table, exit_[left & final] // period, ARRIVED)
-        _tally(table, exit_[left & ~final] // period, LEFT)
+        for mask, times, field in ((counted & first, arrive, DEPARTED), (counted & ~first, arrive, ENTERED),
+                                   (left & final, exit_, ARRIVED), (left & ~final, exit_, LEFT)):
+            add_to_rows(self._tables, link[mask], np.floor_divide(times[mask], period).astype(np.int64), (field, None))
+
+
+class _Stays:
+    """Stays held for ``EdgeSums``, as five typed arrays (8 bytes a field, no object each)."""
+
+    __slots__ = ("link", "vehicle", "leg", "arrive", "exit")
+
+    def __init__(self):
+        self.link, self.vehicle, self.leg = array("q"), array("q"), array("q")
+        self.arrive, self.exit = array("d"), array("d")
+
+    def append(self, link: int, vehicle: int, leg: int, arrive: float, exit_: float) -> None:
+        self.link.append(link)
+        self.vehicle.append(vehicle)
+        self.leg.append(leg)
+        self.arrive.append(arrive)
+        self.exit.append(exit_)
 
 
 class StayLog:
@@ -144,15 +179,6 @@ class Observers:
     def close(self, on_links: dict) -> None:
         for observer in self.observers:
             observer.close(on_links)
-
-
-def _tally(table: dict, periods: np.ndarray, field: int) -> None:
-    """Add one to ``field`` of each period's row, per entry of ``periods``."""
-    if not len(periods):
-        return
-    ks, counts = np.unique(periods.astype(np.int64), return_counts=True)
-    for k, c in zip(ks.tolist(), counts.tolist()):
-        (table.get(k) or empty_row(table, k))[field] += c
 
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,

@@ -31,23 +31,23 @@ def empty_row(table: dict, k: int) -> list:
     return entry
 
 
-def add_stays(table: dict, ahead: np.ndarray, arrive: np.ndarray, seen: np.ndarray, exit_: np.ndarray,
-              end: np.ndarray, speed: float, length: float, spacing: float, period: float):
-    """Add a batch of one link's stays, in FIFO order, to ``table`` (period index -> row);
-    return each stay's stationary time and distance, and the exits a later stay may still
-    find ahead.
+def add_stays(tables: list, exits: np.ndarray, link: np.ndarray, first_ahead: np.ndarray, own: np.ndarray,
+              arrive: np.ndarray, end: np.ndarray, speed: np.ndarray, length: np.ndarray, spacing: np.ndarray,
+              period: float):
+    """Add a batch of stays, of any links, to ``tables`` (per link index: period index ->
+    row); return each stay's stationary time and distance.
 
-    ``ahead`` holds the exit times of earlier stays that a stay of the batch may find ahead
-    of it; ``exit_`` the batch's own exit times (inf for a vehicle still on the link),
-    non-decreasing as FIFO makes them, and ``end`` when each trajectory ends (its exit, or
-    the horizon). A stay finds ahead the earlier stays whose exit is later than ``seen``,
-    the latest arrival so far (a vehicle arriving after another has not yet left finds it
-    gone).
+    ``exits`` holds, link after link, the exit times a stay of the batch may find ahead of
+    it: those of earlier stays of its link, then the batch's own (inf for a vehicle still on
+    the link), non-decreasing per link as FIFO makes them. Per stay: its link (index into
+    ``tables``), ``first_ahead`` the index in ``exits`` of the first exit ahead of it (the
+    earlier stays whose exit is later than the latest arrival on its link so far: a vehicle
+    arriving after another has not yet left finds it gone), ``own`` that of its own exit,
+    ``end`` when its trajectory ends (its exit, or the horizon), and its link's speed,
+    length and jam spacing.
     """
     n = len(arrive)
-    exits = np.concatenate([ahead, exit_])
-    first_ahead = np.searchsorted(exits, seen, side="right")
-    count = len(ahead) + np.arange(n) - first_ahead  # vehicles ahead at arrival
+    count = own - first_ahead  # vehicles ahead at arrival
     # segments: stay i has count[i] + 1, from its arrival to the first exit ahead, ..., to its
     # end; none if it ends before it arrives (it arrived after the horizon)
     segments = np.where(end > arrive, count + 1, 0)
@@ -57,11 +57,12 @@ def add_stays(table: dict, ahead: np.ndarray, arrive: np.ndarray, seen: np.ndarr
     stay_end, stay_arrive = end[stay], arrive[stay]
     last = k == count[stay]
     stop = np.minimum(np.where(last, stay_end, exits[np.minimum(position, len(exits) - 1)]), stay_end)
-    start = np.minimum(np.where(k == 0, stay_arrive, exits[position - 1]), stay_end)
-    bound = length - (count[stay] - k) * spacing
+    start = np.minimum(np.where(k == 0, stay_arrive, exits[np.maximum(position - 1, 0)]), stay_end)
+    bound = length[stay] - (count[stay] - k) * spacing[stay]
     keep = stop > start
     stay, start, stop, bound, stay_arrive = stay[keep], start[keep], stop[keep], bound[keep], stay_arrive[keep]
-    stand_from = np.maximum(start, stay_arrive + bound / speed)  # reaches the queue (or the stop line)
+    stay_speed = speed[stay]
+    stand_from = np.maximum(start, stay_arrive + bound / stay_speed)  # reaches the queue (or the stop line)
     # pieces: a segment's parts in each period it touches
     first = np.floor_divide(start, period).astype(np.int64)
     pieces = np.ceil(stop / period).astype(np.int64) - first
@@ -72,7 +73,7 @@ def add_stays(table: dict, ahead: np.ndarray, arrive: np.ndarray, seen: np.ndarr
     keep = hi > lo
     piece, periods, lo, hi = piece[keep], periods[keep], lo[keep], hi[keep]
     piece_stay = stay[piece]
-    x_hi = np.minimum(speed * (hi - stay_arrive[piece]), bound[piece])
+    x_hi = np.minimum(stay_speed[piece] * (hi - stay_arrive[piece]), bound[piece])
     # the position before each piece: the end of the stay's previous piece, 0 at its first
     x_lo = np.empty_like(x_hi)
     if len(x_hi):
@@ -80,21 +81,22 @@ def add_stays(table: dict, ahead: np.ndarray, arrive: np.ndarray, seen: np.ndarr
         x_lo[1:] = np.where(piece_stay[1:] == piece_stay[:-1], x_hi[:-1], 0.0)
     moved = np.maximum(x_hi - x_lo, 0.0)
     standing = np.maximum(hi - np.maximum(lo, stand_from[piece]), 0.0)
-    _add_to_rows(table, periods, hi - lo, moved, standing)
-    later = exits[np.searchsorted(exits, seen[-1], side="right"):] if n else ahead
-    return np.bincount(piece_stay, standing, minlength=n), np.bincount(piece_stay, moved, minlength=n), later
+    add_to_rows(tables, link[piece_stay], periods, (SAMPLED, hi - lo), (DISTANCE, moved), (WAITING, standing))
+    return np.bincount(piece_stay, standing, minlength=n), np.bincount(piece_stay, moved, minlength=n)
 
 
-def _add_to_rows(table: dict, periods: np.ndarray, sampled: np.ndarray, moved: np.ndarray,
-                 standing: np.ndarray) -> None:
+def add_to_rows(tables: list, link: np.ndarray, periods: np.ndarray, *fields) -> None:
+    """Add, per (link, period), the sums of each (field, values) of ``fields`` to that
+    period's row of that link's table; values None count the entries (an integer)."""
     if not len(periods):
         return
-    low = int(periods.min())
-    index = periods - low
-    sums = [np.bincount(index, weights) for weights in (sampled, moved, standing)]
-    for offset in np.flatnonzero(np.bincount(index)):
-        k = low + int(offset)
+    width = int(periods.max()) + 1
+    keys, index = np.unique(link.astype(np.int64) * width + periods, return_inverse=True)
+    sums = [(f, (np.bincount(index, minlength=len(keys)) if values is None else
+                 np.bincount(index, values, minlength=len(keys))).tolist()) for f, values in fields]
+    for j, key in enumerate(keys.tolist()):
+        table = tables[key // width]
+        k = key % width
         entry = table.get(k) or empty_row(table, k)
-        entry[SAMPLED] += float(sums[0][offset])
-        entry[DISTANCE] += float(sums[1][offset])
-        entry[WAITING] += float(sums[2][offset])
+        for f, values in sums:
+            entry[f] += values[j]
