@@ -65,8 +65,7 @@ def test_two_phases_serve_their_green_shares(tmp_path):
                   + [Departure(f"s{k}", 0.7 + 2 * k, ("S", "N")) for k in range(600)], key=lambda d: d.depart)
     built = built_scenario(tmp_path, net, deps, 1200.0)
     p = params(L_EFF / 12.5 + TAU_J)
-    world, _, layout, _ = uxsim_model.build_world(built, p, 1200.0)
-    world.exec_simulation()
+    world, _, layout, _, _ = uxsim_model.simulate(built, p, 1200.0)
     node = next(n for n in world.NODES if n.name == "J")
     log = np.asarray(node.signal_log)
     cycle = sum(d for d, _ in plan)
@@ -106,8 +105,7 @@ def test_uxsim_measures_agree_with_its_own_analyzer(corridor_uxsim, tmp_path):
 
     run = Run.load(corridor_uxsim)
     built = BuiltScenario("corridor", corridor_uxsim / "scenario", 1800.0, run.manifest["seed"])
-    world, _, _, _ = uxsim_model.build_world(built, load_preset("paper").for_scenario("corridor"), 1800.0)
-    world.exec_simulation()
+    world, _, _, _, _ = uxsim_model.simulate(built, load_preset("paper").for_scenario("corridor"), 1800.0)
     links = world.analyzer.link_to_pandas().set_index("link")
     folder = corridor_uxsim / "uxsim"
     for edge, row in links.iterrows():
@@ -137,7 +135,8 @@ def test_without_the_extra_uxsim_is_a_one_line_error(tmp_path):
     assert proc.returncode == 2 and 'pip install -e ".[peers]"' in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1 and not (tmp_path / "corridor").exists()
     listed = subprocess.run([sys.executable, "-c", hide, "run", "--help"], capture_output=True, text=True, cwd=ROOT)
-    assert "uxsim" not in listed.stdout and "lwr" in listed.stdout
+    models = " ".join(listed.stdout.split()).split("--models MODELS")[1].split("--horizon")[0]
+    assert "lift,lwr]" in models and "uxsim" not in models, models
 
 
 def test_the_cpp_core_runs_the_same_scenario(tmp_path):

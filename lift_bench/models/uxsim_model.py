@@ -148,7 +148,7 @@ def _check_routes(layout: Plan, departures) -> None:
 
 
 def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
-    """(the UXsim World with every departure in it, the network, the plan, departures)."""
+    """(the UXsim World without vehicles, the network, the plan, the departures)."""
     uxsim = _uxsim()
     p, mix = params.lift, built.vehicle_mix
     network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
@@ -171,23 +171,45 @@ def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
                       jam_density_per_lane=1.0 / mix.effective_length, number_of_lanes=spec.lanes,
                       merge_priority=spec.lanes, signal_group=list(link.signal_group) or [0],
                       capacity_out=spec.lanes / p.tau_f if p.tau_f > 1.0 / free_flow * spec.lanes else None)
-    for dep in departures:
-        if dep.depart < horizon:
+    return world, network, layout, departures
+
+
+def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
+    """Run UXsim to the horizon, a base period at a time; (world, network, plan, departures,
+    Logs). A departure joins the World only in the period it departs in, and the Python
+    core's logs are taken out of its vehicles after every period (on the 3-hour corridor the
+    outputs are byte-identical to a World given every vehicle up front): UXsim logs every vehicle
+    it holds at every step, from its creation on, in seven Python lists (5.6 GB on the
+    10x10 grid with its 12,000 vehicles added up front). The C++ core keeps its logs
+    compactly and is read at the end."""
+    world, network, layout, departures = build_world(built, params, horizon)
+    recorder = _Recorder(layout, len(departures), clear=params.uxsim.core == "python")
+    due = iter(sorted((d.depart, i) for i, d in enumerate(departures) if d.depart < horizon))
+    upcoming = next(due, None)
+    t = 0.0
+    while t < horizon:
+        t = min(t + BASE_PERIOD, horizon)
+        # every vehicle due by the period's last step: ``exec_simulation(until_t=t)`` also
+        # runs the step at t, and a vehicle added after its departure step would start late
+        while upcoming is not None and upcoming[0] < t + params.lift.tau_j:
+            dep = departures[upcoming[1]]
             vehicle = world.addVehicle(layout.links[dep.route[0]].start, layout.links[dep.route[-1]].end,
                                        dep.depart, name=dep.id)
             vehicle.enforce_route(list(dep.route))
-    return world, network, layout, departures
+            recorder.watch(upcoming[1], vehicle)
+            upcoming = next(due, None)
+        world.exec_simulation(until_t=t)
+        if recorder.clear:
+            recorder.harvest()
+        if progress is not None:
+            progress(t)
+    recorder.harvest(final=True)
+    return world, network, layout, departures, recorder.logs()
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
     out.mkdir(parents=True, exist_ok=True)
-    world, network, layout, departures = build_world(built, params, horizon)
-    t = 0.0
-    while t < horizon:
-        t = min(t + BASE_PERIOD, horizon)
-        world.exec_simulation(until_t=t)
-        progress(t)
-    logs = vehicle_logs(world, departures, layout)
+    _, network, layout, departures, logs = simulate(built, params, horizon, progress)
     tables, per_vehicle = edge_sums(logs, network, layout, params.lift.tau_j, horizon, BASE_PERIOD)
     write_edgedata(out / EDGEDATA, tables, network.links, horizon, BASE_PERIOD, built.vehicle_mix.length, "uxsim")
     write_stays(out / STAYS, logs, departures, horizon)
@@ -198,8 +220,8 @@ def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, pr
 class Logs:
     """What UXsim recorded, per departure (in ``departures`` order): its stays (edge, time
     it came onto the link, time it left or None) and its arrival (None: none); and one row
-    per vehicle and time step on a link: vehicle, time, link (index in the plan), position
-    on the link, speed."""
+    per vehicle and time step on a link, by vehicle and time: vehicle, time, link (index in
+    the plan), position on the link, speed."""
 
     stays: list
     arrived: list
@@ -210,30 +232,51 @@ class Logs:
     v: np.ndarray
 
 
-def vehicle_logs(world, departures, layout: Plan) -> Logs:
-    index = {lid: k for k, lid in enumerate(layout.links)}
-    by_name = {veh.name: veh for veh in world.VEHICLES.values()}
-    stays, arrived, rows = [], [], []
-    for i, dep in enumerate(departures):
-        veh = by_name.get(dep.id)
-        if veh is None:  # departs at or after the horizon
-            stays.append([]), arrived.append(None)
-            continue
+class _Recorder:
+    """Takes the logs out of the vehicles UXsim holds (and, with ``clear``, empties them)."""
+
+    LOGS = ("log_t", "log_state", "log_link", "log_x", "log_s", "log_v", "log_lane")
+
+    def __init__(self, layout: Plan, vehicles: int, clear: bool):
+        self.index = {lid: k for k, lid in enumerate(layout.links)}
+        self.clear = clear
+        self.stays: list = [[] for _ in range(vehicles)]
+        self.arrived: list = [None] * vehicles
+        self.active: dict = {}  # departure index -> UXsim vehicle, until its trip is over
+        self.rows: list = []
+
+    def watch(self, i: int, vehicle) -> None:
+        self.active[i] = vehicle
+
+    def harvest(self, final: bool = False) -> None:
+        index = self.index
+        for i, veh in list(self.active.items()):
+            links = np.array([index[link.name] if link != -1 else -1 for link in veh.log_link], dtype=np.int64)
+            on = links >= 0
+            if on.any():
+                self.rows.append((np.full(on.sum(), i), np.asarray(veh.log_t, float)[on], links[on],
+                                  np.asarray(veh.log_x, float)[on], np.asarray(veh.log_v, float)[on]))
+            if self.clear:
+                for name in self.LOGS:
+                    getattr(veh, name).clear()
+            if final or veh.state in ("end", "abort"):
+                self._trip(i, veh)
+                del self.active[i]
+
+    def _trip(self, i: int, veh) -> None:
         route = [(float(t), link) for t, link in veh.log_t_link]
-        mine, end = [], None
         for (t, link), nxt in zip(route, route[1:] + [None]):
             if link == "end":
-                end = t
+                self.arrived[i] = t
             elif link != "home":
-                mine.append((link.name, t, nxt[0] if nxt is not None else None))
-        stays.append(mine), arrived.append(end)
-        links = np.array([index[link.name] if link != -1 else -1 for link in veh.log_link], dtype=np.int64)
-        on = links >= 0
-        if on.any():
-            rows.append((np.full(on.sum(), i), np.asarray(veh.log_t, float)[on], links[on],
-                         np.asarray(veh.log_x, float)[on], np.asarray(veh.log_v, float)[on]))
-    columns = [np.concatenate([r[c] for r in rows]) if rows else np.empty(0) for c in range(5)]
-    return Logs(stays, arrived, columns[0].astype(np.int64), columns[1], columns[2].astype(np.int64), *columns[3:])
+                self.stays[i].append((link.name, t, nxt[0] if nxt is not None else None))
+
+    def logs(self) -> Logs:
+        columns = [np.concatenate([r[c] for r in self.rows]) if self.rows else np.empty(0) for c in range(5)]
+        vehicle, t, link = columns[0].astype(np.int64), columns[1], columns[2].astype(np.int64)
+        order = np.lexsort((t, vehicle))  # a vehicle's rows, in time order, one after another
+        return Logs(self.stays, self.arrived, vehicle[order], t[order], link[order], columns[3][order],
+                    columns[4][order])
 
 
 def edge_sums(logs: Logs, network: Network, layout: Plan, step: float, horizon: float, period: float):
