@@ -183,7 +183,10 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     10x10 grid with its 12,000 vehicles added up front). The C++ core keeps its logs
     compactly and is read at the end."""
     world, network, layout, departures = build_world(built, params, horizon)
-    recorder = _Recorder(layout, len(departures), clear=params.uxsim.core == "python")
+    cpp = params.uxsim.core == "cpp"
+    if cpp:  # the C++ core would turn every vehicle's log into Python arrays at the end (4 GB on the grid)
+        world._skip_log_on_terminate = True  # as UXsim's own DTA solvers do
+    recorder = _Recorder(layout, len(departures))
     due = iter(sorted((d.depart, i) for i, d in enumerate(departures) if d.depart < horizon))
     upcoming = next(due, None)
     t = 0.0
@@ -199,11 +202,14 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
             recorder.watch(upcoming[1], vehicle)
             upcoming = next(due, None)
         world.exec_simulation(until_t=t)
-        if recorder.clear:
+        if not cpp:
             recorder.harvest()
         if progress is not None:
             progress(t)
-    recorder.harvest(final=True)
+    if cpp:
+        recorder.read_cpp(world)
+    else:
+        recorder.harvest(final=True)
     return world, network, layout, departures, recorder.logs()
 
 
@@ -233,20 +239,22 @@ class Logs:
 
 
 class _Recorder:
-    """Takes the logs out of the vehicles UXsim holds (and, with ``clear``, empties them)."""
+    """Takes the logs out of the vehicles UXsim holds: from the Python core's vehicles after
+    every period (emptying them), from the C++ core's flat arrays at the end."""
 
     LOGS = ("log_t", "log_state", "log_link", "log_x", "log_s", "log_v", "log_lane")
 
-    def __init__(self, layout: Plan, vehicles: int, clear: bool):
+    def __init__(self, layout: Plan, vehicles: int):
         self.index = {lid: k for k, lid in enumerate(layout.links)}
-        self.clear = clear
         self.stays: list = [[] for _ in range(vehicles)]
         self.arrived: list = [None] * vehicles
         self.active: dict = {}  # departure index -> UXsim vehicle, until its trip is over
+        self.created: list = []  # departure index of each vehicle, in the order UXsim got them
         self.rows: list = []
 
     def watch(self, i: int, vehicle) -> None:
         self.active[i] = vehicle
+        self.created.append(i)
 
     def harvest(self, final: bool = False) -> None:
         index = self.index
@@ -256,20 +264,36 @@ class _Recorder:
             if on.any():
                 self.rows.append((np.full(on.sum(), i), np.asarray(veh.log_t, float)[on], links[on],
                                   np.asarray(veh.log_x, float)[on], np.asarray(veh.log_v, float)[on]))
-            if self.clear:
-                for name in self.LOGS:
-                    getattr(veh, name).clear()
+            for name in self.LOGS:
+                getattr(veh, name).clear()
             if final or veh.state in ("end", "abort"):
-                self._trip(i, veh)
+                self._trip(i, [(float(t), link if isinstance(link, str) else link.name) for t, link in veh.log_t_link])
                 del self.active[i]
 
-    def _trip(self, i: int, veh) -> None:
-        route = [(float(t), link) for t, link in veh.log_t_link]
+    def read_cpp(self, world) -> None:
+        """The C++ core's logs, all vehicles at once (its compact arrays: no steps at home;
+        log_t_link ids -1 home, -2 end, else a link)."""
+        flat = world._cpp_world.build_all_vehicle_logs_flat_compact()
+        names = [link.name for link in world.LINKS]
+        remap = np.array([self.index[n] for n in names] + [-1])  # -1 (off any link) stays -1
+        link = np.asarray(flat["log_link"], dtype=np.int64)
+        on = link >= 0
+        vehicle = np.repeat(np.array(self.created, dtype=np.int64), np.diff(flat["offsets"]))
+        self.rows.append((vehicle[on], np.asarray(flat["log_t"], float)[on], remap[link[on]],
+                          np.asarray(flat["log_x"], float)[on], np.asarray(flat["log_v"], float)[on]))
+        ids, times, bounds = flat["ltl_id"].tolist(), flat["ltl_t"].tolist(), flat["ltl_offsets"].tolist()
+        for k, i in enumerate(self.created):
+            a, b = bounds[k], bounds[k + 1]
+            self._trip(i, [(t, "home" if j == -1 else "end" if j == -2 else names[j])
+                           for t, j in zip(times[a:b], ids[a:b])])
+
+    def _trip(self, i: int, route: list) -> None:
+        """Departure ``i``'s stays and arrival from its (time, link name | home | end) list."""
         for (t, link), nxt in zip(route, route[1:] + [None]):
             if link == "end":
                 self.arrived[i] = t
             elif link != "home":
-                self.stays[i].append((link.name, t, nxt[0] if nxt is not None else None))
+                self.stays[i].append((link, t, nxt[0] if nxt is not None else None))
 
     def logs(self) -> Logs:
         columns = [np.concatenate([r[c] for r in self.rows]) if self.rows else np.empty(0) for c in range(5)]
