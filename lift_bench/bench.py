@@ -52,20 +52,33 @@ class Bench:
 
 
 def benchmark(request: RunRequest, repeat: int = 1) -> Bench:
-    sc = request.scenario
+    return benchmark_all([request], repeat)[0]
+
+
+def benchmark_all(requests: list[RunRequest], repeat: int = 1) -> list[Bench]:
+    """A Bench per request. Everything is built and checked first; then round by round,
+    every model of every request once a round, so that a slow spell of the machine (this
+    one's timings vary by 20 % from minute to minute) hits every model and every size
+    alike, and the fastest round of each counts."""
     with tempfile.TemporaryDirectory(prefix="liftbench-bench-") as tmp:
-        built = build(sc, Path(tmp) / "scenario")
-        check_models(built, request)
-        routes = route_lengths(built)
-        runs: dict[str, list[dict]] = {m: [] for m in request.models}
-        for k in range(repeat):  # round by round, so a slow spell of the machine hits every model
-            for model in request.models:
-                args = (model, built, request.params, request.horizon, Path(tmp) / f"{model}-{k}")
-                runs[model].append(in_fresh_process(run_one, *args))
-    stats = {m: {"wall_time_s": min(r["wall_time_s"] for r in t), "peak_rss_mib": max(r["peak_rss_mib"] for r in t)}
-             for m, t in runs.items()}
-    size = sc.layout.size if isinstance(sc.layout, GridLayout) else None
-    return Bench(sc.name, size, len(routes), sum(routes), stats)
+        builts = []
+        for j, request in enumerate(requests):
+            builts.append(build(request.scenario, Path(tmp) / f"scenario-{j}"))
+            check_models(builts[-1], request)
+        runs: dict[tuple[int, str], list[dict]] = {(j, m): [] for j, r in enumerate(requests) for m in r.models}
+        for k in range(repeat):
+            for j, (request, built) in enumerate(zip(requests, builts)):
+                for model in request.models:
+                    args = (model, built, request.params, request.horizon, Path(tmp) / f"{j}-{model}-{k}")
+                    runs[(j, model)].append(in_fresh_process(run_one, *args))
+        benches = []
+        for j, (request, built) in enumerate(zip(requests, builts)):
+            sc, routes = request.scenario, route_lengths(built)
+            stats = {m: {"wall_time_s": min(r["wall_time_s"] for r in runs[(j, m)]),
+                         "peak_rss_mib": max(r["peak_rss_mib"] for r in runs[(j, m)])} for m in request.models}
+            size = sc.layout.size if isinstance(sc.layout, GridLayout) else None
+            benches.append(Bench(sc.name, size, len(routes), sum(routes), stats))
+    return benches
 
 
 def resized(request: RunRequest, size: int | None, vehicles: int | None) -> RunRequest:
@@ -116,17 +129,12 @@ def at_load(request: RunRequest, target: float) -> RunRequest:
     return dataclasses.replace(request, scenario=scenario)
 
 
-def sweep(request: RunRequest, sides, vehicles: int | None, repeat: int, on_bench=None) -> list[Bench]:
+def sweep(request: RunRequest, sides, vehicles: int | None, repeat: int) -> list[Bench]:
     """A Bench per grid side at the load of the scenario's own size (every side checked
-    before the first runs); ``on_bench(bench)`` as each one completes."""
+    before the first runs), the sizes taking turns round by round (``benchmark_all``)."""
     sized = [resized(request, side, vehicles) for side in sides]
     target = load(resized(request, None, vehicles))
-    benches = []
-    for first_guess in sized:
-        benches.append(benchmark(at_load(first_guess, target), repeat))
-        if on_bench is not None:
-            on_bench(benches[-1])
-    return benches
+    return benchmark_all([at_load(first_guess, target) for first_guess in sized], repeat)
 
 
 def cost_exponent(events, walls) -> float:

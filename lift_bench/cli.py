@@ -178,7 +178,9 @@ def bench(
         sides = [int(s) for s in _comma_list(sizes)] if sizes else [None]
     except ValueError:
         raise UserError(f"--sizes {sizes}: expected comma-separated integers") from None
-    benches = sweep(request, sides, vehicles, repeat, lambda b: typer.echo(format_table(b, request.horizon) + "\n"))
+    benches = sweep(request, sides, vehicles, repeat)
+    for b in benches:
+        typer.echo(format_table(b, request.horizon) + "\n")
     folder = write_sweep(benches, Path(out) / request.scenario.name / "bench")
     for row in exponents(benches):
         typer.echo(f"cost exponent of {row['model']} in vehicle-link events: {row['cost_exponent']:.2f}")

@@ -20,8 +20,9 @@ MODEL_STYLE = {
     "meso-ltm": {"color": "tab:green"},
     "lift": {"color": "tab:blue"},
     "lwr": {"color": "tab:purple"},
+    "uxsim": {"color": "tab:red"},
 }
-_EXTRA = ["tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:red"]
+_EXTRA = ["tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:gray"]
 
 
 def style(model: str, index: int) -> dict:

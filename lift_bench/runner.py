@@ -139,6 +139,7 @@ def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: floa
     try:
         with console_to(out / "console.log"):
             gc.disable()  # see below
+            _reset_peak_rss()
             start = time.perf_counter()
             runner(model, trajectories)(built, params, horizon, out, workers.report)
             wall = time.perf_counter() - start
@@ -148,8 +149,29 @@ def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: floa
         cause = sumo_error(out)
         raise ModelRunError(f"model {model} failed: {type(exc).__name__}: {exc}"
                             + (f"; SUMO: {cause}" if cause else "")) from None
-    peak_kib = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return {"wall_time_s": round(wall, 3), "peak_rss_mib": round(peak_kib / 1024, 1)}
+    return {"wall_time_s": round(wall, 3), "peak_rss_mib": round(_peak_rss_kib() / 1024, 1)}
+
+
+def _reset_peak_rss() -> None:
+    """Start the process's peak-memory mark afresh (Linux): a spawned worker is forked
+    before it execs, and the kernel's mark keeps the parent's size at the fork, so a
+    parent that had read a large network made a small model look as large as itself."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        pass
+
+
+def _peak_rss_kib() -> int:
+    """The process's peak resident memory (KiB) since ``_reset_peak_rss``: VmHWM, else
+    getrusage's (which counts from the fork)."""
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 
 
 def sumo_error(folder: Path) -> str | None:

@@ -91,7 +91,9 @@ def plan(net_file: Path, network: Network, yellow_is_green: bool) -> Plan:
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
     allowed = GREEN_OR_YELLOW if yellow_is_green else GREEN
     programs = {tls.getID(): first_program(tls) for tls in net.getTrafficLights()}
-    nodes, links = {}, {}
+    nodes, links, into = {}, {}, {}
+    for (_, b), movement in network.movements.items():
+        into.setdefault(b, []).append(movement)
     for lid in network.links:
         edge = net.getEdge(lid)
         for junction in (edge.getFromNode(), edge.getToNode()):
@@ -120,14 +122,14 @@ def plan(net_file: Path, network: Network, yellow_is_green: bool) -> Plan:
             nodes[junction] = (x, y, tuple(float(p.duration) for p in program.getPhases()),
                                float(program.getOffset()))
         links[lid] = PeerLink(lid, edge.getFromNode().getID(), edge.getToNode().getID(),
-                              _lead_in(network, lid), group)
+                              _lead_in(into.get(lid, [])), group)
     return Plan(nodes, links)
 
 
-def _lead_in(network: Network, lid: str) -> float:
-    """The internal lane before link ``lid``: its straight predecessor's, else the longest."""
-    into = [(m.turn, -m.internal_length) for (a, b), m in network.movements.items() if b == lid]
-    return -min(into)[1] if into else 0.0
+def _lead_in(movements) -> float:
+    """The internal lane of the movements into a link that counts: the straight one's, else
+    the longest."""
+    return -min((m.turn, -m.internal_length) for m in movements)[1] if movements else 0.0
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
@@ -166,11 +168,13 @@ def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
             world.addNode(name, x, y)
     for lid, link in layout.links.items():
         spec = network.links[lid]
-        free_flow = spec.lanes / (mix.effective_length / spec.speed + p.tau_j)
+        own_headway = mix.effective_length / spec.speed + p.tau_j  # per lane, at UXsim's own capacity
+        # a link whose movements no signal controls goes in every phase of its node
+        group = link.signal_group or tuple(range(len(layout.nodes[link.end][2]))) or (0,)
         world.addLink(lid, link.start, link.end, length=spec.length + link.lead_in, free_flow_speed=spec.speed,
                       jam_density_per_lane=1.0 / mix.effective_length, number_of_lanes=spec.lanes,
-                      merge_priority=spec.lanes, signal_group=list(link.signal_group) or [0],
-                      capacity_out=spec.lanes / p.tau_f if p.tau_f > 1.0 / free_flow * spec.lanes else None)
+                      merge_priority=spec.lanes, signal_group=list(group),
+                      capacity_out=spec.lanes / p.tau_f if p.tau_f > own_headway else None)
     return world, network, layout, departures
 
 
