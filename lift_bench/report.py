@@ -166,7 +166,9 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
         *_versions(m),
     ]
     staging.write_text(page, "\n".join(lines))
-    write_index(Path(root), m["scenario"])
+    home = run.folder.parent  # <root>/<scenario>/ of the store the run was found in or given from
+    if home.name == m["scenario"]:
+        write_index(home.parent, m["scenario"])
     return page
 
 
