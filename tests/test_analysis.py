@@ -13,6 +13,7 @@ import pytest
 
 from lift_bench import analysis, measures
 from lift_bench.errors import UserError
+from lift_bench.models import MODELS
 
 from .conftest import liftbench
 
@@ -148,8 +149,8 @@ def test_compare_end_to_end(corridor_run):
                  "network.csv", "edge_errors.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "metrics.csv")
-    assert len(metrics) == 5 * 6  # models x the corridor's observed edges L1..L6
-    assert set(metrics["model"]) == {"micro", "meso", "meso-ltm", "lift", "lwr"}
+    assert len(metrics) == len(MODELS) * 6  # models x the corridor's observed edges L1..L6
+    assert set(metrics["model"]) == set(MODELS) >= {"micro", "meso", "meso-ltm", "lift", "lwr"}
     assert "rmse" in proc.stdout and "L6" in proc.stdout
     travel = pd.read_csv(out / "travel_times.csv")
     assert set(travel["route"]) == {"main", "minor", analysis.ALL_ROUTES} and (travel["mean_travel_time_s"] > 0).all()
@@ -165,7 +166,7 @@ def test_fd_end_to_end(lanedrop_run):
     for name in ("fd-overlay.png", "fd-lift.png", "fd-micro.svg", "fd_metrics.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "fd_metrics.csv")
-    assert len(metrics) == 5 * 2
+    assert len(metrics) == len(MODELS) * 2
     assert (metrics["capacity"].round(1) == round(2 * 3600 / 1.22, 1)).all()
 
 

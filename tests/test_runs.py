@@ -16,7 +16,7 @@ from lift_bench.models import MODELS
 from .conftest import liftbench, short_run
 
 SUMO_MODELS = ["micro", "meso", "meso-ltm"]
-ALL_MODELS = [*SUMO_MODELS, "lift", "lwr"]
+ALL_MODELS = [*SUMO_MODELS, "lift", "lwr", *(["uxsim"] if "uxsim" in MODELS else [])]  # uxsim: the peers extra
 
 
 def raw_edge_attributes(edgedata: Path) -> pd.DataFrame:

@@ -97,21 +97,36 @@ def corridor_uxsim(tmp_path_factory):
 
 def test_uxsim_measures_agree_with_its_own_analyzer(corridor_uxsim, tmp_path):
     """Per link, the vehicles our edgeData has coming onto and leaving it are UXsim's own
-    cumulative counts (its analyzer's traffic volume and vehicles remaining), and tripinfo's
-    completed trips are its analyzer's."""
+    cumulative counts (its analyzer's traffic volume and vehicles remaining), its time on
+    the link is UXsim's count of the vehicles on it less the lead-in's free flow, and
+    tripinfo's completed trips are its analyzer's."""
     from lift_bench.evaluate import Run
     from lift_bench.presets import load_preset
     from lift_bench.scenarios import BuiltScenario
 
     run = Run.load(corridor_uxsim)
     built = BuiltScenario("corridor", corridor_uxsim / "scenario", 1800.0, run.manifest["seed"])
-    world, _, _, _, _ = uxsim_model.simulate(built, load_preset("paper").for_scenario("corridor"), 1800.0)
+    world, _, layout, _, _ = uxsim_model.simulate(built, load_preset("paper").for_scenario("corridor"), 1800.0)
     links = world.analyzer.link_to_pandas().set_index("link")
     folder = corridor_uxsim / "uxsim"
     for edge, row in links.iterrows():
         came = edge_counts(folder, edge, 0, 1800, "departed") + edge_counts(folder, edge, 0, 1800, "entered")
         left = edge_counts(folder, edge, 0, 1800, "left") + edge_counts(folder, edge, 0, 1800, "arrived")
         assert left == row["traffic_volume"] and came - left == row["vehicles_remain"], edge
+    # time on each link: UXsim's own count of the vehicles on it (cum_arrival - cum_departure)
+    # at every step, less at most each entering vehicle's free-flow time through the lead-in
+    # (the junction's internal lane, which is not the edge's); a trip that ends on the link
+    # leaves UXsim's count up to one step before its last logged step
+    edgedata = {e.get("id"): 0.0 for e in ET.parse(folder / EDGEDATA).iter("edge")}
+    for e in ET.parse(folder / EDGEDATA).iter("edge"):
+        edgedata[e.get("id")] += float(e.get("sampledSeconds"))
+    for link in world.LINKS:
+        on_link = float(np.sum(np.asarray(link.cum_arrival) - np.asarray(link.cum_departure))) * world.DELTAT
+        lead = layout.links[link.name].lead_in
+        entries = links.loc[link.name, "traffic_volume"] + links.loc[link.name, "vehicles_remain"]
+        excluded = on_link - edgedata[link.name]
+        ended = edge_counts(folder, link.name, 0, 1800, "arrived")
+        assert -ended * world.DELTAT - 1e-6 <= excluded <= entries * lead / link.u + 1e-6, (link.name, excluded)
     world.analyzer.basic_analysis()
     trips = list(ET.parse(folder / TRIPINFO).iter("tripinfo"))
     assert sum(float(t.get("arrival")) >= 0 for t in trips) == world.analyzer.trip_completed
