@@ -114,19 +114,23 @@ def test_uxsim_measures_agree_with_its_own_analyzer(corridor_uxsim, tmp_path):
         left = edge_counts(folder, edge, 0, 1800, "left") + edge_counts(folder, edge, 0, 1800, "arrived")
         assert left == row["traffic_volume"] and came - left == row["vehicles_remain"], edge
     # time on each link: UXsim's own count of the vehicles on it (cum_arrival - cum_departure)
-    # at every step, less at most each entering vehicle's free-flow time through the lead-in
-    # (the junction's internal lane, which is not the edge's); a trip that ends on the link
-    # leaves UXsim's count up to one step before its last logged step
+    # at every step, where the link has no lead-in (the junction's internal lane, which is
+    # not the edge's), less where it has one; a trip that ends on the link leaves UXsim's
+    # count up to one step before its last logged step
     edgedata = {e.get("id"): 0.0 for e in ET.parse(folder / EDGEDATA).iter("edge")}
     for e in ET.parse(folder / EDGEDATA).iter("edge"):
         edgedata[e.get("id")] += float(e.get("sampledSeconds"))
+    checked = 0
     for link in world.LINKS:
         on_link = float(np.sum(np.asarray(link.cum_arrival) - np.asarray(link.cum_departure))) * world.DELTAT
         lead = layout.links[link.name].lead_in
-        entries = links.loc[link.name, "traffic_volume"] + links.loc[link.name, "vehicles_remain"]
         excluded = on_link - edgedata[link.name]
         ended = edge_counts(folder, link.name, 0, 1800, "arrived")
-        assert -ended * world.DELTAT - 1e-6 <= excluded <= entries * lead / link.u + 1e-6, (link.name, excluded)
+        assert excluded >= -ended * world.DELTAT - 1e-6, (link.name, excluded)
+        if lead == 0:
+            assert excluded <= 1e-6, (link.name, excluded)
+            checked += 1
+    assert checked >= 2  # the corridor's entry links L0 and M
     world.analyzer.basic_analysis()
     trips = list(ET.parse(folder / TRIPINFO).iter("tripinfo"))
     assert sum(float(t.get("arrival")) >= 0 for t in trips) == world.analyzer.trip_completed
@@ -164,3 +168,27 @@ def test_the_cpp_core_runs_the_same_scenario(tmp_path):
     for field in ("entered", "left"):
         assert edge_counts(tmp_path / "cpp", "B", 0, 900, field) == edge_counts(tmp_path / "python", "B", 0, 900, field)
     assert BASE_PERIOD == 60.0
+
+
+def test_a_vehicle_is_on_the_edge_once_its_front_is_past_the_lead_in():
+    """One vehicle through a 50 m edge behind an 8.4 m internal lane at 35 m/s, logged at
+    0 m and 35 m of the 58.4 m link: the first step counts from where it passes 8.4 m
+    (26.6 of its 35 m), the second whole (it reaches the end and leaves); it drives the
+    edge's 50 m. Standing in the lead-in is not on the edge."""
+    from types import SimpleNamespace
+
+    network = SimpleNamespace(links={"B": SimpleNamespace(length=50.0, speed=35.0)})
+    layout = uxsim_model.Plan(nodes={}, links={"B": uxsim_model.PeerLink("B", "a", "b", 8.4, ())})
+
+    def sums(x, v, arrived):
+        n = len(x)
+        logs = uxsim_model.Logs([[("B", 0.0, float(n) if arrived else None)]], [float(n) if arrived else None],
+                                np.zeros(n, np.int64), np.arange(n, dtype=float), np.zeros(n, np.int64),
+                                np.array(x), np.array(v))
+        tables, _ = uxsim_model.edge_sums(logs, network, layout, 1.0, 60.0, 60.0)
+        return tables["B"][0][:3]
+
+    sampled, distance, waiting = sums([0.0, 35.0], [35.0, 35.0], True)
+    assert sampled == pytest.approx(26.6 / 35 + 1.0) and distance == pytest.approx(50.0) and waiting == 0
+    sampled, distance, waiting = sums([0.0, 0.0, 5.0], [0.0, 0.0, 5.0], False)  # held in the lead-in
+    assert sampled == 0 and distance == 0 and waiting == 0

@@ -311,12 +311,12 @@ def edge_sums(logs: Logs, network: Network, layout: Plan, step: float, horizon: 
     """(per edge: period index -> edgeData row, see ``lift.output``; per departure:
     [waiting time, time loss]). A row stands for the step from its time on; the distance
     of a step that crosses onto the next link (or ends the trip) is split between the two
-    links. Only the part of a link behind its lead-in is the edge: a row at free speed
-    counts the share of its step it spends there (UXsim puts a vehicle that enters a link at
-    its start for a whole step, which counted by position alone cost the 50 m bottleneck
-    behind an 8.4 m lead-in 45 % of its vehicle-seconds), one held back by the vehicle
-    ahead the whole step, wherever on the link (a queue that reaches the start of a link is
-    the edge's: SUMO does not queue on the junction's internal lane)."""
+    links. Only the part of a link behind its lead-in is the edge, and a vehicle is on it
+    while its front (UXsim's position) is: over a step it moves evenly from one logged
+    position to the next, and a moving row counts the share of its step past the lead-in,
+    a standing one the whole step if it stands past it (UXsim logs a vehicle that entered a
+    link at its start, so by the logged position alone it sat a whole step in the lead-in:
+    the lane drop's 50 m bottleneck behind an 8.4 m lead-in lost 45 % of its time)."""
     lids = list(layout.links)
     lead = np.array([layout.links[lid].lead_in for lid in lids])
     total = lead + np.array([network.links[lid].length for lid in lids])
@@ -345,13 +345,14 @@ def edge_sums(logs: Logs, network: Network, layout: Plan, step: float, horizon: 
 
     counted = logs.t < horizon
     standing = logs.v < STANDING
-    free = x_next - x >= speed * step - 1e-6
-    share = np.where(free, np.clip((x_next - np.maximum(x, lead[link])) / np.where(free, x_next - x, 1.0), 0, 1), 1.0)
+    moving = x_next > x
+    past = np.clip((x_next - np.maximum(x, lead[link])) / np.where(moving, x_next - x, 1.0), 0.0, 1.0)
+    share = np.where(moving, past, x >= lead[link])
     came = came_on & (t_before < horizon)
     sampled = np.bincount(keys(logs.t)[counted], (share * step)[counted], minlength=size)
     distance = (np.bincount(keys(logs.t)[counted], (on_edge(x_next) - on_edge(x))[counted], minlength=size)
                 + np.bincount(keys(t_before)[came], on_edge(x)[came], minlength=size))
-    waiting = np.bincount(keys(logs.t)[counted & standing], minlength=size) * step
+    waiting = np.bincount(keys(logs.t)[counted & standing & (x >= lead[link])], minlength=size) * step
     per_vehicle = np.zeros((len(logs.stays), 2))
     moved = (x_next - x) + np.where(came_on, x, 0.0)
     np.add.at(per_vehicle[:, 0], vehicle[counted & standing], step)
