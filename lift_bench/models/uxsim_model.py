@@ -279,9 +279,9 @@ class _Recorder:
         log_t_link ids -1 home, -2 end, else a link)."""
         flat = world._cpp_world.build_all_vehicle_logs_flat_compact()
         names = [link.name for link in world.LINKS]
-        remap = np.array([self.index[n] for n in names] + [-1])  # -1 (off any link) stays -1
+        remap = np.array([self.index[n] for n in names])  # UXsim's link index -> the plan's
         link = np.asarray(flat["log_link"], dtype=np.int64)
-        on = link >= 0
+        on = link >= 0  # -1: not on a link
         vehicle = np.repeat(np.array(self.created, dtype=np.int64), np.diff(flat["offsets"]))
         self.rows.append((vehicle[on], np.asarray(flat["log_t"], float)[on], remap[link[on]],
                           np.asarray(flat["log_x"], float)[on], np.asarray(flat["log_v"], float)[on]))
