@@ -20,7 +20,7 @@ from .lift_nets import L_EFF, built_scenario, chain_net, cross_net, tee_net
 
 pytest.importorskip("uxsim", reason='UXsim is an optional extra: pip install -e ".[peers]"')
 
-from lift_bench.models import uxsim_model  # noqa: E402  (needs uxsim for the tests below)
+from lift_bench.models import uxsim_measures, uxsim_model, uxsim_network  # noqa: E402  (need uxsim below)
 
 TAU_J = 1.0
 
@@ -178,14 +178,14 @@ def test_a_vehicle_is_on_the_edge_once_its_front_is_past_the_lead_in():
     from types import SimpleNamespace
 
     network = SimpleNamespace(links={"B": SimpleNamespace(length=50.0, speed=35.0)})
-    layout = uxsim_model.Plan(nodes={}, links={"B": uxsim_model.PeerLink("B", "a", "b", 8.4, ())})
+    layout = uxsim_network.Plan(nodes={}, links={"B": uxsim_network.PeerLink("B", "a", "b", 8.4, ())})
 
     def sums(x, v, arrived):
         n = len(x)
-        logs = uxsim_model.Logs([[("B", 0.0, float(n) if arrived else None)]], [float(n) if arrived else None],
+        logs = uxsim_measures.Logs([[("B", 0.0, float(n) if arrived else None)]], [float(n) if arrived else None],
                                 np.zeros(n, np.int64), np.arange(n, dtype=float), np.zeros(n, np.int64),
                                 np.array(x), np.array(v))
-        tables, _ = uxsim_model.edge_sums(logs, network, layout, 1.0, 60.0, 60.0)
+        tables, _ = uxsim_measures.edge_sums(logs, network, layout, 1.0, 60.0, 60.0)
         return tables["B"][0][:3]
 
     sampled, distance, waiting = sums([0.0, 35.0], [35.0, 35.0], True)

@@ -30,9 +30,6 @@ junction before its end is refused.
 
 from __future__ import annotations
 
-import csv
-import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,96 +37,21 @@ import numpy as np
 from ..errors import UserError
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
-from ..sumo_tools import road_movements
-from . import BASE_PERIOD, EDGEDATA, STAY_COLUMNS, STAYS, TRIPINFO
-from .lift import Network, read_network
-from .lift.network import first_program
-from .lift.output import route_length, write_edgedata
-from .lift.signals import GREEN, GREEN_OR_YELLOW
+from . import BASE_PERIOD, EDGEDATA, MODELS, PEER_EXTRA, STAYS, TRIPINFO
+from .lift import read_network
+from .lift.output import write_edgedata
 from .lift_model import read_departures
-from .tripinfo import Trip, write_tripinfo
-
-INSTALL = 'pip install -e ".[peers]"'
-STANDING = 0.1  # m/s: below it a vehicle is waiting (SUMO's waitingTime threshold)
-
-
-def available() -> bool:
-    import importlib.util
-
-    return importlib.util.find_spec("uxsim") is not None
+from .tripinfo import write_tripinfo
+from .uxsim_measures import Logs, edge_sums, trips, write_stays
+from .uxsim_network import Plan, check_routes, plan
 
 
 def _uxsim():
-    if not available():
-        raise UserError(f"UXsim is not installed; install the peer models with: {INSTALL}")
+    if "uxsim" not in MODELS:  # the installed models
+        raise UserError(f"UXsim is not installed; install the peer models with: {PEER_EXTRA}")
     import uxsim
 
     return uxsim
-
-
-@dataclass(frozen=True)
-class PeerLink:
-    edge: str
-    start: str  # junction ids
-    end: str
-    lead_in: float  # m of internal lane at the link's start, before the edge proper
-    signal_group: tuple[int, ...]  # phases of ``end``'s signal in which it may leave (() unsignalized)
-
-
-@dataclass(frozen=True)
-class Plan:
-    """The UXsim network of a SUMO net: nodes (junction id -> (x, y, phase durations,
-    offset), no phases if unsignalized) and links, in the net's edge order."""
-
-    nodes: dict[str, tuple[float, float, tuple[float, ...], float]]
-    links: dict[str, PeerLink]
-
-
-def plan(net_file: Path, network: Network, yellow_is_green: bool) -> Plan:
-    import sumolib
-
-    net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
-    allowed = GREEN_OR_YELLOW if yellow_is_green else GREEN
-    programs = {tls.getID(): first_program(tls) for tls in net.getTrafficLights()}
-    nodes, links, into = {}, {}, {}
-    for (_, b), movement in network.movements.items():
-        into.setdefault(b, []).append(movement)
-    for lid in network.links:
-        edge = net.getEdge(lid)
-        for junction in (edge.getFromNode(), edge.getToNode()):
-            x, y = junction.getCoord()
-            nodes.setdefault(junction.getID(), (x, y, (), 0.0))
-        groups, tls_ids = set(), set()
-        for target, connections in road_movements(edge):
-            if target.getID() not in network.links:
-                continue
-            for conn in connections:
-                program = programs.get(conn.getTLSID()) if conn.getTLSID() else None
-                if program is None:
-                    groups.add(())
-                    continue
-                tls_ids.add(conn.getTLSID())
-                groups.add(tuple(i for i, p in enumerate(program.getPhases())
-                                 if p.state[conn.getTLLinkIndex()] in allowed))
-        if len(groups) > 1 or len(tls_ids) > 1:
-            raise UserError(f"edge {lid}: its movements have different greens; UXsim signals a whole link and "
-                            "cannot express a movement-level plan")
-        group = next(iter(groups), ())
-        if tls_ids:
-            program = programs[next(iter(tls_ids))]
-            junction = edge.getToNode().getID()
-            x, y, _, _ = nodes[junction]
-            nodes[junction] = (x, y, tuple(float(p.duration) for p in program.getPhases()),
-                               float(program.getOffset()))
-        links[lid] = PeerLink(lid, edge.getFromNode().getID(), edge.getToNode().getID(),
-                              _lead_in(into.get(lid, [])), group)
-    return Plan(nodes, links)
-
-
-def _lead_in(movements) -> float:
-    """The internal lane of the movements into a link that counts: the straight one's, else
-    the longest."""
-    return -min((m.turn, -m.internal_length) for m in movements)[1] if movements else 0.0
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
@@ -138,15 +60,7 @@ def check(built: BuiltScenario, params: ModelParams) -> None:
     network = read_network(built.net, built.vehicle_mix.effective_length, params.lift.tau_j,
                            params.lift.yellow_is_green)
     layout = plan(built.net, network, params.lift.yellow_is_green)
-    _check_routes(layout, read_departures(built.departures))
-
-
-def _check_routes(layout: Plan, departures) -> None:
-    for dep in departures:
-        ends = [layout.links[e].end for e in dep.route]
-        if ends[-1] in ends[:-1]:
-            raise UserError(f"vehicle {dep.id}: its route passes its last junction {ends[-1]} before its end, "
-                            "where UXsim would end its trip")
+    check_routes(layout, read_departures(built.departures))
 
 
 def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
@@ -156,7 +70,6 @@ def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
     network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
     layout = plan(built.net, network, p.yellow_is_green)
     departures = read_departures(built.departures)
-    _check_routes(layout, departures)
     world = uxsim.World(name="", deltan=1, reaction_time=p.tau_j, tmax=horizon, random_seed=built.seed,
                         print_mode=0, save_mode=0, show_mode=0, show_progress=0,
                         cpp=params.uxsim.core == "cpp")
@@ -226,22 +139,6 @@ def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, pr
     write_tripinfo(out / TRIPINFO, trips(logs, departures, network, per_vehicle), horizon)
 
 
-@dataclass(frozen=True)
-class Logs:
-    """What UXsim recorded, per departure (in ``departures`` order): its stays (edge, time
-    it came onto the link, time it left or None) and its arrival (None: none); and one row
-    per vehicle and time step on a link, by vehicle and time: vehicle, time, link (index in
-    the plan), position on the link, speed."""
-
-    stays: list
-    arrived: list
-    vehicle: np.ndarray
-    t: np.ndarray
-    link: np.ndarray
-    x: np.ndarray
-    v: np.ndarray
-
-
 class _Recorder:
     """Takes the logs out of the vehicles UXsim holds: from the Python core's vehicles after
     every period (emptying them), from the C++ core's flat arrays at the end."""
@@ -305,101 +202,3 @@ class _Recorder:
         order = np.lexsort((t, vehicle))  # a vehicle's rows, in time order, one after another
         return Logs(self.stays, self.arrived, vehicle[order], t[order], link[order], columns[3][order],
                     columns[4][order])
-
-
-def edge_sums(logs: Logs, network: Network, layout: Plan, step: float, horizon: float, period: float):
-    """(per edge: period index -> edgeData row, see ``lift.output``; per departure:
-    [waiting time, time loss]). A row stands for the step from its time on; the distance
-    of a step that crosses onto the next link (or ends the trip) is split between the two
-    links. Only the part of a link behind its lead-in is the edge, and a vehicle is on it
-    while its front (UXsim's position) is: over a step it moves evenly from one logged
-    position to the next, and a moving row counts the share of its step past the lead-in,
-    a standing one the whole step if it stands past it (UXsim logs a vehicle that entered a
-    link at its start, so by the logged position alone it sat a whole step in the lead-in:
-    the lane drop's 50 m bottleneck behind an 8.4 m lead-in lost 45 % of its time)."""
-    lids = list(layout.links)
-    lead = np.array([layout.links[lid].lead_in for lid in lids])
-    total = lead + np.array([network.links[lid].length for lid in lids])
-    speed = np.array([network.links[lid].speed for lid in lids])[logs.link]
-    vehicle, link, x = logs.vehicle, logs.link, logs.x
-    n = len(x)
-    next_same_vehicle = np.zeros(n, bool)
-    next_same_vehicle[:-1] = vehicle[1:] == vehicle[:-1]
-    next_same_link = np.zeros(n, bool)
-    next_same_link[:-1] = next_same_vehicle[:-1] & (link[1:] == link[:-1])
-    arrived = np.array([a is not None for a in logs.arrived], bool)
-    leaves = (next_same_vehicle & ~next_same_link) | (~next_same_vehicle & arrived[vehicle])
-    x_next = np.where(next_same_link, np.append(x[1:], 0.0), np.where(leaves, total[link], x))
-    came_on = np.zeros(n, bool)  # the first row on a link the vehicle crossed onto from another
-    came_on[1:] = next_same_vehicle[:-1] & ~next_same_link[:-1]
-    t_before = np.append(logs.t[:1], logs.t[:-1])
-
-    def on_edge(position):
-        return np.maximum(position - lead[link], 0.0)
-
-    n_periods = int(math.ceil(horizon / period - 1e-9))
-    size = len(lids) * n_periods
-
-    def keys(t):
-        return link * n_periods + np.minimum(np.floor_divide(t, period).astype(np.int64), n_periods - 1)
-
-    counted = logs.t < horizon
-    standing = logs.v < STANDING
-    moving = x_next > x
-    past = np.clip((x_next - np.maximum(x, lead[link])) / np.where(moving, x_next - x, 1.0), 0.0, 1.0)
-    share = np.where(moving, past, x >= lead[link])
-    came = came_on & (t_before < horizon)
-    sampled = np.bincount(keys(logs.t)[counted], (share * step)[counted], minlength=size)
-    distance = (np.bincount(keys(logs.t)[counted], (on_edge(x_next) - on_edge(x))[counted], minlength=size)
-                + np.bincount(keys(t_before)[came], on_edge(x)[came], minlength=size))
-    waiting = np.bincount(keys(logs.t)[counted & standing & (x >= lead[link])], minlength=size) * step
-    per_vehicle = np.zeros((len(logs.stays), 2))
-    moved = (x_next - x) + np.where(came_on, x, 0.0)
-    np.add.at(per_vehicle[:, 0], vehicle[counted & standing], step)
-    np.add.at(per_vehicle[:, 1], vehicle[counted], (step - moved / speed)[counted])
-    return _tables(lids, n_periods, sampled, distance, waiting, _counts(logs, lids, n_periods, horizon)), per_vehicle
-
-
-def _counts(logs: Logs, lids: list, n_periods: int, horizon: float) -> np.ndarray:
-    """Departed, arrived, entered and left per (link, period) key, from the stays: a vehicle
-    comes onto a link as it enters it (its stop-line crossing upstream), and leaves it as
-    it enters the next one or ends its trip."""
-    index = {lid: k for k, lid in enumerate(lids)}
-    counts = np.zeros((4, len(lids) * n_periods), dtype=np.int64)
-    for stays, end in zip(logs.stays, logs.arrived):
-        for leg, (lid, t_in, t_out) in enumerate(stays):
-            base = index[lid] * n_periods
-            if t_in < horizon:
-                counts[0 if leg == 0 else 2, base + int(t_in // BASE_PERIOD)] += 1
-            if t_out is not None and t_out < horizon:
-                last = leg == len(stays) - 1 and end is not None
-                counts[1 if last else 3, base + int(t_out // BASE_PERIOD)] += 1
-    return counts
-
-
-def _tables(lids, n_periods, sampled, distance, waiting, counts) -> dict:
-    tables = {lid: {} for lid in lids}
-    for key in np.flatnonzero((sampled > 0) | counts.any(axis=0)):
-        lid, k = divmod(int(key), n_periods)
-        tables[lids[lid]][k] = [float(sampled[key]), float(distance[key]), float(waiting[key]),
-                                *(int(c) for c in counts[:, key])]
-    return tables
-
-
-def write_stays(path: Path, logs: Logs, departures, horizon: float) -> None:
-    """``stays.csv``: per vehicle and edge, when it came onto the link and when it left it
-    (empty if still on it at the horizon)."""
-    with open(path, "w", newline="") as fh:
-        writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(STAY_COLUMNS)
-        for dep, stays in zip(departures, logs.stays):
-            writer.writerows((dep.id, lid, f"{t_in:.3f}", f"{t_out:.3f}" if t_out is not None and t_out <= horizon else "")
-                             for lid, t_in, t_out in stays if t_in < horizon)
-
-
-def trips(logs: Logs, departures, network: Network, per_vehicle: np.ndarray):
-    for i, dep in enumerate(departures):
-        stays = logs.stays[i]
-        inserted = stays[0][1] if stays else None
-        yield Trip(dep.id, dep.vtype, dep.depart, inserted, logs.arrived[i],
-                   route_length(network, dep.route[: len(stays)]) if stays else 0.0, *per_vehicle[i].tolist())

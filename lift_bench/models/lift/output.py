@@ -43,7 +43,7 @@ class EdgeSums:
     CHUNK = 4096  # stays per numpy pass: its arrays (segments, pieces) are the memory peak
 
     def __init__(self, network: Network, period: float, horizon: float, departures):
-        self.network, self.period, self.horizon = network, period, horizon
+        self.period, self.horizon = period, horizon
         self.links = list(network.links)
         self.tables: dict[str, dict[int, list]] = {lid: {} for lid in self.links}
         self.per_vehicle = np.zeros((len(departures), 2))  # stationary time, time loss
