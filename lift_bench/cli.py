@@ -253,6 +253,8 @@ def _run_folder(target: Optional[str], results: Path) -> Path:
 
 
 RESULTS_OPTION = typer.Option(RESULTS, "--results", help="Results root to find runs by scenario name in.")
+RUN_ARGUMENT = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder "
+                                         "[default: the newest run].")
 
 
 @app.command()
@@ -340,8 +342,7 @@ def fd(
 @app.command()
 @user_errors
 def timespace(
-    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder "
-                                                      "[default: the newest run]."),
+    target: Optional[str] = RUN_ARGUMENT,
     route: Optional[str] = typer.Option(None, help="Comma-separated edges of the route, in order [default: the "
                                                    "route the most vehicles take]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
@@ -366,8 +367,7 @@ def timespace(
 @app.command()
 @user_errors
 def ncurves(
-    target: Optional[str] = typer.Argument(None, help="Scenario name or file (its latest run) or a run folder "
-                                                      "[default: the newest run]."),
+    target: Optional[str] = RUN_ARGUMENT,
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges, "
                                                    "else the 12 densest]."),
     models: Optional[str] = typer.Option(None, help="Comma-separated models [default: all in the run]."),
