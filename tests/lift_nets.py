@@ -42,8 +42,8 @@ def chain_net(folder: Path, edges, speed: float = 12.5) -> Path:
     return lanedrop.build_network(_scenario("ch", "lanedrop", layout), folder)
 
 
-def lift_network(net_file: Path, tau_j: float = 1.0, yellow_is_green: bool = False):
-    return read_network(net_file, L_EFF, tau_j, yellow_is_green)
+def lift_network(net_file: Path, tau_j: float = 1.0, yellow_is_green: bool = False, tau_f: float | None = None):
+    return read_network(net_file, L_EFF, tau_j, yellow_is_green, tau_f=tau_f)
 
 
 def grid_net(folder: Path, cycle: int = 40) -> Path:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import textwrap
 from pathlib import Path
 
@@ -209,20 +208,6 @@ def test_presets_fall_back_to_the_kind_then_default(tmp_path):
     assert (sc.name, sc.kind) == ("mydrop", "lanedrop")
 
 
-def short_net(folder: Path) -> Path:
-    """A 5 m edge between two 100 m edges: shorter than one vehicle."""
-    from lift_bench.scenarios.common import element, netconvert, write_xml
-
-    folder.mkdir(parents=True, exist_ok=True)
-    xs = {"a": 0.0, "b": 100.0, "c": 105.0, "d": 205.0}
-    write_xml(folder / "s.nod.xml", "nodes", [element("node", id=n, x=x, y=0.0) for n, x in xs.items()])
-    write_xml(folder / "s.edg.xml", "edges", [
-        element("edge", id=e, from_=f, to=t, numLanes=1, speed=13.9)
-        for e, f, t in (("AB", "a", "b"), ("BC", "b", "c"), ("CD", "c", "d"))
-    ])
-    return netconvert(folder, "s", {"node-files": "s.nod.xml", "edge-files": "s.edg.xml"})
-
-
 BAD_ROUTE = '<routes><vehicle id="v" depart="1"><route edges="{edges}"/></vehicle></routes>'
 
 
@@ -240,7 +225,6 @@ BAD_ROUTE = '<routes><vehicle id="v" depart="1"><route edges="{edges}"/></vehicl
     ("departs after the horizon", {"r.xml": '<routes><vehicle id="v" depart="900"><route edges="A0B0"/></vehicle>'
                                             '</routes>'},
      "no vehicle departs before the horizon"),
-    ("edge shorter than a vehicle", {"short": None}, "shorter than one vehicle"),
     ("unknown vehicle type", {"r.xml": '<routes><vehicle id="v" depart="1" type="bus"><route edges="A0B0"/>'
                                        '</vehicle></routes>'},
      "The vehicle type 'bus' for vehicle 'v' is not known"),
@@ -262,16 +246,10 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected):
     target = tmp_path / "s.yaml"
     target.write_text("name: b\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nhorizon: 600\n")
     for name, text in files.items():
-        if name == "short":
-            os.replace(short_net(tmp_path / "short"), tmp_path / "net.xml")
-            (tmp_path / "r.xml").write_text(BAD_ROUTE.format(edges="AB BC CD"))
-            continue
         (tmp_path / name).write_text(text)
         if name.endswith(".sumocfg"):
             target = tmp_path / name
     args = ["run", str(target), "--out", str(tmp_path / "results"), "--no-progress"]
-    if case != "no end and no horizon":
-        args += ["--models", "micro,lift"] if case == "edge shorter than a vehicle" else []
     proc = liftbench(*args)
     assert proc.returncode == 2, (case, proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()

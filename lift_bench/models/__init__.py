@@ -54,10 +54,14 @@ def check(name: str, built, params) -> None:
         module.check(built, params)
 
 
-def notes(models, built) -> list[str]:
-    """What the chosen models leave out on this network (see ``lift.unmodelled``)."""
-    if not {"lift", "lwr"} & set(models):
-        return []
-    from .lift.unmodelled import notes as unmodelled
-
-    return unmodelled(built.net)
+def describe(models, built, params) -> tuple[list[str], dict]:
+    """What the chosen models leave out or approximate on this network: every model's own
+    ``describe(built, params)`` (notes, facts), if it has one; the notes once each, the
+    facts per model."""
+    notes, facts = [], {}
+    for name in models:
+        module = importlib.import_module(f"{__name__}.{_RUNNERS[name].split(':')[0]}")
+        if hasattr(module, "describe"):
+            own, facts[name] = module.describe(built, params)
+            notes += [n for n in own if n not in notes]
+    return notes, facts

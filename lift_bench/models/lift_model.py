@@ -13,17 +13,26 @@ from pathlib import Path
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
-from .lift import Departure, Engine, check_routes, read_network
+from .lift import Departure, Engine, Network, check_routes, read_network
 from .lift.output import EdgeSums, Observers, StayLog, write_outputs
+from .lift.unmodelled import notes as unmodelled
+from .lift.unmodelled import short_edge_facts, short_edge_notes
 
 
-def read_departures(path: Path) -> list[Departure]:
+def read_departures(path: Path, network=None) -> list[Departure]:
     """The departures, vehicles on one route sharing its tuple (a route's edge ids are
-    held once, not once per vehicle)."""
+    held once, not once per vehicle); with a ``network``, routes are of its links (a merged
+    chain's edges are one link)."""
     routes: dict[str, tuple[str, ...]] = {}
+
+    def route(edges: str) -> tuple[str, ...]:
+        if edges not in routes:
+            sumo = tuple(edges.split())
+            routes[edges] = sumo if network is None else network.link_route(sumo)
+        return routes[edges]
+
     with open(path, newline="") as fh:
-        return [Departure(row["id"], float(row["depart"]), routes.get(row["edges"]) or
-                          routes.setdefault(row["edges"], tuple(row["edges"].split())), row["type"])
+        return [Departure(row["id"], float(row["depart"]), route(row["edges"]), row["type"])
                 for row in csv.DictReader(fh)]
 
 
@@ -31,8 +40,23 @@ def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make a LIFT run fail on its input, checked before any model runs:
     links that store a vehicle, and routes it can drive (``lift.network.check_routes``)."""
     p = params.lift
-    network = read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
-    check_routes(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends, built.net.name)
+    check_routes(network_of(built, p), route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends,
+                 built.net.name)
+
+
+def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
+    """What LIFT leaves out on this network and how it reads its short edges (notes, and
+    the facts for the manifest)."""
+    network = network_of(built, params.lift)
+    return unmodelled(built.net) + short_edge_notes(network), short_edge_facts(network)
+
+
+def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) -> Network:
+    """The network as the LIFT-family models read it: the route file's vehicle size, the
+    departures' routes (``read_network``), LIFT's FD; the stop offset only if asked (it is
+    LIFT's calibration to micro, not kinematic-wave theory)."""
+    return read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green,
+                        p.stop_offset if stop_offset else None, route_set(built.departures), p.tau_f)
 
 
 def route_set(departures: Path) -> set[tuple[str, ...]]:
@@ -47,10 +71,10 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     as the engine runs (and ``stays``, if given, is written) and the result keeps no visits;
     without, it keeps them all."""
     mix = built.vehicle_mix
-    network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green, p.stop_offset)
-    departures = read_departures(built.departures)
+    network = network_of(built, p)
+    departures = read_departures(built.departures, network)
     sums = EdgeSums(network, period, horizon, departures) if period else None
-    observer = Observers(sums, StayLog(stays, departures)) if sums is not None and stays is not None else sums
+    observer = Observers(sums, StayLog(stays, departures, network, horizon)) if sums is not None and stays is not None else sums
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
                     observer=observer)

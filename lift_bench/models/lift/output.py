@@ -142,28 +142,59 @@ class StayLog:
     """``stays.csv`` written as the engine runs (an observer, like ``EdgeSums``): a stay
     when its vehicle leaves the link, those still on a link at the horizon at the end. A
     vehicle comes onto a link when it crosses the stop line upstream (or is admitted),
-    as in SUMO's exit times."""
+    as in SUMO's exit times; a merged chain's link is a stay per edge (``edge_stays``)."""
 
     FLUSH = 8192
 
-    def __init__(self, path: Path, departures):
+    def __init__(self, path: Path, departures, network: Network, horizon: float):
+        self._horizon = horizon
         self._file = open(path, "w", newline="")
         self._writer = csv.writer(self._file, lineterminator="\n")
         self._writer.writerow(STAY_COLUMNS)
         self._ids = [d.id for d in departures]
+        self._chains = {lid: spec for lid, spec in network.links.items() if len(spec.edges) > 1}
         self._rows: list = []
 
     def exited(self, lid: str, visit) -> None:
-        self._rows.append((self._ids[visit.vehicle], lid, f"{visit.entry:.3f}", f"{visit.exit:.3f}"))
+        self._add(lid, visit, visit.exit)
         if len(self._rows) >= self.FLUSH:
             self._writer.writerows(self._rows)
             self._rows.clear()
 
+    def _add(self, lid: str, visit, exit_: float | None) -> None:
+        """The stay's rows; ``exit_`` None: still on the link at the horizon."""
+        vehicle = self._ids[visit.vehicle]
+        chain = self._chains.get(lid)
+        stays = [(lid, visit.entry, exit_)] if chain is None else \
+            edge_stays(chain, visit.entry, visit.arrive, exit_, self._horizon)
+        self._rows += [(vehicle, edge, f"{came:.3f}", "" if left is None else f"{left:.3f}")
+                       for edge, came, left in stays]
+
     def close(self, on_links: dict) -> None:
         for lid, visits in on_links.items():
-            self._rows += [(self._ids[v.vehicle], lid, f"{v.entry:.3f}", "") for v in visits]
+            for v in visits:
+                self._add(lid, v, None)
         self._writer.writerows(self._rows)
         self._file.close()
+
+
+def edge_stays(spec, came: float, arrive: float, exit_: float | None, horizon: float) -> list[tuple]:
+    """A stay on a merged chain's link as (SUMO edge, came onto it, left it or None) per
+    edge it reached by the horizon: it goes from one edge to the next when its free-speed
+    trajectory from its arrival at the link's upstream end reaches the boundary, at the
+    latest when it leaves the link (``exit_``, None: still on the link at the horizon)."""
+    out, boundary = [], 0.0
+    for part in spec.edges[:-1]:
+        boundary += part.length
+        cross = max(arrive + boundary / spec.speed, came)
+        cross = min(cross, horizon if exit_ is None else exit_)
+        if exit_ is None and cross >= horizon:  # still on this edge at the horizon
+            out.append((part.id, came, None))
+            return out
+        out.append((part.id, came, cross))
+        came = cross
+    out.append((spec.edges[-1].id, came, exit_))
+    return out
 
 
 class Observers:
@@ -183,8 +214,35 @@ class Observers:
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
                   edgedata: str, tripinfo: str) -> None:
-    write_edgedata(folder / edgedata, sums.tables, network.links, result.horizon, sums.period, vehicle_length, "lift")
+    write_edgedata(folder / edgedata, *per_edge(sums.tables, network), result.horizon, sums.period, vehicle_length,
+                   "lift")
     write_tripinfo(folder / tripinfo, lift_trips(result, network, sums), result.horizon)
+
+
+def per_edge(tables: dict, network: Network) -> tuple[dict, dict]:
+    """Per SUMO edge: its table (period index -> row) and its ``EdgePart``, from per-link
+    tables. A merged chain's link is split by length, as if evenly dense: each edge takes
+    its share of the time spent, the distance and the standing time, so that the edges add
+    up to the link; its first edge counts the departures and entries, its last the
+    arrivals and exits, and every boundary inside the link passes the link's exits (the
+    vehicles leaving the link went through all of it)."""
+    out, parts = {}, {}
+    for lid, spec in network.links.items():
+        table = tables[lid]
+        if len(spec.edges) == 1:
+            out[spec.edges[0].id], parts[spec.edges[0].id] = table, spec.edges[0]
+            continue
+        last, edges_length = len(spec.edges) - 1, sum(p.length for p in spec.edges)
+        for i, part in enumerate(spec.edges):
+            share = part.length / edges_length  # the internal lanes between them are no edge: their share too
+            split = {}
+            for k, row in table.items():
+                through = row[LEFT] + row[ARRIVED]
+                split[k] = [row[0] * share, row[1] * share, row[2] * share,
+                            row[DEPARTED] if i == 0 else 0, row[ARRIVED] if i == last else 0,
+                            row[ENTERED] if i == 0 else through, row[LEFT] if i == last else through]
+            out[part.id], parts[part.id] = split, part
+    return out, parts
 
 
 def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,

@@ -14,7 +14,7 @@ from pathlib import Path
 import sumolib
 
 from ...sumo_tools import road_edges, road_movements
-from .network import first_program
+from .network import Network, first_program
 
 PERMISSIVE = "g"
 MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
@@ -62,3 +62,31 @@ def _yielding_movements(net, programs: dict) -> list[tuple[str, str, str]]:
             if yields:
                 found.append((edge.getID(), target.getID(), edge.getToNode().getID()))
     return found
+
+
+def short_edge_notes(network: Network) -> list[str]:
+    """The short-edge rules applied on this network (``network.short_edges``,
+    ``network.capacity_storage``), in words."""
+    out = []
+    if network.merged:
+        shown = "; ".join(" + ".join(chain) for chain in network.merged[:EXAMPLES])
+        out.append(f"{len(network.merged)} chain(s) of edges shorter than one vehicle and their plain neighbours are "
+                   f"each one link in lift, lwr and uxsim ({shown}{'; ...' if len(network.merged) > EXAMPLES else ''}): "
+                   "storage and travel time are the edges' sums, capacity the narrowest edge's, and the link's "
+                   "measures are split onto its edges by length (evenly dense)")
+    if network.raised:
+        alone = len(network.one_vehicle)
+        shown = ", ".join(network.raised[:EXAMPLES])
+        out.append(f"{len(network.raised)} short link(s) ({alone} of them edges shorter than one vehicle) store more "
+                   f"than k_j L in lift and lwr (e.g. {shown}{', ...' if len(network.raised) > EXAMPLES else ''}): "
+                   "one vehicle per lane at least, and the vehicles that pass at capacity while driving from the "
+                   "stop line upstream onto them, so that a link of a few metres keeps its capacity lanes / tau_f; "
+                   "lwr runs links shorter than one step's travel as one-step cells")
+    return out
+
+
+def short_edge_facts(network: Network) -> dict:
+    """The same, for the manifest: every merged chain, and every link whose storage is
+    raised, with its storage."""
+    return {"merged_chains": [list(chain) for chain in network.merged],
+            "raised_storage": {lid: network.links[lid].storage for lid in network.raised}}
