@@ -18,7 +18,7 @@ TAU_F, TAU_J = 1.67, 1.0
 
 
 def simulate(network, deps, horizon, dt=1.0, tau_f=TAU_F):
-    return LwrEngine(network, deps, tau_f, dt, horizon).run()
+    return LwrEngine(network, deps, tau_f, dt, horizon, record=True).run()
 
 
 def test_free_flow_density_is_flow_over_speed(tmp_path):
@@ -140,9 +140,10 @@ def test_conservation_on_a_grid_at_every_step(tmp_path):
         departed = sum(1 for d in deps if d.depart <= now + 1e-9)
         assert engine.queued() + engine.on_network() + engine.left_network() == pytest.approx(departed, abs=1e-6)
         if engine.k % 50 == 0:
-            for lid, link in engine.links.items():
-                assert engine.on_link(lid) == pytest.approx(link.entry[engine.k] - link.down[engine.k], abs=1e-6)
-                assert link.entry[engine.k] - link.down[engine.k] <= link.spec.storage + 1e-6
+            for i, lid in enumerate(engine.ids):
+                assert engine.on_link(lid) == pytest.approx(engine.stored(lid), abs=1e-6)
+                assert engine.stored(lid) <= engine.storage[i] + 1e-6
+                assert engine.storage[i] == network.links[lid].storage  # no link of this grid is that short
     result = engine.result()
     finished = sum(a is not None for a in result.arrived)
     partly = sum(1 for part in engine._left if 1e-9 < part < 1 - 1e-9)  # fluid: a vehicle may be half out

@@ -13,8 +13,10 @@ from pathlib import Path
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
-from .lift import check_routes, read_network
-from .lift_model import read_departures, route_set
+from .lift import check_routes
+from .lift.unmodelled import notes as unmodelled
+from .lift.unmodelled import short_edge_facts, short_edge_notes
+from .lift_model import network_of, read_departures, route_set
 from .lwr import LwrEngine
 from .lwr.engine import time_step
 from .lwr.output import write_outputs
@@ -22,18 +24,23 @@ from .lwr.output import write_outputs
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make an lwr run fail on its input, checked before any model runs."""
-    p = params.lift
-    network = read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green)
-    check_routes(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends, built.net.name)
+    check_routes(network_of(built, params.lift, stop_offset=False), route_set(built.departures), 0.0, 0.0,
+                 built.signals_at_route_ends, built.net.name)
+
+
+def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
+    """What lwr leaves out on this network and how it reads its short edges (as LIFT)."""
+    network = network_of(built, params.lift, stop_offset=False)
+    return unmodelled(built.net) + short_edge_notes(network), short_edge_facts(network)
 
 
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
     p = params.lift
     mix = built.vehicle_mix
-    network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
-    dt = time_step(network, params.lwr.max_step, BASE_PERIOD)
-    engine = LwrEngine(network, read_departures(built.departures), p.tau_f, dt, horizon,
-                       built.signals_at_route_ends)
+    network = network_of(built, p, stop_offset=False)
+    dt = time_step(network, params.lwr.max_step, BASE_PERIOD, params.lwr.min_step)
+    engine = LwrEngine(network, read_departures(built.departures, network), p.tau_f, dt, horizon,
+                       built.signals_at_route_ends, period=BASE_PERIOD)
     return network, engine.run(progress), mix.length
 
 

@@ -1,9 +1,10 @@
 """Edge measures and trips of an lwr run, written with the same SUMO-schema writers as LIFT.
 
-Edie's measures follow from the cumulative curves. Time spent on a link in [t1, t2] is the
-integral of U(t) - D(t) (U at the physical upstream end). Distance travelled is
-integral_0^L [N(x, t2) - N(x, t1)] dx, with Newell's N(x, t) = min(U(t - x / v),
-D(t - (L - x) / w) + k_j (L - x)) inside the link. The fluid model has no standing
+Edie's measures follow from the cumulative curves, summed by the engine as it runs
+(``LwrEngine._close_period``). Time spent on a link in [t1, t2] is the integral of U(t) -
+D(t) (U at the physical upstream end). Distance travelled is integral_0^L [N(x, t2) -
+N(x, t1)] dx, with Newell's N(x, t) = min(U(t - x / v), D(t - (L - x) / w) + k_j (L - x))
+inside the link (``moskowitz``, here on recorded curves). The fluid model has no standing
 vehicles, so ``waitingTime`` is 0.
 """
 
@@ -12,11 +13,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..lift.network import Network
-from ..lift.output import route_length, write_edgedata
+from ..lift.output import per_edge, route_length, write_edgedata
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LinkCurves, LwrResult
-
-POINTS = 33  # points along a link for the distance integral (trapezoid rule)
 
 
 def moskowitz(curves: LinkCurves, x: np.ndarray, t: float, dt: float, k_j: float) -> np.ndarray:
@@ -27,34 +26,6 @@ def moskowitz(curves: LinkCurves, x: np.ndarray, t: float, dt: float, k_j: float
     upstream = np.interp(t - x / spec.speed, steps, curves.upstream, left=0.0)
     downstream = np.interp(t - (spec.length - x) / wave, steps, curves.down, left=0.0)
     return np.minimum(upstream, downstream + k_j * (spec.length - x))
-
-
-def edge_intervals(result: LwrResult, effective_length: float, period: float) -> dict:
-    per = int(round(period / result.dt))
-    periods = int(round(result.horizon / period))
-    out = {}
-    for lid, c in result.links.items():
-        spec = c.spec
-        k_j = spec.lanes / effective_length
-        x = np.linspace(0.0, spec.length, POINTS)
-        on_link = c.upstream - c.down
-        arrived_here = c.upstream - c.origin
-        left_on = c.down - c.sink
-        table = {}
-        previous = moskowitz(c, x, 0.0, result.dt, k_j)
-        for p in range(periods):
-            a, b = p * per, (p + 1) * per
-            current = moskowitz(c, x, b * result.dt, result.dt, k_j)
-            sampled = float(np.trapezoid(on_link[a:b + 1], dx=result.dt))
-            distance = float(np.trapezoid(current - previous, x))
-            previous = current
-            table[p] = (  # lift.output's row order
-                sampled, max(distance, 0.0), 0.0,
-                float(c.origin[b] - c.origin[a]), float(c.sink[b] - c.sink[a]),
-                float(arrived_here[b] - arrived_here[a]), float(left_on[b] - left_on[a]),
-            )
-        out[lid] = table
-    return out
 
 
 def lwr_trips(result: LwrResult, network: Network) -> list[Trip]:
@@ -72,6 +43,5 @@ def lwr_trips(result: LwrResult, network: Network) -> list[Trip]:
 
 def write_outputs(folder, result: LwrResult, network: Network, period: float, vehicle_length: float,
                   edgedata: str, tripinfo: str) -> None:
-    intervals = edge_intervals(result, network.effective_length, period)
-    write_edgedata(folder / edgedata, intervals, network.links, result.horizon, period, vehicle_length, "lwr")
+    write_edgedata(folder / edgedata, *per_edge(result.tables, network), result.horizon, period, vehicle_length, "lwr")
     write_tripinfo(folder / tripinfo, lwr_trips(result, network), result.horizon)
