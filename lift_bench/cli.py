@@ -139,15 +139,21 @@ def run(
     progress: bool = typer.Option(True, help="Show progress bars."),
 ):
     """Build a scenario and run every model on the same departures; store edge series."""
-    from .runner import execute, make_request
-
+    from .runner import FAILED_SUFFIX, execute, make_request
     from .store import read_manifest
 
     request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma, trajectories, uxsim_core)
-    folder = execute(request, show_progress=progress)
-    for note in read_manifest(folder)["notes"]:
+    outcome = execute(request, show_progress=progress)
+    for note in read_manifest(outcome.folder)["notes"]:
         typer.echo(f"note: {note}", err=True)
-    typer.echo(f"run complete: {folder}")
+    if not outcome.failed:
+        typer.echo(f"run complete: {outcome.folder}")
+        return
+    ran = len(request.models) - len(outcome.failed)
+    typer.echo(f"run published with {ran} of {len(request.models)} models: {outcome.folder}")
+    for model, error in outcome.failed.items():
+        typer.echo(f"error: {error} (logs kept in {outcome.folder / (model + FAILED_SUFFIX)})", err=True)
+    raise typer.Exit(1)
 
 
 @app.command()
@@ -267,6 +273,8 @@ def compare(
     threshold: float = typer.Option(60, help="Congestion threshold (veh/km) for onset, dissipation, minutes congested."),
     edges: Optional[str] = typer.Option(None, help="Comma-separated edges [default: the scenario's observed edges, else the --top densest]."),
     top: int = typer.Option(12, min=1, help="Without --edges or observed edges: show the N edges with the largest reference density."),
+    until_gridlock: bool = typer.Option(False, help="Only the time before the first deadlock of any model (vehicles "
+                                                    "standing still for more than 300 s at the horizon)."),
     results: Path = RESULTS_OPTION,
 ):
     """Density figure, heat map and error metrics of every model against a reference."""
@@ -275,9 +283,11 @@ def compare(
     from .evaluate import compare as run_compare
 
     if _is_sweep(target):
+        if until_gridlock:
+            raise UserError("--until-gridlock: compares one run (each seed of a sweep deadlocks at its own time)")
         return _compare_sweep(Path(target), agg, ref, models, threshold, edges, top)
     run = Run.load(_run_folder(target, results))
-    result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges), top)
+    result = run_compare(run, agg, ref, _comma_list(models), threshold, _comma_list(edges), top, until_gridlock)
     number = lambda v: f"{v:.1f}"  # noqa: E731
     typer.echo(f"edges shown: {result.selection.reason}")
     typer.echo(result.metrics.to_string(index=False, float_format=number))
@@ -285,6 +295,8 @@ def compare(
     typer.echo(result.network.to_string(index=False, float_format=number))
     typer.echo("")
     typer.echo(travel_time_summary(result.travel_times).to_string(index=False, float_format=number))
+    for line in result.failed:
+        typer.echo(f"note: {line}", err=True)
     typer.echo(f"written: {result.folder}")
 
 
@@ -336,6 +348,8 @@ def fd(
         run = Run.load(_run_folder(target, results))
     result = run_fd(run, agg, _comma_list(edges), params, _comma_list(models), ref, pooled)
     typer.echo(result.metrics.to_string(index=False, float_format=lambda v: f"{v:.3f}"))
+    for line in result.failed:
+        typer.echo(f"note: {line}", err=True)
     typer.echo(f"written: {result.folder}")
 
 

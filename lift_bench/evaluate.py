@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import analysis, measures, plots, seed_stats, staging, store, sweep
+from . import analysis, measures, plots, seed_stats, staging, standstills, store, sweep
 from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
 from .errors import UserError
@@ -73,11 +73,47 @@ class Run:
     def net(self) -> Path:
         return self.scenario_dir / f"{self.manifest['scenario']}.net.xml"
 
+    @property
+    def failed(self) -> dict[str, str]:
+        """Models that failed in this run -> their error (their logs: ``<model>.failed/``)."""
+        return {m: v["error"] for m, v in self.manifest.get("failed_models", {}).items()}
+
+    def failed_lines(self) -> list[str]:
+        """One line per failed model, for every output that lists the models."""
+        return [f"{m} failed in this run, no results: {error}" for m, error in self.failed.items()]
+
+    @property
+    def gridlock(self) -> dict:
+        """Per model that deadlocked: vehicles, since_s, junctions, edges (``standstills``)."""
+        return self.manifest.get("gridlock") or {}
+
+    def until_gridlock(self, agg: float) -> float | None:
+        """The end of the last ``agg`` period before the first deadlock (None: none)."""
+        onset = standstills.first_deadlock(self.gridlock)
+        if onset is None:
+            return None
+        window = math.floor(onset / agg + 1e-9) * agg
+        if window <= 0:
+            raise UserError(f"--until-gridlock: the first deadlock began at {onset:g} s, before the first "
+                            f"{agg:g}-s period ended: nothing is left to compare")
+        return window
+
+    def gridlock_lines(self, window: float | None) -> list[str]:
+        """A line per deadlocked model, and where the metrics end because of it."""
+        lines = [f"{m}: {r['vehicles']} vehicle(s) deadlocked (standing for more than {standstills.DEADLOCK:g} s "
+                 f"at the horizon), the first since {r['since_s']:g} s" for m, r in self.gridlock.items()]
+        if window is not None:
+            lines.append(f"--until-gridlock: metrics over 0-{window:g} s, before the first deadlock")
+        return lines
+
     def models(self, chosen) -> list[str]:
         have = self.manifest["models"]
         if not chosen:
             return list(have)
         missing = [m for m in chosen if m not in have]
+        if missing and missing[0] in self.failed:
+            raise UserError(f"--models: {missing[0]} failed in run {self.folder.name}, it has no results: "
+                            f"{self.failed[missing[0]]}")
         if missing:
             raise UserError(f"--models: {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
         return list(chosen)
@@ -132,12 +168,20 @@ class CompareResult:
     selection: EdgeSelection
     figures: list[Path]
     heatmaps: list[Path]
+    failed: list[str]  # a line per model that failed in the run
+
+
+def failed_note(run: "Run") -> str:
+    """The failed models, for a figure's title and a table's last line ('' if none)."""
+    return f"; failed, no results: {', '.join(run.failed)}" if run.failed else ""
 
 
 def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edges=None,
-            top: int = TOP_EDGES) -> CompareResult:
+            top: int = TOP_EDGES, until_gridlock: bool = False) -> CompareResult:
     """``ref`` None: the scenario's reference model. Metrics and the density figure cover
-    the selected edges (see ``Run.edges``); the network figures and the heat map every edge."""
+    the selected edges (see ``Run.edges``); the network figures and the heat map every edge.
+    ``until_gridlock``: only the periods that end before the first vehicle of any model's
+    deadlock stopped (``standstills``); the whole run if none deadlocked."""
     if not 0 <= threshold < math.inf:  # nan too
         raise UserError(f"--threshold {threshold:g}: must be a number >= 0 (veh/km)")
     models = run.models(models)
@@ -149,29 +193,36 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
         raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
     selection = run.edges(edges, ref, top)
     every_edge = run.aggregated(models, run.all_edges, agg)
+    window = run.until_gridlock(agg) if until_gridlock else None
+    if window is not None:
+        every_edge = every_edge[every_edge["end"] <= window + 1e-9]
     aggregated = every_edge[every_edge["edge"].isin(selection.edges)]
     per_edge = analysis.density_metrics(every_edge, ref, threshold)
     metrics = per_edge[per_edge["edge"].isin(selection.edges)].reset_index(drop=True)
     network = analysis.network_metrics(every_edge, per_edge, ref)
     travel = analysis.route_travel_times(read_trips(run, models))
-    final = run.folder / output_name("compare", agg, ref, run.reference, edges, threshold)
+    final = run.folder / (output_name("compare", agg, ref, run.reference, edges, threshold)
+                          + ("-until-gridlock" if until_gridlock else ""))
     metrics.insert(0, "reference", ref)
+    failed = run.failed_lines() + run.gridlock_lines(window if until_gridlock else None)
     with staging.replacing(final) as out:
         metrics.to_csv(out / "metrics.csv", index=False, float_format="%.3f")
-        (out / "metrics.md").write_text(markdown_table(metrics))
+        (out / "metrics.md").write_text(markdown_table(metrics) + "".join(f"\n{line}\n" for line in failed))
         per_edge[["model", "edge", "rmse", "bias", "peak"]].to_csv(out / "edge_errors.csv", index=False,
                                                                    float_format="%.3f")
         network.to_csv(out / "network.csv", index=False, float_format="%.3f")
-        (out / "network.md").write_text(markdown_table(network))
+        (out / "network.md").write_text(markdown_table(network) + "".join(f"\n{line}\n" for line in failed))
         travel.to_csv(out / "travel_times.csv", index=False, float_format="%.2f")
         where = f"{run.manifest['scenario']} (preset {run.manifest['preset']}, seed {run.manifest['seed']})"
-        title = f"{where}: {agg / 60:g}-minute link density, reference {ref}; edges: {selection.reason}"
+        title = f"{where}: {agg / 60:g}-minute link density, reference {ref}; edges: {selection.reason}{failed_note(run)}"
+        if window is not None:
+            title += f"; until the first deadlock, {window:g} s"
         figures = plots.density_evolution(aggregated, selection.edges, models, ref, threshold, title, out / "density")
         order = analysis.edges_by_density(every_edge, [ref])
-        heat_title = f"{where}: {agg / 60:g}-minute density of every edge, and its difference to {ref}"
+        heat_title = f"{where}: {agg / 60:g}-minute density of every edge, and its difference to {ref}{failed_note(run)}"
         heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
     return CompareResult(final, metrics, network, travel, selection, _moved(figures, out, final),
-                         _moved(heatmaps, out, final))
+                         _moved(heatmaps, out, final), failed)
 
 
 def output_name(kind: str, agg: float, ref: str, default_ref: str, edges, threshold: float | None = None) -> str:
@@ -238,6 +289,7 @@ class FdResult:
     metrics: pd.DataFrame
     selection: EdgeSelection
     figures: list[Path]
+    failed: list[str]  # a line per model that failed in the run
 
 
 def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.FundamentalDiagram]:
@@ -289,7 +341,8 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
     seeds = f", {len(runs)} seeds pooled" if pooled is not None else ""
     with staging.replacing(final) as out:
         metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
-        (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3))
+        (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3)
+                                           + "".join(f"\n{line}\n" for line in run.failed_lines()))
         scenario = run.manifest["scenario"]
         figures = []
         for model in models:
@@ -297,9 +350,9 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
             figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
         reference = f", reference {ref}" if ref in models else ""
         title = (f"{scenario}: {agg:g}-s traffic states of every model against the FD "
-                 f"(preset {preset}{reference}{seeds})")
+                 f"(preset {preset}{reference}{seeds}){failed_note(run)}")
         figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
-    return FdResult(final, metrics, selection, _moved(figures, out, final))
+    return FdResult(final, metrics, selection, _moved(figures, out, final), run.failed_lines())
 
 
 @dataclass(frozen=True)

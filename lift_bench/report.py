@@ -17,10 +17,11 @@ from pathlib import Path
 
 import yaml
 
-from . import analysis, measures, staging, store
+from . import analysis, measures, standstills, staging, store
 from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table
 from .models import BASE_PERIOD
 from .runner import execute, make_request
+from .views.gridlock import gridlock_map
 from .views.ncurves import ncurves
 from .views.timespace import timespace
 
@@ -51,7 +52,7 @@ def ensure_run(target: str, root: Path, preset: str, show_progress: bool) -> Pat
         return Path(target)
     request = make_request(target, None, None, None, preset, root)
     found = newest_run(root, request.scenario.name, request.preset)
-    return found if found is not None else execute(request, show_progress)
+    return found if found is not None else execute(request, show_progress).folder
 
 
 REFERENCE_WORDS = {
@@ -84,6 +85,10 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
         "which runs each model alone; here they shared the machine.)",
         "",
     ]
+    if run.failed:
+        lines += ["## Models that failed in this run", "",
+                  "They have no results below; their logs are kept in the run folder.", "",
+                  *[f"- `{model}` (logs: `{model}.failed/`): {error}" for model, error in run.failed.items()], ""]
     notes = m.get("notes") or []
     if notes:
         lines += ["## What to know before reading the numbers", "", *[f"- {n}" for n in notes], ""]
@@ -123,6 +128,7 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
             markdown_table(cmp.network),
             f"![heat map]({rel(cmp.heatmaps[0])})",
             "",
+            *_gridlock_section(run, agg, ref, threshold, rel),
             "### Mean travel time per route",
             "",
             markdown_table(analysis.travel_time_summary(cmp.travel_times)),
@@ -170,6 +176,35 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
     if home.name == m["scenario"]:
         write_index(home.parent, m["scenario"])
     return page
+
+
+def _gridlock_section(run: Run, agg: float, ref: str, threshold: float, rel) -> list[str]:
+    """Where and since when SUMO's models deadlocked, their map, and the network table over
+    the time before the first deadlock (nothing if none did)."""
+    if not run.gridlock:
+        return []
+    _, figures = gridlock_map(run)
+    onset = standstills.first_deadlock(run.gridlock)
+    if onset < agg:
+        table = [f"The first deadlock began at {onset:g} s, within the first {agg:g}-s period: there is no time "
+                 "before it to compare.", ""]
+    else:
+        before = compare(run, agg, ref, None, threshold, until_gridlock=True)
+        table = [f"The whole network over 0-{run.until_gridlock(agg):g} s, before the first deadlock "
+                 "(`compare --until-gridlock`):", "", markdown_table(before.network)]
+    return [
+        "### Deadlocks",
+        "",
+        f"Vehicles that stood still for more than {standstills.DEADLOCK:g} s at the horizon: with teleporting off, "
+        "a deadlock at junctions, not congestion a mesoscopic model should reproduce. Red: the edges they stand on "
+        "and the junctions they wait at.",
+        "",
+        *[f"- {line}" for line in run.gridlock_lines(None)],
+        "",
+        *[f"![deadlocks]({rel(p)})" for p in figures if p.suffix == ".png"],
+        "",
+        *table,
+    ]
 
 
 def write_index(root: Path, scenario: str) -> Path:

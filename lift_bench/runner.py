@@ -20,13 +20,14 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import __version__, measures, store, workers
+from . import __version__, measures, standstills, store, workers
 from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
 from .presets import UXSIM_CORES, ModelParams, load_preset
 from .errors import ModelRunError, UserError
-from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, notes, runner
+from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, describe, runner
 from .models.sumo_run import console_to
 from .progress import RunDisplay
+from .standstills import STANDSTILLS
 from .scenarios import BuiltScenario, build
 from .scenarios.common import read_build_info
 
@@ -82,20 +83,42 @@ def check_out_root(root: Path) -> None:
         raise UserError(f"--out {root}: SUMO cannot use a path with a comma ({root.resolve()})")
 
 
-def execute(request: RunRequest, show_progress: bool = True) -> Path:
-    """Run the request; return the completed run folder."""
+@dataclasses.dataclass(frozen=True)
+class RunOutcome:
+    folder: Path  # the published run folder
+    failed: dict[str, str]  # model -> its one-line error (its logs are in ``<model>.failed/``)
+
+
+FAILED_SUFFIX = ".failed"  # a failed model's folder in a published run: <model>.failed/
+
+
+def execute(request: RunRequest, show_progress: bool = True) -> RunOutcome:
+    """Run the request and publish the models that ran. One model's failure is that
+    model's only: refused by its own check, crashed or failed mid-run, it is recorded in
+    the manifest with its error, its logs are kept in ``<model>.failed/``, and the others
+    are published as a normal run. Only if no model can run is the run not published: a
+    UserError if every check refused (nothing ran), a ModelRunError (logs kept) else."""
     sc = request.scenario
     run_id = store.new_run_id(sc.seed)
     with store.staged_run(request.out_root, sc.name, run_id) as run:
         built = build(sc, run.staging / "scenario")
-        check_models(built, request)
-        stats = run_models(built, request, run.staging, show_progress)
-        table = collect_series(built, request.models, run.staging, request.horizon)
+        failed = refused_models(built, request)
+        runnable = tuple(m for m in request.models if m not in failed)
+        if not runnable:
+            raise UserError("no model can run on this scenario: " + "; ".join(failed.values()))
+        stats, crashed = run_models(built, dataclasses.replace(request, models=runnable), run.staging, show_progress)
+        failed.update(crashed)
+        ran = tuple(m for m in runnable if m not in failed)
+        if not ran:
+            raise ModelRunError("every model failed: " + "; ".join(failed[m] for m in request.models))
+        for model in failed:
+            keep_model_logs(run.staging, model, failed[model])
+        table = collect_series(built, ran, run.staging, request.horizon)
         measures.write_table(table, run.staging / store.TABLE)
-        record = manifest(request, built, run.final.name, stats)
-        record["checksums"] = store.checksums(run.staging, analysed_files(request.models))
+        record = manifest(request, built, run.final.name, run.staging, stats, ran, failed)
+        record["checksums"] = store.checksums(run.staging, analysed_files(ran))
         store.write_manifest(run.staging, record)
-    return run.final
+    return RunOutcome(run.final, {m: failed[m] for m in request.models if m in failed})
 
 
 def analysed_files(models) -> list[str]:
@@ -104,12 +127,35 @@ def analysed_files(models) -> list[str]:
 
 
 def check_models(built: BuiltScenario, request: RunRequest) -> None:
-    """Every model's input check, before any model runs (a UserError names the model)."""
+    """Every model's input check, before any model runs, where every model must run (a
+    sweep's pair, a bench): the first refusal is a UserError."""
+    refused = refused_models(built, request)
+    if refused:
+        raise UserError(next(iter(refused.values())))
+
+
+def refused_models(built: BuiltScenario, request: RunRequest) -> dict[str, str]:
+    """Every model's input check, before any model runs: model -> why it cannot run (its
+    check refused the input, or failed itself), for those that cannot."""
+    refused = {}
     for model in request.models:
         try:
             check(model, built, request.params)
         except UserError as exc:
-            raise UserError(f"model {model}: {exc}") from None
+            refused[model] = f"model {model}: refused by its input check: {exc}"
+        except Exception as exc:  # noqa: BLE001 - a check that breaks fails its own model only
+            refused[model] = f"model {model}: its input check failed: {type(exc).__name__}: {exc}"
+    return refused
+
+
+def keep_model_logs(folder: Path, model: str, error: str) -> Path:
+    """A failed model's folder (whatever it wrote, its logs) as ``<model>.failed/`` with
+    ``error.log``; its name tells no reader to take its partial outputs for results."""
+    kept = folder / f"{model}{FAILED_SUFFIX}"
+    (folder / model).mkdir(parents=True, exist_ok=True)
+    (folder / model / store.ERROR_LOG).write_text(error + "\n")
+    (folder / model).rename(kept)
+    return kept
 
 
 def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, horizon: float) -> pd.DataFrame:
@@ -121,12 +167,23 @@ def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, 
     return pd.concat(frames, ignore_index=True)
 
 
-def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> dict:
-    """Run every requested model in parallel worker processes; return per-model stats."""
+def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> tuple[dict, dict]:
+    """Run every requested model in parallel worker processes: (per-model stats of those
+    that ran, model -> one-line error of those that failed)."""
     tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m, request.trajectories))
              for m in request.models}
     with RunDisplay(request.models, request.horizon, show_progress) as display:
-        return workers.run_tasks(tasks, display.update)
+        results = workers.run_tasks(tasks, display.update, keep_going=True)
+    stats = {m: r for m, r in results.items() if not isinstance(r, BaseException)}
+    failed = {m: _failure_line(m, r) for m, r in results.items() if isinstance(r, BaseException)}
+    return stats, failed
+
+
+def _failure_line(model: str, error: BaseException) -> str:
+    text = str(error)
+    if isinstance(error, UserError | ModelRunError):
+        return text if text.startswith(f"model {model}") else f"model {model}: {text}"
+    return f"model {model} failed: {type(error).__name__}: {text}"
 
 
 def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path,
@@ -187,11 +244,20 @@ def sumo_error(folder: Path) -> str | None:
     return None
 
 
-def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict) -> dict:
-    """``notes``: what a reader must know to read the results (vehicle types, what lift and
-    lwr leave out on this network); ``vehicle_types`` with the one size lift and lwr use."""
+def manifest(request: RunRequest, built: BuiltScenario, run_id: str, folder: Path, stats: dict, ran=None,
+             failed: dict | None = None) -> dict:
+    """``notes``: what a reader must know to read the results (vehicle types, what the
+    models leave out or approximate on this network); ``vehicle_types`` with the one size
+    lift and lwr use; ``models``: those that ran (``edges.csv`` holds them);
+    ``failed_models``: model -> its error and the folder its logs are kept in; ``gridlock``:
+    per SUMO model that deadlocked, where and since when (``standstills``), from the
+    outputs in ``folder``."""
     sc = request.scenario
     mix = built.vehicle_mix
+    ran = tuple(request.models if ran is None else ran)
+    failed = failed or {}
+    model_notes, model_facts = describe(ran, built, request.params)
+    gridlock = {m: record for m in ran if (record := standstills.summary(standstills.read(folder / m / STANDSTILLS)))}
     return {
         "run_id": run_id,
         "scenario": sc.name,
@@ -200,13 +266,17 @@ def manifest(request: RunRequest, built: BuiltScenario, run_id: str, stats: dict
         "vehicles": mix.vehicles,
         "vehicle_types": {t.id: {"length": t.length, "min_gap": t.min_gap, "vehicles": t.vehicles} for t in mix.types},
         "effective_length": round(mix.effective_length, 6),
-        "notes": read_build_info(built.folder)["notes"] + notes(request.models, built),
+        "notes": read_build_info(built.folder)["notes"] + model_notes
+        + [standstills.note(m, record) for m, record in gridlock.items()],
+        "gridlock": gridlock,
+        "model_facts": model_facts,
         "seed": sc.seed,
         "horizon_s": request.horizon,
         "base_period_s": BASE_PERIOD,
         "preset": request.preset,
         "params": dataclasses.asdict(request.params),
-        "models": list(request.models),
+        "models": list(ran),
+        "failed_models": {m: {"error": failed[m], "logs": f"{m}{FAILED_SUFFIX}"} for m in request.models if m in failed},
         "trajectories": request.trajectories,
         "observed_edges": list(sc.observed_edges),
         "reference": sc.reference,

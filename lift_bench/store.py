@@ -185,7 +185,8 @@ def write_manifest(folder: Path, manifest: dict) -> None:
 _MANIFEST_KEYS = {
     "scenario": str, "models": list, "horizon_s": (int, float), "base_period_s": (int, float),
 }
-_OPTIONAL_KEYS = {"observed_edges": list, "reference": str, "kind": str, "notes": list, "run_id": str}
+_OPTIONAL_KEYS = {"observed_edges": list, "reference": str, "kind": str, "notes": list, "run_id": str,
+                  "failed_models": dict, "gridlock": dict}
 
 
 def _not_json(constant: str):
@@ -212,6 +213,14 @@ def read_manifest(run_dir: Path) -> dict:
     models = manifest["models"]
     if not models or not all(isinstance(m, str) for m in models) or len(set(models)) != len(models):
         raise UserError(f"{path}: models: must be a non-empty list of distinct model names")
+    failed = manifest.get("failed_models", {})
+    if not all(isinstance(m, str) and m not in models and isinstance(v, dict) and isinstance(v.get("error"), str)
+               for m, v in failed.items()):
+        raise UserError(f"{path}: failed_models: must map models not in models to their error")
+    gridlock = manifest.get("gridlock", {})
+    if not all(m in models and isinstance(v, dict) and isinstance(v.get("since_s"), (int, float))
+               and not isinstance(v.get("since_s"), bool) and math.isfinite(v["since_s"]) for m, v in gridlock.items()):
+        raise UserError(f"{path}: gridlock: must map models of the run to where and since when they deadlocked")
     if not all(isinstance(e, str) for e in manifest.get("observed_edges", [])):
         raise UserError(f"{path}: observed_edges: must be a list of edge ids")
     for key in ("horizon_s", "base_period_s"):

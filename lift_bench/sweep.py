@@ -30,7 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import measures, schema, staging, store, workers
-from .config import SCENARIO_DIR
+from .config import OSM_SUFFIXES, SCENARIO_DIR
 from .errors import ModelRunError, UserError
 from .runner import RunRequest, analysed_files, check_models, check_out_root, collect_series, make_request
 from .runner import manifest as run_manifest
@@ -88,7 +88,7 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 def scenario_file(scenario: str) -> Path:
     """The file a scenario argument names (a built-in name: the package's YAML)."""
-    if Path(scenario).suffix == ".sumocfg":
+    if Path(scenario).suffix == ".sumocfg" or scenario.endswith(OSM_SUFFIXES):
         return Path(scenario)
     return schema.find_yaml(scenario, SCENARIO_DIR, "scenario")
 
@@ -226,7 +226,7 @@ def finish_pair(pair: Pair, built: BuiltScenario, stats: list[dict]) -> str:
     r = pair.request
     folder = pair.partial
     measures.write_table(collect_series(built, r.models, folder, r.horizon), folder / store.TABLE)
-    record = run_manifest(r, built, pair.name, dict(zip(r.models, stats)))
+    record = run_manifest(r, built, pair.name, folder, dict(zip(r.models, stats)))
     record["checksums"] = store.checksums(folder, analysed_files(r.models))
     store.write_manifest(folder, record)
     folder.rename(pair.final)

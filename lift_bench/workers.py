@@ -77,14 +77,22 @@ def _child(func, args, channel, parent: int) -> None:
 
 
 def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callable | None = None,
-              limit: int | None = None) -> dict:
+              limit: int | None = None, keep_going: bool = False) -> dict:
     """Run ``func(*args)`` of every task, each in a fresh process, at most ``limit`` (the
-    cores) at once; return {key: result}. The first failure is raised (remaining workers
-    are ended); so is an interrupt. ``on_message(key, value)`` receives ``report`` calls."""
+    cores) at once; return {key: result}. ``on_message(key, value)`` receives ``report``
+    calls. The first failure is raised (remaining workers are ended), unless ``keep_going``:
+    then a failed task's result is its exception (a worker that died: a ModelRunError) and
+    the others run on. An interrupt always ends them all."""
     pending = list(tasks.items())
     limit = max(1, min(len(pending), limit or os.cpu_count() or 1))
     running: dict = {}  # pipe from the worker -> (key, process)
     results: dict = {}
+
+    def failed(key, error: BaseException) -> None:
+        if not keep_going:
+            raise error
+        results[key] = error
+
     try:
         while pending or running:
             while pending and len(running) < limit:
@@ -100,7 +108,9 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
                     kind, value = reader.recv()
                 except EOFError:
                     running.pop(reader)
-                    raise _died(key, process) from None
+                    reader.close()
+                    failed(key, _died(key, process))
+                    continue
                 if kind == "message":
                     if on_message is not None:
                         on_message(key, value)
@@ -109,8 +119,9 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
                 reader.close()
                 process.join()
                 if kind == "error":
-                    raise value
-                results[key] = value
+                    failed(key, value)
+                else:
+                    results[key] = value
     finally:
         for _, process in running.values():
             if process.is_alive():

@@ -166,8 +166,8 @@ CASES = [
     Case("negative horizon in the file", scenario(CORRIDOR, mutate("horizon", -5)), 2, "horizon"),
     Case("seed 2^31 in the file", scenario(CORRIDOR, mutate("seed", 2**31)), 2, "<= 2.14748e+09"),
     Case("vehicle 1e9 m long", scenario(CORRIDOR, mutate("vehicle.length", 1e9)), 2, "vehicle.length"),
-    Case("link shorter than a vehicle", scenario(CORRIDOR, mutate("layout.link_length", 4.0)), 2,
-         "shorter than one vehicle"),
+    Case("link shorter than a vehicle (runs: it holds one per lane)",
+         scenario(CORRIDOR, mutate("layout.link_length", 4.0)), 0, ""),
     Case("phases do not fill the cycle", scenario(CORRIDOR, mutate("layout.signals.cycle", 61)), 2, "cycle"),
     Case("name ../../escaped", scenario(CORRIDOR, lambda d: None, name="../../escaped"), 2, "name"),
     Case("name with a slash", scenario(CORRIDOR, lambda d: None, name="a/b"), 2, "name"),
@@ -201,8 +201,8 @@ CASES = [
     Case("preset without meso", preset(lambda c: c.pop("meso")), 2, "corridor.meso: is required"),
     Case("tau_f .inf", preset(lambda c: c["lift"].update(tau_f=float("inf"))), 2, "finite"),
     Case("reaction 100 s", preset(lambda c: c["lift"].update(reaction=100)), 2, "<= 60"),
-    Case("reaction longer than the green", preset(lambda c: c["lift"].update(reaction=30)), 2,
-         "no green longer than the start-up"),
+    Case("reaction longer than the green (lift alone fails)", preset(lambda c: c["lift"].update(reaction=30)), 1,
+         "model lift: refused by its input check"),
     Case("micro step 1e-9 s", preset(lambda c: c["micro"].update(step=1e-9, action_step=1e-9)), 2, "[0.01, 10]"),
     Case("meso edgelength 1e-6 m", preset(lambda c: c["meso"].update(edgelength=1e-6)), 2, "edgelength"),
     Case("lwr max_step 1e-9 s", preset(lambda c: c.update(lwr={"max_step": 1e-9})), 2, "max_step"),
@@ -296,8 +296,10 @@ def outside_out(folder: Path, before: set[Path]) -> list[Path]:
 
 
 def looks_complete(folder: Path) -> list[Path]:
-    """Run folders under ``out/`` that a failed case must not leave: any not hidden."""
-    return sorted(p.parent for p in (folder / "out").glob("*/*/manifest.json") if not p.parent.name.startswith("."))
+    """Run folders under ``out/`` that a failed case must not leave: any not hidden, but for
+    one whose manifest names the models that failed (the others' results are published)."""
+    return sorted(p.parent for p in (folder / "out").glob("*/*/manifest.json")
+                  if not p.parent.name.startswith(".") and not json.loads(p.read_text()).get("failed_models"))
 
 
 def main() -> None:

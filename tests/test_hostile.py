@@ -5,6 +5,7 @@ readers, the options and the result readers; signals sent to real runs."""
 from __future__ import annotations
 
 import copy
+import json
 import math
 import os
 import shutil
@@ -270,16 +271,34 @@ def test_sigkill_leaves_no_process_and_the_next_run_cleans_up(tmp_path):
     assert (tmp_path / "corridor" / "latest" / store.MANIFEST).is_file()
 
 
+def _worker_of(workers, model: str) -> int:
+    """The worker running ``model``: the one whose output goes to ``<model>/console.log``."""
+    for pid in workers:
+        try:
+            if os.readlink(f"/proc/{pid}/fd/1").endswith(f"/{model}/console.log"):
+                return pid
+        except OSError:
+            continue
+    raise AssertionError(f"no worker runs {model}")
+
+
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds worker processes through /proc")
-def test_a_worker_that_dies_is_an_error_not_a_hang(tmp_path):
+def test_a_worker_killed_fails_its_model_only(tmp_path):
+    """SIGKILL to micro's worker: lift's results are published as a run, the manifest names
+    micro's failure and where its logs are, one line says so, exit 1; no process is left."""
     proc = _start_run(tmp_path, "grid", "--models", "micro,lift")
     workers = _wait_for_workers(proc, tmp_path, 2)
-    os.kill(min(workers), signal.SIGKILL)
-    _, err = proc.communicate(timeout=60)
+    os.kill(_worker_of(workers, "micro"), signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err
-    (line,) = err.strip().splitlines()
-    assert "died (killed by signal 9) without a result (logs kept in" in line
-    assert _gone(workers) and list(tmp_path.glob("grid/.failed-*")) and not list(tmp_path.glob("grid/.*.partial"))
+    (line,) = err.strip().splitlines()[-1:]
+    assert line.startswith("error: model micro") and "died (killed by signal 9) without a result" in line, err
+    assert not any(ln.startswith("error:") for ln in err.strip().splitlines()[:-1]), err
+    run = (tmp_path / "grid" / "latest").resolve()
+    manifest = json.loads((run / store.MANIFEST).read_text())
+    assert manifest["models"] == ["lift"] and "killed by signal 9" in manifest["failed_models"]["micro"]["error"]
+    assert (run / "micro.failed" / "console.log").is_file() and (run / "lift" / "tripinfo.xml").is_file()
+    assert _gone(workers) and not list(tmp_path.glob("grid/.*.partial"))
 
 
 def test_runs_started_together_both_complete_and_latest_is_the_newest(tmp_path):

@@ -3,7 +3,9 @@
 Outputs in the model's folder: ``edgedata.xml`` (SUMO ``edgeData`` at the base period, all
 edges in every interval), ``tripinfo.xml`` (unfinished trips included, and vehicles SUMO
 never inserted, see ``tripinfo.complete``), ``vehroutes.xml`` (each vehicle's route with
-the time it left each edge), ``stays.csv`` derived from it, and ``sumo.log``.
+the time it left each edge), ``stays.csv`` derived from it, ``standstills.csv`` (the
+vehicles standing still at the horizon for longer than ``standstills.DEADLOCK``: with
+teleporting off, a deadlock) and ``sumo.log``.
 libsumo holds one simulation per process: call this only in a worker process.
 """
 
@@ -19,6 +21,7 @@ from typing import Callable
 
 from ..scenarios import BuiltScenario
 from ..sumo_tools import binary
+from ..standstills import DEADLOCK, STANDSTILL_COLUMNS, STANDSTILLS
 from . import BASE_PERIOD, EDGEDATA, STAY_COLUMNS, STAYS, TRIPINFO, tripinfo
 
 VEHROUTES = "vehroutes.xml"
@@ -106,10 +109,29 @@ def run_sumo(
                 observe(libsumo, t)
             if observe is None or t % BASE_PERIOD < step / 2:
                 progress(t)
+        write_standstills(libsumo, out / STANDSTILLS, horizon)
     finally:
         libsumo.close()
     tripinfo.complete(out / TRIPINFO, built.departures, horizon)
     write_stays(out / VEHROUTES, out / STAYS)
+
+
+def write_standstills(libsumo, path: Path, horizon: float) -> None:
+    """The vehicles on the network that have stood still (SUMO's waiting time: below 0.1
+    m/s without a break) for longer than ``DEADLOCK`` at the horizon: where they stand (edge,
+    and the junction ahead: the one an internal edge belongs to, else the edge's end) and
+    since when."""
+    rows = []
+    for vehicle in libsumo.vehicle.getIDList():
+        waiting = libsumo.vehicle.getWaitingTime(vehicle)
+        if waiting > DEADLOCK:
+            edge = libsumo.vehicle.getRoadID(vehicle)
+            junction = edge[1:].rsplit("_", 1)[0] if edge.startswith(":") else libsumo.edge.getToJunction(edge)
+            rows.append((vehicle, edge, junction, f"{horizon - waiting:.2f}"))
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh, lineterminator="\n")
+        writer.writerow(STANDSTILL_COLUMNS)
+        writer.writerows(sorted(rows, key=lambda r: (float(r[3]), r[0])))
 
 
 def write_stays(vehroutes: Path, path: Path) -> None:
