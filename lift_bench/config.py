@@ -268,6 +268,53 @@ class SumoFiles:
     seed: int | None = None  # the sumocfg's random seed, if it sets one
 
 
+OSM_SIGNALS = ("static", "actuated", "delay_based")
+OSM_SUFFIXES = (".osm", ".osm.xml", ".osm.gz")
+
+
+@dataclass(frozen=True, kw_only=True)
+class RandomTrips:
+    """Seeded random demand on an imported network: SUMO's ``randomTrips.py`` with these
+    options (``--validate``: only trips that have a route), then duarouter as for kind
+    ``sumo``."""
+
+    period: float = field(1.0, check=between(0.01, 3600.0, " s"), doc="seconds between departures (-p)")
+    fringe_factor: float = field(5.0, check=between(1.0, 1e6), doc="weight of edges at the network's fringe")
+    min_distance: float = field(300.0, check=between(0.0, 1e6, " m"), doc="least straight distance of a trip")
+    begin: float = field(0.0, check=between(0.0, MAX_HORIZON, " s"))
+    end: float | None = field(None, check=between(0.0, MAX_HORIZON, " s"), doc="s [default: the horizon]")
+
+    def validate(self) -> str | None:
+        if self.end is not None and self.end <= self.begin:
+            return f"end: {self.end:g} s must be after begin ({self.begin:g} s)"
+        return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class OsmFiles:
+    """An OpenStreetMap file imported with netconvert (``scenarios.osm`` pins the options),
+    and its demand: seeded random trips, or the user's own route files (paths absolute)."""
+
+    osm: Path
+    signals: str = "static"
+    trips: RandomTrips | None = RandomTrips()
+    routes: tuple[Path, ...] = ()
+
+
+@dataclass(frozen=True, kw_only=True)
+class _OsmBody:
+    osm: str = field(doc="the OpenStreetMap file (.osm, .osm.xml or .osm.gz)")
+    signals: str = field("static", check=lambda v: None if v in OSM_SIGNALS else
+                         f"must be one of {', '.join(OSM_SIGNALS)}", doc="the type of every guessed signal")
+    trips: RandomTrips = field(RandomTrips(), doc="random demand (unless routes are given)")
+    routes: list[str] = field([], doc="your own route files on the imported network, instead of random trips")
+
+    def validate(self) -> str | None:
+        if not self.osm.endswith(OSM_SUFFIXES):
+            return f"osm: {self.osm}: must be an OpenStreetMap file ({', '.join(OSM_SUFFIXES)})"
+        return None
+
+
 @dataclass(frozen=True, kw_only=True)
 class _BuiltinBody:
     vehicle: Vehicle = field(Vehicle())
@@ -298,7 +345,8 @@ class _SumoBody:
         return None
 
 
-LAYOUTS = {"corridor": CorridorLayout, "lanedrop": LanedropLayout, "grid": GridLayout, "sumo": SumoFiles}
+LAYOUTS = {"corridor": CorridorLayout, "lanedrop": LanedropLayout, "grid": GridLayout, "sumo": SumoFiles,
+           "osm": OsmFiles}
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -312,7 +360,7 @@ class Scenario:
     seed: int
     vehicle: Vehicle | None
     demand: Demand | GridDemand | None
-    layout: CorridorLayout | LanedropLayout | GridLayout | SumoFiles
+    layout: CorridorLayout | LanedropLayout | GridLayout | SumoFiles | OsmFiles
     source: str
     observed_edges: tuple[str, ...] = ()
     reference: str = "micro"
@@ -330,7 +378,7 @@ class _ScenarioFile:
     name: str = field(check=lambda n: None if SCENARIO_NAME.fullmatch(n) else
                       "must be 1 to 100 letters, digits, '_', '-' or '.', not starting with '.' or '-'")
     kind: str = field(check=lambda k: None if k in LAYOUTS else f"must be one of {', '.join(LAYOUTS)}")
-    horizon: float | None = field(None, check=_bounded(MAX_HORIZON), doc="simulated seconds (kind sumo: the sumocfg's end)")
+    horizon: float | None = field(None, check=_bounded(MAX_HORIZON), doc="simulated seconds (kind sumo: the sumocfg's end; kind osm: 3600)")
     seed: int = field(0, check=all_of(non_negative, at_most(MAX_SEED)))
     observed_edges: list[str] = field([], check=each(sumo_id), doc="edges that compare and fd show by default")
     reference: str = field("micro", check=lambda m: None if m in REFERENCE_MODELS else
@@ -346,11 +394,14 @@ _COMMON_KEYS = {f.name for f in dataclasses.fields(_ScenarioFile)}
 
 
 def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Scenario:
-    """Load a built-in scenario by name (``corridor``), any scenario YAML by path, or a
-    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file). ``horizon`` (the
-    command line's) stands in for a file that has none; ``with_overrides`` applies it."""
+    """Load a built-in scenario by name (``corridor``), any scenario YAML by path, a
+    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file) or an OpenStreetMap
+    file (kind ``osm``, random trips, named after the file). ``horizon`` (the command
+    line's) stands in for a file that has none; ``with_overrides`` applies it."""
     if Path(name_or_path).suffix == ".sumocfg":
         return _from_sumocfg(Path(name_or_path), horizon)
+    if str(name_or_path).endswith(OSM_SUFFIXES):
+        return _from_osm(Path(name_or_path), horizon)
     path = schema.find_yaml(name_or_path, SCENARIO_DIR, "scenario")
     raw = schema.read_yaml(path)
     if not isinstance(raw, dict):
@@ -361,6 +412,13 @@ def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Sce
                   observed_edges=top.observed_edges, reference=top.reference,
                   signals_at_route_ends=top.signals_at_route_ends)
     given = top.horizon or horizon
+    if top.kind == "osm":
+        osm = schema.build(_OsmBody, body, path.name)
+        files = OsmFiles(osm=_existing(osm.osm, path.parent, path.name, "osm"), signals=osm.signals,
+                         trips=None if osm.routes else osm.trips,
+                         routes=tuple(_existing(r, path.parent, path.name, f"routes[{i}]")
+                                      for i, r in enumerate(osm.routes)))
+        return Scenario(horizon=given or OSM_HORIZON, vehicle=None, demand=None, layout=files, **common)
     if top.kind == "sumo":
         files = _sumo_files(schema.build(_SumoBody, body, path.name), path.parent, path.name)
         return Scenario(horizon=_horizon(given, files, path.name), vehicle=None, demand=None,
@@ -443,6 +501,19 @@ def _from_sumocfg(path: Path, horizon: float | None) -> Scenario:
                     vehicle=None, demand=None, layout=files, source=path.name)
 
 
+OSM_HORIZON = 3600.0  # s: an OpenStreetMap file or osm YAML without a horizon
+
+
+def _from_osm(path: Path, horizon: float | None) -> Scenario:
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such OpenStreetMap file")
+    stem = path.name
+    for suffix in OSM_SUFFIXES:
+        stem = stem.removesuffix(suffix)
+    return Scenario(name=_scenario_name(stem), kind="osm", horizon=horizon or OSM_HORIZON, seed=0, vehicle=None,
+                    demand=None, layout=OsmFiles(osm=path.resolve()), source=path.name)
+
+
 def _scenario_name(stem: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".-")[:100] or "sumo"
 
@@ -463,7 +534,8 @@ SCENARIO_SUFFIXES = (".yaml", ".yml", ".sumocfg")
 def scenario_name(target: str) -> str:
     """The scenario a command-line target names: a scenario file's ``name``, else ``target``
     itself (a built-in scenario, or one whose runs are in the results folder)."""
-    return load_scenario(target).name if Path(target).suffix in SCENARIO_SUFFIXES else target
+    is_file = Path(target).suffix in SCENARIO_SUFFIXES or target.endswith(OSM_SUFFIXES)
+    return load_scenario(target).name if is_file else target
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float | None = None) -> Scenario:

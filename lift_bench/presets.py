@@ -58,6 +58,10 @@ class MesoParams:
     tls_penalty: float = field(0.0, check=between(0.0, 1.0))
     multi_queue: bool = field(True)
     lane_queue: bool = field(True)
+    lane_queue_guard: bool = field(
+        True, doc="run without lane queues on a network where SUMO 1.28 crashes with them (the run says so; "
+                  "docs/known-sumo-issues.md)",
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -97,6 +101,8 @@ class LwrParams:
     and the vehicle length of the ``lift`` section), so only the time step is its own."""
 
     max_step: float = field(1.0, check=_step(), doc="largest time step (s); also capped by the shortest free travel time")
+    min_step: float = field(0.5, check=_step(), doc="smallest time step (s): a link shorter than one step's free travel "
+                                                    "is a one-step cell")
 
 
 UXSIM_CORES = ("python", "cpp")

@@ -23,6 +23,13 @@ def binary(name: str) -> str:
     return sumolib.checkBinary(name)
 
 
+def tool_script(name: str) -> Path:
+    """A script of SUMO's ``tools`` folder (``randomTrips.py``), from the eclipse-sumo wheel."""
+    import sumo
+
+    return Path(sumo.__file__).resolve().parent / "tools" / name
+
+
 def sumo_version() -> str:
     out = subprocess.run([binary("sumo"), "--version"], capture_output=True, text=True, check=True)
     return out.stdout.splitlines()[0].strip()
@@ -87,3 +94,33 @@ def internal_path(net, conn) -> tuple[float, float]:
         via = nxt[0] if nxt else ""
     return length, time
 
+
+
+def lane_queue_hazards(net) -> list[str]:
+    """The internal lanes on which SUMO 1.28's meso with ``--meso-lane-queue`` crashes
+    (SIGSEGV, docs/known-sumo-issues.md): an internal edge with more car lanes than the
+    normal edge it is entered from, which netconvert makes where one lane fans out into
+    several lanes of the next edge. Meso indexes the entering edge's lanes by the internal
+    lane's index, past their end, once traffic backs up onto that junction. ``net`` read
+    with its internal edges."""
+    hazards = []
+    for edge in net.getEdges(withInternal=True):
+        if edge.getFunction() != "internal":
+            continue
+        origins = _entered_from(edge, set())
+        if not origins:
+            continue
+        fewest = min(len(origin.getLanes()) for origin in origins)
+        hazards += [lane.getID() for lane in edge.getLanes() if lane.getIndex() >= fewest and lane.allows(ROAD_CLASS)]
+    return sorted(hazards)
+
+
+def _entered_from(edge, seen: set) -> set:
+    """The normal edges an internal edge is entered from (through internal junctions)."""
+    out = set()
+    for incoming in edge.getIncoming():
+        if incoming.getID() in seen:
+            continue
+        seen.add(incoming.getID())
+        out |= _entered_from(incoming, seen) if incoming.getFunction() == "internal" else {incoming}
+    return out

@@ -79,11 +79,25 @@ def test_two_phases_serve_their_green_shares(tmp_path):
         assert served == pytest.approx(green / (L_EFF / 12.5 + TAU_J), abs=1.0), edge
 
 
-def test_a_movement_level_plan_is_refused(tmp_path):
+@pytest.mark.parametrize("to_s,to_t,main,phase", [(3, 1, "S", 0), (1, 3, "T", 1)])
+def test_a_movement_level_plan_runs_its_main_movements_green(tmp_path, to_s, to_t, main, phase):
+    """A's straight movement to S is green in phase 0, its turn to T in phase 1: UXsim
+    signals the whole link A by the movement most routes take, says so in the run's notes,
+    and serves A's vehicles only in that phase's green."""
     net = tee_net(tmp_path, [(20, "Gr"), (20, "rG")])
-    built = built_scenario(tmp_path, net, [Departure("v", 1.0, ("A", "S"))], 120.0)
-    with pytest.raises(Exception, match="edge A: its movements have different greens"):
-        uxsim_model.check(built, params(1.67))
+    deps = [Departure(f"s{k}", 1.0 + 2 * k, ("A", "S")) for k in range(to_s)]
+    deps += [Departure(f"t{k}", 2.0 + 2 * k, ("A", "T")) for k in range(to_t)]
+    built = built_scenario(tmp_path, net, deps, 240.0)
+    notes, facts = uxsim_model.describe(built, params(1.67))
+    assert facts["main_movement_signals"] == {"A": main}
+    assert any("signalled by its main movement's green" in n and "A (as ->" + main + ")" in n for n in notes)
+    network, layout, _ = uxsim_model._planned(built, params(1.67))
+    assert layout.links["A"].signal_group == (phase,)
+    uxsim_model.run(built, params(1.67), 240.0, tmp_path / "out", progress=lambda t: None)
+    out_times = [float(line.split(",")[3]) for line in (tmp_path / "out" / STAYS).read_text().splitlines()[1:]
+                 if line.split(",")[1] == "A" and line.split(",")[3]]
+    assert len(out_times) == to_s + to_t
+    assert all(20 * phase <= t % 40 < 20 * (phase + 1) + TAU_J for t in out_times), out_times
 
 
 @pytest.fixture(scope="module")

@@ -2,14 +2,19 @@
 
 The paper sets ``edgelength`` longer than any edge so edges are not split into segments.
 meso-LTM (SUMO >= 1.28, ``--meso-ltm``) runs with the same options plus that switch.
+SUMO 1.28 crashes with ``--meso-lane-queue`` on networks where a lane fans out into
+several lanes (``sumo_tools.lane_queue_hazards``); with ``lane_queue_guard`` both run
+without lane queues there, and the run's notes say so.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 from ..presets import MesoParams, ModelParams
 from ..scenarios import BuiltScenario
+from ..sumo_tools import lane_queue_hazards
 from .sumo_run import Progress, run_sumo
 
 
@@ -32,10 +37,33 @@ def meso_options(p: MesoParams) -> list[str]:
     ]
 
 
+def guarded(p: MesoParams, net: Path) -> tuple[MesoParams, list[str]]:
+    """The parameters meso runs with on ``net``, and the internal lanes that made it switch
+    lane queues off (none: as given)."""
+    if not (p.lane_queue and p.lane_queue_guard):
+        return p, []
+    import sumolib
+
+    hazards = lane_queue_hazards(sumolib.net.readNet(str(net), withInternal=True))
+    return (dataclasses.replace(p, lane_queue=False), hazards) if hazards else (p, [])
+
+
+def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
+    _, hazards = guarded(params.meso, built.net)
+    if not hazards:
+        return [], {}
+    shown = ", ".join(hazards[:3]) + (", ..." if len(hazards) > 3 else "")
+    note = (f"meso and meso-ltm run without lane queues (--meso-lane-queue false, the preset says true): SUMO "
+            f"1.28 crashes with them on this network, which has {len(hazards)} internal lane(s) wider than the "
+            f"edge they are entered from ({shown}; docs/known-sumo-issues.md)")
+    return [note], {"lane_queue_off_for": hazards}
+
+
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress) -> None:
-    run_sumo(built, out, horizon, params.meso.step, meso_options(params.meso), progress)
+    p, _ = guarded(params.meso, built.net)
+    run_sumo(built, out, horizon, p.step, meso_options(p), progress)
 
 
 def run_ltm(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress) -> None:
-    options = [*meso_options(params.meso), "--meso-ltm", "true"]
-    run_sumo(built, out, horizon, params.meso.step, options, progress)
+    p, _ = guarded(params.meso, built.net)
+    run_sumo(built, out, horizon, p.step, [*meso_options(p), "--meso-ltm", "true"], progress)

@@ -12,7 +12,7 @@ import numpy as np
 
 from . import BASE_PERIOD, STAY_COLUMNS
 from .lift import Network
-from .lift.output import route_length
+from .lift.output import edge_stays, route_length
 from .tripinfo import Trip
 from .uxsim_network import Plan
 
@@ -114,15 +114,23 @@ def _tables(lids, n_periods, sampled, distance, waiting, counts) -> dict:
     return tables
 
 
-def write_stays(path: Path, logs: Logs, departures, horizon: float) -> None:
+def write_stays(path: Path, logs: Logs, departures, horizon: float, network: Network, layout: Plan) -> None:
     """``stays.csv``: per vehicle and edge, when it came onto the link and when it left it
-    (empty if still on it at the horizon)."""
+    (empty if still on it at the horizon); a merged chain's link a stay per edge
+    (``lift.output.edge_stays``, from the end of its lead-in)."""
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
         writer.writerow(STAY_COLUMNS)
         for dep, stays in zip(departures, logs.stays):
-            writer.writerows((dep.id, lid, f"{t_in:.3f}", f"{t_out:.3f}" if t_out is not None and t_out <= horizon else "")
-                             for lid, t_in, t_out in stays if t_in < horizon)
+            for lid, t_in, t_out in stays:
+                if t_in >= horizon:
+                    continue
+                left = t_out if t_out is not None and t_out <= horizon else None
+                spec = network.links[lid]
+                rows = [(lid, t_in, left)] if len(spec.edges) == 1 else \
+                    edge_stays(spec, t_in, t_in + layout.links[lid].lead_in / spec.speed, left, horizon)
+                writer.writerows((dep.id, edge, f"{came:.3f}", "" if out is None else f"{out:.3f}")
+                                 for edge, came, out in rows)
 
 
 def trips(logs: Logs, departures, network: Network, per_vehicle: np.ndarray):

@@ -19,13 +19,20 @@ each link's outflow is capped at lanes / tau_f (``capacity_out``).
 Signals: a signalized junction's node carries its fixed-time ``tlLogic`` (phases, offset:
 UXsim and SUMO both put the cycle at (t - offset) mod cycle), and each incoming link the
 phases in which its movements are green (yellow too with ``yellow_is_green``). UXsim
-signals a whole link, so a plan that gives two movements of one edge different greens is
-refused. UXsim's phase i lasts its duration plus one time step (``Node.signal_control``
+signals a whole link, so where a plan gives two movements of one edge different greens,
+the link runs its main movement's (the one most routes take, else the straight one), and
+the run's notes say so. A link shorter than one step at free speed would lose capacity
+(a UXsim vehicle spends at least one step on a link): its lead-in is lengthened to one
+step, also noted. Networks are LIFT's links (``lift.network``: a merged chain is one
+link, split back onto its edges in the measures). UXsim's phase i lasts its duration plus one time step (``Node.signal_control``
 switches once the elapsed time exceeds it), so each phase is given one step shorter.
 
 Demand: one vehicle per departure, its route enforced, so UXsim does no route choice. A
 trip ends when the vehicle reaches its destination node, so a route that passes its last
-junction before its end is refused.
+junction before its last edge (a dead end's turnaround, common in random trips) is given a
+junction it passes once as its destination, which a node event turns into its own when it
+gets there (``uxsim_network.interim_destinations``); the C++ core has no node events, so
+there such trips end early, and the run says how many.
 """
 
 from __future__ import annotations
@@ -38,12 +45,13 @@ from ..errors import UserError
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, MODELS, PEER_EXTRA, STAYS, TRIPINFO
-from .lift import read_network
-from .lift.output import write_edgedata
-from .lift_model import read_departures
+from .lift.output import per_edge, write_edgedata
+from .lift.unmodelled import short_edge_facts, short_edge_notes
+from .lift_model import network_of, read_departures
 from .tripinfo import write_tripinfo
 from .uxsim_measures import Logs, edge_sums, trips, write_stays
-from .uxsim_network import Plan, check_routes, plan
+from .uxsim_network import Plan, interim_destinations, plan
+from .uxsim_network import notes as uxsim_notes
 
 
 def _uxsim():
@@ -55,21 +63,35 @@ def _uxsim():
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
-    """UXsim installed, a plan UXsim can express, and routes whose trips end where they should."""
+    """UXsim installed."""
     _uxsim()
-    network = read_network(built.net, built.vehicle_mix.effective_length, params.lift.tau_j,
-                           params.lift.yellow_is_green)
-    layout = plan(built.net, network, params.lift.yellow_is_green)
-    check_routes(layout, read_departures(built.departures))
+
+
+def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
+    """What the UXsim plan of this network approximates (``uxsim_network.notes``), and how
+    it reads the short edges (LIFT's links)."""
+    network, layout, departures = _planned(built, params)
+    interim = interim_destinations(layout, departures)
+    cpp = params.uxsim.core == "cpp"
+    facts = {**short_edge_facts(network), "main_movement_signals": dict(layout.main),
+             "lengthened_to_one_step": list(layout.lengthened),
+             "trips_ending_early": sorted(departures[i].id for i, k in interim.items() if k < 0 or cpp)}
+    return short_edge_notes(network) + uxsim_notes(layout, network, interim, cpp), facts
+
+
+def _planned(built: BuiltScenario, params: ModelParams):
+    """(the network as LIFT reads it, its UXsim plan, the departures on its links)."""
+    p = params.lift
+    network = network_of(built, p, stop_offset=False)
+    departures = read_departures(built.departures, network)
+    return network, plan(built.net, network, p.yellow_is_green, p.tau_j, [d.route for d in departures]), departures
 
 
 def build_world(built: BuiltScenario, params: ModelParams, horizon: float):
     """(the UXsim World without vehicles, the network, the plan, the departures)."""
     uxsim = _uxsim()
     p, mix = params.lift, built.vehicle_mix
-    network = read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green)
-    layout = plan(built.net, network, p.yellow_is_green)
-    departures = read_departures(built.departures)
+    network, layout, departures = _planned(built, params)
     world = uxsim.World(name="", deltan=1, reaction_time=p.tau_j, tmax=horizon, random_seed=built.seed,
                         print_mode=0, save_mode=0, show_mode=0, show_progress=0,
                         cpp=params.uxsim.core == "cpp")
@@ -104,6 +126,7 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     if cpp:  # the C++ core would turn every vehicle's log into Python arrays at the end (4 GB on the grid)
         world._skip_log_on_terminate = True  # as UXsim's own DTA solvers do
     recorder = _Recorder(layout, len(departures))
+    interim = {} if cpp else interim_destinations(layout, departures)
     due = iter(sorted((d.depart, i) for i, d in enumerate(departures) if d.depart < horizon))
     upcoming = next(due, None)
     t = 0.0
@@ -113,9 +136,13 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
         # runs the step at t, and a vehicle added after its departure step would start late
         while upcoming is not None and upcoming[0] < t + params.lift.tau_j:
             dep = departures[upcoming[1]]
-            vehicle = world.addVehicle(layout.links[dep.route[0]].start, layout.links[dep.route[-1]].end,
-                                       dep.depart, name=dep.id)
+            final = layout.links[dep.route[-1]].end
+            k = interim.get(upcoming[1], -1)
+            stand_in = layout.links[dep.route[k]].end if k >= 0 else final
+            vehicle = world.addVehicle(layout.links[dep.route[0]].start, stand_in, dep.depart, name=dep.id)
             vehicle.enforce_route(list(dep.route))
+            if stand_in != final:  # reaching it on link k, the trip's destination becomes its own
+                vehicle.node_event[world.get_node(stand_in)] = _destination_switch(vehicle, world.get_node(final))
             recorder.watch(upcoming[1], vehicle)
             upcoming = next(due, None)
         world.exec_simulation(until_t=t)
@@ -130,12 +157,19 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     return world, network, layout, departures, recorder.logs()
 
 
+def _destination_switch(vehicle, final):
+    """A node event: from now on the vehicle's destination is ``final``."""
+    def switch():
+        vehicle.dest = final
+    return switch
+
+
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
     out.mkdir(parents=True, exist_ok=True)
     _, network, layout, departures, logs = simulate(built, params, horizon, progress)
     tables, per_vehicle = edge_sums(logs, network, layout, params.lift.tau_j, horizon, BASE_PERIOD)
-    write_edgedata(out / EDGEDATA, tables, network.links, horizon, BASE_PERIOD, built.vehicle_mix.length, "uxsim")
-    write_stays(out / STAYS, logs, departures, horizon)
+    write_edgedata(out / EDGEDATA, *per_edge(tables, network), horizon, BASE_PERIOD, built.vehicle_mix.length, "uxsim")
+    write_stays(out / STAYS, logs, departures, horizon, network, layout)
     write_tripinfo(out / TRIPINFO, trips(logs, departures, network, per_vehicle), horizon)
 
 

@@ -1,7 +1,7 @@
 """Scenarios: one module per kind, each writing a SUMO network and a route file.
 
 ``corridor`` and ``lanedrop`` write plain XML for netconvert and their own Poisson
-departures; ``grid`` and ``sumo`` end in SUMO's duarouter. ``build`` adds what every kind
+departures; ``grid``, ``sumo`` and ``osm`` end in SUMO's duarouter. ``build`` adds what every kind
 shares: ``departures.csv`` derived from the route file, and the build record.
 """
 
@@ -13,13 +13,13 @@ from pathlib import Path
 from .. import staging
 from ..config import MAX_DEPARTURES, Scenario
 from ..errors import UserError
-from . import corridor, grid, lanedrop, sumo
+from . import corridor, grid, lanedrop, osm, sumo
 from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
 from .routes import RouteGroups, mix_of, read_vehicles, write_departures
 
 NETWORK_BUILDERS = {"corridor": corridor.build_network, "lanedrop": lanedrop.build_network}
 # kinds whose builder writes net and routes itself and returns the inputs' route groups
-ROUTED_BUILDERS = {"grid": grid.build, "sumo": sumo.build}
+ROUTED_BUILDERS = {"grid": grid.build, "sumo": sumo.build, "osm": osm.build}
 
 
 def build(scenario: Scenario, folder: Path) -> BuiltScenario:

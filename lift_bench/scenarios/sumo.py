@@ -32,8 +32,8 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
     net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
     inputs = folder / INPUTS
     inputs.mkdir()
-    routes = [_copy(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
-    additional = [_copy(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
+    routes = [copy_input(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
+    additional = [copy_input(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
     try:
         expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
                       files.begin, scenario.horizon)
@@ -47,16 +47,21 @@ def copy_net(source: Path, target: Path) -> Path:
     opener = gzip.open if source.suffix == ".gz" else open
     with opener(source, "rb") as src, open(target, "wb") as dst:
         shutil.copyfileobj(src, dst)
+    return check_net(target, source.name)
+
+
+def check_net(net_file: Path, source: str) -> Path:
+    """``net_file``, checked to be a readable SUMO network with roads for cars."""
     try:
-        net = sumolib.net.readNet(str(target))
+        net = sumolib.net.readNet(str(net_file))
     except Exception as exc:  # sumolib passes on the XML parser's errors
-        raise UserError(f"{source.name}: not a readable SUMO network ({type(exc).__name__}: {exc})") from None
+        raise UserError(f"{source}: not a readable SUMO network ({type(exc).__name__}: {exc})") from None
     if not road_edges(net):
-        raise UserError(f"{source.name}: the network has no normal edges that cars may use")
-    return target
+        raise UserError(f"{source}: the network has no normal edges that cars may use")
+    return net_file
 
 
-def _copy(source: Path, folder: Path, stem: str) -> Path:
+def copy_input(source: Path, folder: Path, stem: str) -> Path:
     """Copy under a fixed name (``routes0.xml``): user names may hold commas or spaces,
     which SUMO's file lists cannot take."""
     target = folder / (stem + ".xml" + (".gz" if source.suffix == ".gz" else ""))
