@@ -152,7 +152,7 @@ _ALL_RED = lambda s: "r" * len(s)  # noqa: E731
 CASES = [
     # scenario files: signals, unbounded work, ids and names
     Case("all-red signal plan", scenario(CORRIDOR, lambda d: plans(d, _ALL_RED)), 2, "is never green"),
-    Case("green shorter than the reaction", scenario(CORRIDOR, short_green), 2, "no green longer than the start-up"),
+    Case("green shorter than the reaction (lift fits the reaction to it)", scenario(CORRIDOR, short_green), 0, ""),
     Case("demand rate .inf", scenario(CORRIDOR, mutate("demand.routes.main.rates.0", float("inf"))), 2, "finite"),
     Case("demand rate nan", scenario(CORRIDOR, mutate("demand.routes.main.rates.0", float("nan"))), 2, "finite"),
     Case("demand interval .inf", scenario(CORRIDOR, mutate("demand.interval", float("inf"))), 2, "finite"),
@@ -201,8 +201,8 @@ CASES = [
     Case("preset without meso", preset(lambda c: c.pop("meso")), 2, "corridor.meso: is required"),
     Case("tau_f .inf", preset(lambda c: c["lift"].update(tau_f=float("inf"))), 2, "finite"),
     Case("reaction 100 s", preset(lambda c: c["lift"].update(reaction=100)), 2, "<= 60"),
-    Case("reaction longer than the green (lift alone fails)", preset(lambda c: c["lift"].update(reaction=30)), 1,
-         "model lift: refused by its input check"),
+    Case("reaction longer than the green (lift fits it, and says so)",
+         preset(lambda c: c["lift"].update(reaction=30)), 0, ""),
     Case("micro step 1e-9 s", preset(lambda c: c["micro"].update(step=1e-9, action_step=1e-9)), 2, "[0.01, 10]"),
     Case("meso edgelength 1e-6 m", preset(lambda c: c["meso"].update(edgelength=1e-6)), 2, "edgelength"),
     Case("lwr max_step 1e-9 s", preset(lambda c: c.update(lwr={"max_step": 1e-9})), 2, "max_step"),

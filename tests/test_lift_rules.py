@@ -202,3 +202,17 @@ def test_signals_at_route_ends_switch(tmp_path):
     ready = net.links["A"].length / 12.5
     assert free.arrived == [pytest.approx(ready)]
     assert held.arrived == [pytest.approx(30.0 + REACTION)]
+
+
+def test_a_green_too_short_for_the_reaction_fits_it(tmp_path):
+    """J1 green 0-1 s, red to 60: no green outlasts the 1 s reaction plus a step, so a
+    stopped head would never start. The movement's reaction becomes half of what its green
+    leaves after one step, (1 - 0.25) / 2: a queued head crosses at onset + 0.375, within
+    the green, one per cycle."""
+    net = corridor_net(tmp_path, 2, 60, ALWAYS, [("Gr", 1), ("rr", 59)])
+    network = lift_network(net)
+    signal = network.movements[("L1", "L2")].signal
+    assert signal.fitted(REACTION, 0.25).startup == pytest.approx(0.375) and signal.startup == math.inf
+    deps = [Departure(f"v{k}", 2.0 * k, ("L1", "L2")) for k in range(3)]
+    result = Engine(network, deps, TAU_F, REACTION, 0.25).run(400)
+    assert exits(result, "L1") == pytest.approx([60.5, 120.5, 180.5])  # 60.375 rounds up to the step

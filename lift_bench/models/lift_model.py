@@ -13,10 +13,10 @@ from pathlib import Path
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
-from .lift import Departure, Engine, Network, check_routes, read_network
+from .lift import Departure, Engine, Network, check_routes, read_network, unusable_greens
 from .lift.output import EdgeSums, Observers, StayLog, write_outputs
 from .lift.unmodelled import notes as unmodelled
-from .lift.unmodelled import short_edge_facts, short_edge_notes
+from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
 
 
 def read_departures(path: Path, network=None) -> list[Departure]:
@@ -38,17 +38,18 @@ def read_departures(path: Path, network=None) -> list[Departure]:
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make a LIFT run fail on its input, checked before any model runs:
-    links that store a vehicle, and routes it can drive (``lift.network.check_routes``)."""
-    p = params.lift
-    check_routes(network_of(built, p), route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends,
-                 built.net.name)
+    routes it can drive (``lift.network.check_routes``)."""
+    check_routes(network_of(built, params.lift), route_set(built.departures), built.net.name)
 
 
 def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
     """What LIFT leaves out on this network and how it reads its short edges (notes, and
     the facts for the manifest)."""
-    network = network_of(built, params.lift)
-    return unmodelled(built.net) + short_edge_notes(network), short_edge_facts(network)
+    p = params.lift
+    network = network_of(built, p)
+    never, short = unusable_greens(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends)
+    notes = unmodelled(built.net) + short_edge_notes(network) + green_notes(never, short, "lift and lwr", p.reaction)
+    return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
 
 
 def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) -> Network:

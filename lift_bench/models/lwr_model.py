@@ -13,9 +13,9 @@ from pathlib import Path
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, TRIPINFO
-from .lift import check_routes
+from .lift import check_routes, unusable_greens
 from .lift.unmodelled import notes as unmodelled
-from .lift.unmodelled import short_edge_facts, short_edge_notes
+from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
 from .lift_model import network_of, read_departures, route_set
 from .lwr import LwrEngine
 from .lwr.engine import time_step
@@ -24,14 +24,15 @@ from .lwr.output import write_outputs
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make an lwr run fail on its input, checked before any model runs."""
-    check_routes(network_of(built, params.lift, stop_offset=False), route_set(built.departures), 0.0, 0.0,
-                 built.signals_at_route_ends, built.net.name)
+    check_routes(network_of(built, params.lift, stop_offset=False), route_set(built.departures), built.net.name)
 
 
 def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
     """What lwr leaves out on this network and how it reads its short edges (as LIFT)."""
     network = network_of(built, params.lift, stop_offset=False)
-    return unmodelled(built.net) + short_edge_notes(network), short_edge_facts(network)
+    never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
+    notes = unmodelled(built.net) + short_edge_notes(network) + green_notes(never, [], "lift and lwr", None)
+    return notes, {**short_edge_facts(network), "never_green": never}
 
 
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):

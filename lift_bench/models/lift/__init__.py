@@ -29,6 +29,6 @@ order of earliest supply, then all due admissions from the origins' demand queue
 """
 
 from .engine import Departure, Engine, LiftResult
-from .network import Network, check_routes, read_network
+from .network import Network, check_routes, read_network, unusable_greens
 
-__all__ = ["Departure", "Engine", "LiftResult", "Network", "read_network"]
+__all__ = ["Departure", "Engine", "LiftResult", "Network", "check_routes", "read_network", "unusable_greens"]

@@ -18,6 +18,7 @@ fast.
 
 from __future__ import annotations
 
+import dataclasses
 import heapq
 import itertools
 import math
@@ -183,12 +184,13 @@ class Engine:
             link.preds = tuple(self.links[p] for p in link.spec.predecessors)
         # per vehicle, the links of its route and the movement it takes off each (None after
         # the last); vehicles on one route share the tuples, and each route is checked once
-        routes = {}
+        routes, moves = {}, {}
         for dep in self.departures:
             if dep.route not in routes:
                 self._check_route(dep)
                 routes[dep.route] = (tuple(self.links[lid] for lid in dep.route) + (None,),
-                                     tuple(network.movements[ab] for ab in zip(dep.route, dep.route[1:])) + (None,))
+                                     tuple(self._movement(ab, moves) for ab in zip(dep.route, dep.route[1:])) + (None,))
+        self._route_end_signals = {lid: signal.fitted(reaction, dt) for lid, signal in network.route_end_signals.items()}
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
@@ -198,6 +200,16 @@ class Engine:
             link.demand.append(index)
         for link in self._ordered(self.links.values()):
             self._schedule_entry(link)
+
+    def _movement(self, key, cache: dict):
+        """The network's movement, with a signal whose greens all are too short for the
+        start-up reaction fitted to them (``Signal.fitted``)."""
+        if key not in cache:
+            movement = self.network.movements[key]
+            signal = movement.signal
+            fitted = signal.fitted(self.reaction, self.dt) if signal is not None else None
+            cache[key] = movement if fitted is signal else dataclasses.replace(movement, signal=fitted)
+        return cache[key]
 
     # --- stepping: the two methods that define the semantics ---------------------------
 
@@ -386,7 +398,7 @@ class Engine:
 
         The step the vehicle moves at must itself be allowed (a due time late in a green
         can round up into the yellow): move on to the next allowed time until it is."""
-        reaction = self.reaction
+        reaction = self.reaction if self.reaction <= signal.startup else signal.startup
         supply, on, off = signal.exit_window(t, ready, reaction)
         if supply == INF:  # a movement that is never green: the head waits for good
             return INF, INF, -INF
@@ -408,7 +420,7 @@ class Engine:
         puts signals at route ends (the reference LIFT code does)."""
         if movement is not None:
             return movement.signal
-        return self.network.route_end_signals.get(link.spec.id) if self.signals_at_route_ends else None
+        return self._route_end_signals.get(link.spec.id) if self.signals_at_route_ends else None
 
     def _exit_headway(self, link: _Link, movement) -> float:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...

@@ -252,15 +252,9 @@ def _first_connection(moves):
     return min(moves[0][1], key=lambda c: c.getFromLane().getIndex())
 
 
-def check_routes(network: Network, routes, reaction: float, dt: float, signals_at_route_ends: bool,
-                 source: str) -> None:
+def check_routes(network: Network, routes, source: str) -> None:
     """Refuse ``routes`` the engines cannot drive: an edge that is not a link (not a road
-    edge: a footpath, a rail), two edges the network does not connect, or a signal that
-    can never let a vehicle go: never green for a movement a route takes, or with every
-    green too short for the start-up ``reaction`` plus one step ``dt``. Without this check
-    those vehicles would wait forever, or the engine would search the signal's future for
-    a usable green."""
-    used = {}
+    edge: a footpath, a rail), or two edges the network does not connect."""
     for route in routes:
         missing = [e for e in route if e not in network.edge_link]
         if missing:
@@ -268,23 +262,33 @@ def check_routes(network: Network, routes, reaction: float, dt: float, signals_a
         for a, b in zip(route, route[1:]):
             if not network.joins(a, b):
                 raise UserError(f"{source}: a route goes from {a} to {b}, which the network does not connect")
+
+
+def unusable_greens(network: Network, routes, reaction: float, dt: float,
+                    signals_at_route_ends: bool) -> tuple[list[str], list[str]]:
+    """The signalized movements ``routes`` take that no green lets a stopped vehicle leave
+    by the rules: (never green: its vehicles wait for good, as SUMO's do with teleporting
+    off; every green no longer than the start-up ``reaction`` plus one step ``dt``: LIFT
+    fits the reaction to it, ``Signal.fitted``), each as "a -> b" or "the end of a"."""
+    used = {}
+    for route in routes:
         links = network.link_route(route)
         for a, b in zip(links, links[1:]):
-            if (a, b) not in used:
-                used[(a, b)] = network.movements[(a, b)].signal
+            used.setdefault((a, b), network.movements[(a, b)].signal)
         if signals_at_route_ends and links[-1] in network.route_end_signals:
             used.setdefault((links[-1], None), network.route_end_signals[links[-1]])
+    never, short = [], []
     for (a, b), signal in sorted(used.items(), key=lambda kv: (kv[0][0], kv[0][1] or "")):
         if signal is None:
             continue
         last = network.links[a].edges[-1].id  # the SUMO edge the movement leaves
-        where = f"the movement {last} -> {b}" if b else f"the end of edge {last}"
+        where = f"{last} -> {b}" if b else f"the end of {last}"
         longest = signal.longest_green()
         if longest <= 0:
-            raise UserError(f"{source}: {where} is never green: its vehicles would wait forever")
-        if longest <= reaction + dt:
-            raise UserError(f"{source}: {where} has no green longer than the start-up reaction plus one step "
-                            f"({longest:g} s <= {reaction:g} + {dt:g} s): a stopped vehicle could never leave")
+            never.append(where)
+        elif longest <= reaction + dt:
+            short.append(where)
+    return never, short
 
 
 def first_program(tls):

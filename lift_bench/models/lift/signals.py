@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -22,6 +23,10 @@ class Signal:
     cycle: float
     offset: float
     windows: tuple[tuple[float, float], ...]
+    # the longest start-up reaction a head may take here (inf: the engine's); a movement
+    # whose every green is too short for the engine's reaction gets a shorter one
+    # (``fitted``), else its stopped vehicles could never leave
+    startup: float = math.inf
     greens: tuple[tuple[float, float, int], ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -95,6 +100,15 @@ class Signal:
                         raise ValueError("no green of this signal is longer than the reaction time")
                     checked += 1
             k += 1
+
+    def fitted(self, reaction: float, dt: float) -> "Signal":
+        """This signal, or, if its longest green is no longer than ``reaction`` plus one step
+        ``dt`` (a stopped head could never start), one whose start-up reaction is half of
+        what that green leaves after a step."""
+        longest = self.longest_green()
+        if longest <= 0 or longest > reaction + dt:
+            return self
+        return dataclasses.replace(self, startup=max(0.0, (longest - dt) / 2))
 
     def green_time(self, start: float, end: float) -> float:
         """Seconds of green within [start, end] (the lwr model's share of a step)."""

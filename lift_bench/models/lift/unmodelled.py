@@ -90,3 +90,18 @@ def short_edge_facts(network: Network) -> dict:
     raised, with its storage."""
     return {"merged_chains": [list(chain) for chain in network.merged],
             "raised_storage": {lid: network.links[lid].storage for lid in network.raised}}
+
+
+def green_notes(never: list[str], short: list[str], models: str, reaction: float | None) -> list[str]:
+    """``network.unusable_greens`` in words."""
+    out = []
+    if never:
+        shown = ", ".join(never[:EXAMPLES]) + (", ..." if len(never) > EXAMPLES else "")
+        out.append(f"{len(never)} signalized movement(s) that routes take are never green in the program {models} "
+                   f"run(s) (e.g. {shown}): their vehicles wait for good, as SUMO's do with teleporting off")
+    if short and reaction is not None:
+        shown = ", ".join(short[:EXAMPLES]) + (", ..." if len(short) > EXAMPLES else "")
+        out.append(f"{len(short)} signalized movement(s) have no green longer than lift's start-up reaction "
+                   f"({reaction:g} s) plus one step (e.g. {shown}): there lift starts a stopped vehicle after half "
+                   "of what its longest green leaves after one step")
+    return out
