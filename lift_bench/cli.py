@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import functools
+import os
 import signal
-import tempfile
 import time
 import traceback
 from pathlib import Path
@@ -95,10 +95,24 @@ def user_errors(func):
 
 
 def _internal_error(exc: Exception):
-    log = Path(tempfile.gettempdir()) / f"liftbench-error-{time.strftime('%Y%m%d-%H%M%S')}-{id(exc):x}.log"
-    log.write_text(traceback.format_exc())
-    typer.echo(f"error: internal error: {type(exc).__name__}: {exc} (traceback in {log})", err=True)
+    """A bug: one line, and its traceback kept in the user's cache folder (never the
+    results, never the system's temporary folder)."""
+    folder = cache_folder() / "errors"
+    log = folder / f"error-{time.strftime('%Y%m%d-%H%M%S')}-{id(exc):x}.log"
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        log.write_text(traceback.format_exc())
+        where = f" (traceback in {log})"
+    except OSError:
+        where = ""
+    typer.echo(f"error: internal error: {type(exc).__name__}: {exc}{where}", err=True)
     raise typer.Exit(1) from None
+
+
+def cache_folder() -> Path:
+    """liftbench's folder in the user's cache (``$XDG_CACHE_HOME``, else ``~/.cache``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "liftbench"
 
 
 @app.command()
@@ -146,6 +160,8 @@ def run(
     outcome = execute(request, show_progress=progress)
     for note in read_manifest(outcome.folder)["notes"]:
         typer.echo(f"note: {note}", err=True)
+    if outcome.warning:
+        typer.echo(f"warning: {outcome.warning}", err=True)
     if not outcome.failed:
         typer.echo(f"run complete: {outcome.folder}")
         return
@@ -243,6 +259,8 @@ def sweep(
             raise typer.Exit(143 if terminated else 130) from None
     typer.echo(f"{outcome.done} model runs done, {outcome.skipped} done before, {len(outcome.failed)} failed, "
                f"in {outcome.wall_time_s:.1f} s")
+    if outcome.warning:
+        typer.echo(f"warning: {outcome.warning}", err=True)
     for task, error in outcome.failed.items():
         typer.echo(f"failed: {task}: {error}", err=True)
     if outcome.failed:
@@ -450,16 +468,19 @@ def calibrate(
 @user_errors
 def clean(
     out: Path = typer.Option(RESULTS, help="Results root to clean."),
+    dry_run: bool = typer.Option(False, help="List what would be removed, remove nothing."),
 ):
-    """Remove failed runs (.failed-*) and the half-written folders of killed runs (.partial)."""
+    """Remove what liftbench made and left: failed runs (.failed-*), the half-written folders
+    of killed runs (.partial) and a killed sweep's scratch; nothing else, never outside --out."""
     from .store import clean as clean_results
 
-    removed, kept = clean_results(out)
-    for path in removed:
-        typer.echo(f"removed {path}")
-    for path in kept:
+    cleaning = clean_results(out, dry_run)
+    verb = "would remove" if dry_run else "removed"
+    for path in cleaning.removed:
+        typer.echo(f"{verb} {path}")
+    for path in cleaning.kept:
         typer.echo(f"kept {path} (its run is still going)")
-    typer.echo(f"{len(removed)} removed")
+    typer.echo(f"{len(cleaning.removed)} {'to remove' if dry_run else 'removed'}")
 
 
 # what an option's value is, for the help: "--horizon SECONDS", not "--horizon <float>"

@@ -478,9 +478,11 @@ def _read_sumocfg(path: Path) -> SumoFiles:
     seed = options.get("seed")
     if seed is not None and not (seed.isdigit() and int(seed) < 2**31):
         raise ConfigError(f"{path.name}: seed: {seed!r} must be an integer in [0, 2^31)")
+    end = None if end is None else _seconds(end, path.name, "end")
+    if end is not None and begin >= end:
+        raise ConfigError(f"{path.name}: begin: {begin:g} s is not before end ({end:g} s): no vehicle would depart")
     return SumoFiles(sumocfg=path.resolve(), net=nets[0], routes=routes, additional=files("additional-files"),
-                     begin=begin, end=None if end is None else _seconds(end, path.name, "end"),
-                     seed=None if seed is None else int(seed))
+                     begin=begin, end=end, seed=None if seed is None else int(seed))
 
 
 def _seconds(value: str, source: str, key: str) -> float:
@@ -546,7 +548,7 @@ def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float |
         scenario = dataclasses.replace(scenario, seed=seed)
     if horizon is not None:
         if not 0 < horizon <= MAX_HORIZON:  # also refuses nan
-            raise ConfigError(f"--horizon {horizon:g}: must be in (0, {MAX_HORIZON:g}] s")
+            raise ConfigError(f"--horizon {horizon:.15g}: must be in (0, {MAX_HORIZON:g}] s")
         scenario = dataclasses.replace(scenario, horizon=float(horizon))
     return _checked(scenario)
 
@@ -556,6 +558,9 @@ def _checked(scenario: Scenario) -> Scenario:
     number of departures its rates ask for before the horizon, both bounded."""
     if not 0 < scenario.horizon <= MAX_HORIZON:
         raise ConfigError(f"{scenario.source}: horizon: {scenario.horizon:g} s must be in (0, {MAX_HORIZON:g}]")
+    if isinstance(scenario.layout, SumoFiles) and scenario.layout.begin >= scenario.horizon:
+        raise ConfigError(f"{scenario.source}: begin: {scenario.layout.begin:g} s is not before the horizon "
+                          f"({scenario.horizon:g} s): no vehicle would depart")
     if isinstance(scenario.demand, Demand):
         expected = scenario.demand.expected_departures(scenario.horizon)
         if expected > MAX_DEPARTURES:

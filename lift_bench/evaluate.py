@@ -74,6 +74,12 @@ class Run:
         return self.scenario_dir / f"{self.manifest['scenario']}.net.xml"
 
     @property
+    def run_id(self) -> str:
+        """The run's id (its folder's name; a ``latest`` link names no run)."""
+        run_id = self.manifest.get("run_id")
+        return run_id if isinstance(run_id, str) and run_id else Path(self.folder).resolve().name
+
+    @property
     def failed(self) -> dict[str, str]:
         """Models that failed in this run -> their error (their logs: ``<model>.failed/``)."""
         return {m: v["error"] for m, v in self.manifest.get("failed_models", {}).items()}
@@ -112,10 +118,10 @@ class Run:
             return list(have)
         missing = [m for m in chosen if m not in have]
         if missing and missing[0] in self.failed:
-            raise UserError(f"--models: {missing[0]} failed in run {self.folder.name}, it has no results: "
+            raise UserError(f"--models: {missing[0]} failed in run {self.run_id}, it has no results: "
                             f"{self.failed[missing[0]]}")
         if missing:
-            raise UserError(f"--models: {missing[0]!r} is not in run {self.folder.name} (has: {', '.join(have)})")
+            raise UserError(f"--models: {missing[0]!r} is not in run {self.run_id} (has: {', '.join(have)})")
         return list(chosen)
 
     @property
@@ -131,7 +137,7 @@ class Run:
             missing = [e for e in chosen if e not in have]
             if missing:
                 shown = ", ".join(have[:20]) + (", ..." if len(have) > 20 else "")
-                raise UserError(f"--edges: edge {missing[0]!r} is not in run {self.folder.name} (has: {shown})")
+                raise UserError(f"--edges: edge {missing[0]!r} is not in run {self.run_id} (has: {shown})")
             return EdgeSelection(list(chosen), "the edges given with --edges")
         observed = [e for e in self.manifest.get("observed_edges") or [] if e in have]
         if observed:

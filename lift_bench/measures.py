@@ -88,7 +88,7 @@ def check_period(period: float, base: float, option: str = "--agg") -> None:
     """An aggregation period must be a positive multiple of the base period (nan, inf and
     periods shorter than the base are not)."""
     if not (math.isfinite(period) and period >= base) or abs(period / base - round(period / base)) > 1e-9:
-        raise UserError(f"{option} {period:g}: must be a positive multiple of the base period {base:g} s")
+        raise UserError(f"{option} {period:.15g}: must be a positive multiple of the base period {base:g} s")
 
 
 def aggregate(series: pd.DataFrame, period: float) -> pd.DataFrame:

@@ -19,6 +19,7 @@ import yaml
 
 from . import analysis, measures, standstills, staging, store
 from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table
+from .config import OSM_SUFFIXES, SCENARIO_SUFFIXES
 from .models import BASE_PERIOD
 from .runner import execute, make_request
 from .views.gridlock import gridlock_map
@@ -50,6 +51,8 @@ def ensure_run(target: str, root: Path, preset: str, show_progress: bool) -> Pat
     the scenario it names with ``preset``, made if there is none."""
     if (Path(target) / store.MANIFEST).is_file():
         return Path(target)
+    if not (Path(target).suffix in SCENARIO_SUFFIXES or target.endswith(OSM_SUFFIXES)):
+        store.check_run_path(target)
     request = make_request(target, None, None, None, preset, root)
     found = newest_run(root, request.scenario.name, request.preset)
     return found if found is not None else execute(request, show_progress).folder

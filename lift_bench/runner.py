@@ -50,7 +50,7 @@ def make_request(
 ) -> RunRequest:
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
     if horizon is not None and not (horizon > 0 and horizon % BASE_PERIOD == 0):  # nan and inf too
-        raise UserError(f"--horizon {horizon:g}: must be a positive multiple of {BASE_PERIOD:g} s")
+        raise UserError(f"--horizon {horizon:.15g}: must be a positive multiple of {BASE_PERIOD:g} s")
     check_out_root(Path(out_root))
     sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
     if sc.horizon % BASE_PERIOD:
@@ -68,7 +68,7 @@ def make_request(
     params = p.for_scenario(sc.name, sc.kind)
     if sigma is not None:
         if not 0 <= sigma <= 1:
-            raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
+            raise UserError(f"--sigma {sigma:.15g}: must be in [0, 1]")
         params = dataclasses.replace(params, micro=dataclasses.replace(params.micro, sigma=sigma))
     if uxsim_core is not None:
         if uxsim_core not in UXSIM_CORES:
@@ -87,6 +87,7 @@ def check_out_root(root: Path) -> None:
 class RunOutcome:
     folder: Path  # the published run folder
     failed: dict[str, str]  # model -> its one-line error (its logs are in ``<model>.failed/``)
+    warning: str | None = None  # why ``latest`` was left alone (not liftbench's)
 
 
 FAILED_SUFFIX = ".failed"  # a failed model's folder in a published run: <model>.failed/
@@ -118,7 +119,7 @@ def execute(request: RunRequest, show_progress: bool = True) -> RunOutcome:
         record = manifest(request, built, run.final.name, run.staging, stats, ran, failed)
         record["checksums"] = store.checksums(run.staging, analysed_files(ran))
         store.write_manifest(run.staging, record)
-    return RunOutcome(run.final, {m: failed[m] for m in request.models if m in failed})
+    return RunOutcome(run.final, {m: failed[m] for m in request.models if m in failed}, run.warning)
 
 
 def analysed_files(models) -> list[str]:

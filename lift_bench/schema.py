@@ -75,13 +75,13 @@ def field(default=dataclasses.MISSING, *, check: Check | None = None, doc: str =
 
 def at_most(limit: float, why: str = "") -> Check:
     """An upper bound: a value above it is a typo or would run out of time or memory."""
-    return lambda value: None if value <= limit else f"must be <= {limit:g}{why}"
+    return lambda value: None if value <= limit else f"must be <= {limit:.15g}{why}"
 
 
 def between(low: float, high: float, unit: str = "") -> Check:
     """A closed range: below ``low`` a value would stall a simulation (a 1e-9 m edge, a
     1e-9 s step), above ``high`` it is a typo."""
-    return lambda value: None if low <= value <= high else f"must be in [{low:g}, {high:g}]{unit}"
+    return lambda value: None if low <= value <= high else f"must be in [{low:.15g}, {high:.15g}]{unit}"
 
 
 def zero_or(check: Check) -> Check:

@@ -37,6 +37,12 @@ LATEST = "latest"
 PARTIAL = ".partial"
 FAILED = ".failed-"
 ERROR_LOG = "error.log"
+# a sweep's folder (``sweep``): <scenario>/sweeps/<sweep-id>/, held by its lock while a
+# sweep runs on it; its task scratch folders and Dask's scratch space live inside it
+SWEEPS = "sweeps"
+SWEEP_LOCK = ".lock"
+TASKS = ".tasks"
+DASK_SCRATCH = ".dask-scratch"
 _RUN_ID = re.compile(r"(\d{8}-\d{6})(?:\.(\d{3}))?-s\d+(?:-(\d+))?")
 
 
@@ -55,13 +61,31 @@ def newest(folders):
     return max(folders, key=lambda f: start_key(Path(f).resolve().name) or ("",), default=None)
 
 
-def point_latest(folder: Path) -> None:
-    """Point ``latest`` beside ``folder`` at it, in one atomic replace."""
+def point_latest(folder: Path) -> str | None:
+    """Point ``latest`` beside ``folder`` at it, in one atomic replace; unless ``latest`` is
+    something liftbench did not write there (a folder, a file, a link to elsewhere): then it
+    is left alone, and the returned line says why (None when it was pointed)."""
     link = folder.parent / LATEST
+    if link.is_symlink():
+        if not _is_ours(os.readlink(link)):
+            return f"{link} links to {os.readlink(link)}, not to a run beside it: left alone (the run is {folder})"
+    elif link.exists():
+        kind = "a folder" if link.is_dir() else "a file"
+        return f"{link} is {kind}, not the link liftbench writes: left alone (the run is {folder})"
     tmp = folder.parent / f".{LATEST}.{os.getpid()}.tmp"
-    tmp.unlink(missing_ok=True)
-    tmp.symlink_to(folder.name)
-    os.replace(tmp, link)
+    try:
+        tmp.unlink(missing_ok=True)
+        tmp.symlink_to(folder.name)
+        os.replace(tmp, link)
+    finally:
+        if tmp.is_symlink():
+            tmp.unlink()
+    return None
+
+
+def _is_ours(target: str) -> bool:
+    """A ``latest`` link liftbench wrote: to a sibling by name (a run or sweep id)."""
+    return "/" not in target and target not in ("", ".", "..") and not target.startswith(".")
 
 
 def start_key(name: str):
@@ -74,6 +98,7 @@ def start_key(name: str):
 class StagedRun:
     staging: Path
     final: Path
+    warning: str | None = None  # why ``latest`` was left alone, once published
 
 
 def confined(root: Path, *parts: str) -> Path:
@@ -89,15 +114,18 @@ def confined(root: Path, *parts: str) -> Path:
 @contextmanager
 def staged_run(root: Path, scenario: str, run_id: str):
     """Yield a StagedRun; on success its staging folder becomes ``final`` (and ``latest``
-    if it is the newest). On the user's error or an interrupt nothing is kept; on any
-    other failure the folder becomes ``.failed-<run-id>`` with ``error.log``, and the
-    error (a ModelRunError) names it."""
+    if it is the newest; ``StagedRun.warning`` says why not where ``latest`` is not
+    liftbench's). On the user's error or an interrupt nothing is kept; on any other failure
+    the folder becomes ``.failed-<run-id>`` with ``error.log``, and the error (a
+    ModelRunError) names it."""
     parent = confined(root, scenario)
     parent.mkdir(parents=True, exist_ok=True)
-    staging.remove_stale(Path(root), f"*/.*{PARTIAL}")  # killed runs' leftovers, of any scenario
+    for scenario_folder in staging.folders(Path(root), "*"):  # killed runs' leftovers, of any scenario
+        staging.remove_stale(scenario_folder, f".*{PARTIAL}")
     folder, final = _reserve(parent, run_id)
+    run = StagedRun(folder, final)
     try:
-        yield StagedRun(folder, final)
+        yield run
     except (UserError, KeyboardInterrupt, SystemExit):
         shutil.rmtree(folder, ignore_errors=True)
         raise
@@ -105,7 +133,7 @@ def staged_run(root: Path, scenario: str, run_id: str):
         kept = keep_failed(folder, parent, final.name)
         raise ModelRunError(f"{describe(exc)} ({f'logs kept in {kept}' if kept else 'its folder was removed'})") from None
     staging.release(folder)
-    _publish(folder, final)
+    run.warning = _publish(folder, final)
 
 
 def describe(exc: BaseException) -> str:
@@ -126,14 +154,17 @@ def _reserve(parent: Path, run_id: str) -> tuple[Path, Path]:
 
 def keep_failed(folder: Path, parent: Path, name: str) -> Path | None:
     """Keep a failed run's staging ``folder`` as ``parent/.failed-<name>`` (replacing an older
-    one) with the traceback in ``error.log``; None if the folder went away."""
+    one liftbench kept) with the traceback in ``error.log``, marked as liftbench's (so that
+    ``clean`` may remove it); None if the folder went away."""
     failed = parent / f"{FAILED}{name}"
-    shutil.rmtree(failed, ignore_errors=True)
+    if staging.is_marked(failed) and not failed.is_symlink():
+        shutil.rmtree(failed, ignore_errors=True)
     try:
         (folder / ERROR_LOG).write_text(traceback.format_exc())
         staging.release(folder)
+        staging.mark(folder, "the logs of a failed run")
         folder.rename(failed)
-    except OSError:  # the folder went away under the run
+    except OSError:  # the folder went away under the run, or the name is taken
         return None
     return failed
 
@@ -151,29 +182,66 @@ def _locked(parent: Path):
             fcntl.flock(fh, fcntl.LOCK_UN)
 
 
-def _publish(folder: Path, final: Path) -> None:
+def _publish(folder: Path, final: Path) -> str | None:
+    """Rename the run into place and move ``latest`` to it if it is the newest; the line of
+    ``point_latest`` if ``latest`` is not liftbench's."""
     parent = final.parent
     with _locked(parent):
         folder.rename(final)
         link = parent / LATEST
         current = os.readlink(link) if link.is_symlink() else None
-        if current and (parent / current / MANIFEST).is_file():
+        if current and _is_ours(current) and (parent / current / MANIFEST).is_file():
             mine, theirs = start_key(final.name), start_key(current)
             if mine is not None and theirs is not None and theirs > mine:
-                return  # a newer run finished first: latest stays with it
-        point_latest(final)
+                return None  # a newer run finished first: latest stays with it
+        return point_latest(final)
 
 
-def clean(root: Path) -> tuple[list[Path], list[Path]]:
-    """Remove failed runs and the staging folders of killed runs under ``root``; return
-    (removed, kept: staging folders of runs that are still going)."""
+@dataclass
+class Cleaning:
+    removed: list[Path]  # (or, with dry_run, that would be)
+    kept: list[Path]  # staging folders of runs still going
+
+
+def clean(root: Path, dry_run: bool = False) -> Cleaning:
+    """Remove, under ``root``, what liftbench made and can prove it made, and nothing else:
+    in each scenario folder (a real folder directly under ``root``; a link is never
+    followed), the staging folders of killed runs (``.<run-id>.partial`` with liftbench's
+    owner record, its process gone), the folders of failed runs (``.failed-<run-id>`` with
+    liftbench's mark), stale staging folders of killed writers beside and inside run
+    folders (``.*.building``), and a sweep's leftovers its next run would remove
+    (``sweep.leftovers``). Every path is confined to ``root``."""
+    root = Path(root)
+    if not root.is_dir():
+        raise UserError(f"--out {root}: no such folder")
+    top = root.resolve()
     removed, kept = [], []
-    removed = staging.remove_stale(Path(root), f"*/.*{PARTIAL}")
-    kept = sorted(p for p in Path(root).glob(f"*/.*{PARTIAL}") if p.is_dir())
-    for failed in sorted(Path(root).glob(f"*/{FAILED}*")):
-        shutil.rmtree(failed, ignore_errors=True)
-        removed.append(failed)
-    return removed, kept
+    for scenario in staging.folders(root, "*"):
+        for folder in staging.folders(scenario, f".*{PARTIAL}"):
+            if staging.is_ours(folder):
+                (removed if staging.is_stale(folder) else kept).append(folder)
+        removed += [f for f in staging.folders(scenario, f"{FAILED}*") if staging.is_marked(f)]
+        for parent in (scenario, *(f for f in staging.folders(scenario, "*") if _RUN_ID.fullmatch(f.name))):
+            removed += staging.remove_stale(parent, ".*.building", dry_run=True)
+        for sweep in staging.folders(scenario / SWEEPS, "*"):
+            removed += sweep_leftovers(sweep)
+    removed = [p for p in sorted(set(removed)) if p.resolve().is_relative_to(top) and p.resolve() != top]
+    if not dry_run:
+        for path in removed:
+            shutil.rmtree(path, ignore_errors=True)
+        removed = [p for p in removed if not p.exists()]
+    return Cleaning(removed, sorted(kept))
+
+
+def sweep_leftovers(sweep: Path) -> list[Path]:
+    """What a killed sweep left in its folder: the scratch folders of its task processes
+    (``TASKS``, with their owner gone) and, unless a sweep holds the folder now, Dask's
+    scratch space."""
+    found = staging.remove_stale(sweep / TASKS, "*", dry_run=True)
+    scratch = sweep / DASK_SCRATCH
+    if scratch.is_dir() and not scratch.is_symlink() and staging.is_marked(scratch) and staging.free(sweep / SWEEP_LOCK):
+        found.append(scratch)
+    return found
 
 
 def write_manifest(folder: Path, manifest: dict) -> None:
@@ -267,6 +335,15 @@ def resolve_run(target: str | None, root: Path) -> Path:
     latest = Path(root) / target / LATEST
     if (latest / MANIFEST).is_file():
         return latest.resolve()
+    check_run_path(target)
+    raise UserError(f"no completed run for scenario {target!r} under {root} (run: liftbench run {target})")
+
+
+def check_run_path(target: str) -> None:
+    """Refuse a target that names a folder (an existing one, or a path: a scenario's name
+    has no '/') but not a completed run."""
+    path = Path(target)
     if path.exists():
         raise UserError(f"{target}: not a completed run folder (no {MANIFEST})")
-    raise UserError(f"no completed run for scenario {target!r} under {root} (run: liftbench run {target})")
+    if "/" in target or os.sep in target:
+        raise UserError(f"{target}: no such run folder")

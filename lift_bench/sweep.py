@@ -23,6 +23,7 @@ import json
 import logging
 import os
 import shutil
+import signal
 import threading
 import time
 from contextlib import contextmanager
@@ -30,18 +31,64 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import measures, schema, staging, store, workers
-from .config import OSM_SUFFIXES, SCENARIO_DIR
+from .config import MAX_HORIZON, MAX_SEED, OSM_SUFFIXES, SCENARIO_DIR
+from .models import BASE_PERIOD, KNOWN_MODELS
+from .schema import all_of, between, each, field, non_empty, non_negative
 from .errors import ModelRunError, UserError
 from .runner import RunRequest, analysed_files, check_models, check_out_root, collect_series, make_request
 from .runner import manifest as run_manifest
 from .runner import run_one
 from .scenarios import BuiltScenario, build
+from .scenarios.common import BUILD_INFO
 
 SWEEP_FILE = "sweep.json"
 DONE = "done.json"
-SWEEPS = "sweeps"
+SWEEPS = store.SWEEPS
 MAX_SEEDS = 1000
 PRESET_NAME_CHARS = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_.-")
+TASK_STATES = ("pending", "done", "failed")
+SCHEDULER_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+
+def _distinct(values) -> str | None:
+    return None if len(set(values)) == len(values) else "a value is listed twice"
+
+
+def _preset_name(name: str) -> str | None:
+    return None if name and (set(name) <= PRESET_NAME_CHARS or Path(name).suffix in (".yaml", ".yml")) else \
+        "must be a preset name or a preset file"
+
+
+def _horizon(value: float) -> str | None:
+    if not 0 < value <= MAX_HORIZON:
+        return f"must be in (0, {MAX_HORIZON:g}] s"
+    return None if value % BASE_PERIOD == 0 else f"must be a multiple of {BASE_PERIOD:g} s"
+
+
+@dataclass(frozen=True, kw_only=True)
+class _PlanFile:
+    scenario: str = field(check=non_empty)
+    scenario_sha256: str | None = field(None)
+    seeds: list[int] = field(check=all_of(non_empty, lambda v: None if len(v) <= MAX_SEEDS else
+                                          f"more than {MAX_SEEDS} seeds", each(between(0, MAX_SEED)), _distinct))
+    presets: list[str] = field(check=all_of(non_empty, each(_preset_name), _distinct))
+    models: list[str] = field(check=all_of(non_empty, each(lambda m: None if m in KNOWN_MODELS else
+                                                           f"{m!r} is not a model"), _distinct))
+    horizon: float | None = field(None, check=_horizon)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _TaskState:
+    state: str = field(check=lambda v: None if v in TASK_STATES else f"must be one of {', '.join(TASK_STATES)}")
+    error: str | None = field(None)
+    wall_time_s: float | None = field(None, check=non_negative)
+    peak_rss_mib: float | None = field(None, check=non_negative)
+
+
+@dataclass(frozen=True, kw_only=True)
+class _SweepFile:
+    plan: _PlanFile = field()
+    tasks: dict[str, _TaskState] = field({})
 
 
 @dataclass(frozen=True)
@@ -83,6 +130,9 @@ def parse_seeds(text: str) -> tuple[int, ...]:
         raise UserError(f"--seeds {text}: a seed is listed twice")
     if len(seeds) > MAX_SEEDS:
         raise UserError(f"--seeds {text}: more than {MAX_SEEDS} seeds")
+    outside = [seed for seed in seeds if not 0 <= seed <= MAX_SEED]
+    if outside:
+        raise UserError(f"--seeds {text}: seed {outside[0]} must be in [0, {MAX_SEED}]")
     return tuple(seeds)
 
 
@@ -157,15 +207,24 @@ def new_sweep(plan: SweepPlan, out_root: Path) -> Path:
 
 
 def read_plan(folder: Path) -> tuple[SweepPlan, dict]:
-    """The plan and task states of a sweep folder (UserError if it is not one)."""
+    """The plan and task states of a sweep folder, read through the same rules as the
+    command line's options (a UserError naming the file and the key if anything is off)."""
     path = Path(folder) / SWEEP_FILE
     try:
-        data = json.loads(path.read_text())
-        return SweepPlan.from_json(data["plan"]), data.get("tasks", {})
+        data = json.loads(path.read_text(encoding="utf-8"), parse_constant=_no_constant)
     except FileNotFoundError:
         raise UserError(f"{folder}: not a sweep folder (no {SWEEP_FILE})") from None
-    except (ValueError, KeyError, TypeError) as exc:
+    except (ValueError, UnicodeDecodeError) as exc:
         raise UserError(f"{path}: not a valid sweep file: {exc}") from None
+    checked = schema.build(_SweepFile, data, str(path))
+    p = checked.plan
+    plan = SweepPlan(p.scenario, p.scenario_sha256, tuple(p.seeds), tuple(p.presets), tuple(p.models), p.horizon)
+    return plan, {key: {k: v for k, v in dataclasses.asdict(state).items() if v is not None}
+                  for key, state in checked.tasks.items()}
+
+
+def _no_constant(constant: str):
+    raise ValueError(f"{constant} is not JSON")
 
 
 def write_state(folder: Path, plan: SweepPlan, tasks: dict) -> None:
@@ -187,7 +246,7 @@ def build_pair(pair: Pair) -> BuiltScenario:
     pair.partial.mkdir(parents=True, exist_ok=True)
     folder = pair.partial / "scenario"
     sc = pair.request.scenario
-    if (folder / "build.json").is_file():  # builds are published whole: it is complete
+    if (folder / BUILD_INFO).is_file():  # builds are published whole: it is complete
         return BuiltScenario(sc.name, folder, sc.horizon, sc.seed, sc.signals_at_route_ends)
     built = build(sc, folder)
     check_models(built, pair.request)
@@ -206,7 +265,8 @@ def run_model(pair: Pair, built: BuiltScenario, model: str) -> dict:
     tmp = staging.make(pair.partial, f".{model}.{os.getpid()}-{time.monotonic_ns()}{store.PARTIAL}")
     try:
         r = pair.request
-        stats = workers.in_subprocess(run_one, model, built, r.params, r.horizon, tmp)
+        stats = workers.in_subprocess(run_one, model, built, r.params, r.horizon, tmp,
+                                      scratch=pair.partial.parent / store.TASKS)
     except BaseException as exc:
         failed = store.keep_failed(tmp, pair.partial, model)
         if isinstance(exc, (UserError, ModelRunError)):
@@ -243,11 +303,38 @@ class Outcome:
     failed: dict  # task -> error
     skipped: int  # tasks a previous run of the sweep had completed
     wall_time_s: float
+    warning: str | None = None  # why sweeps/latest was left alone
 
 
 def execute(folder: Path, scheduler: str | None, n_workers: int | None, on_progress=None) -> Outcome:
-    """Run every task of the sweep in ``folder`` not done yet. ``on_progress(done, running,
-    failed, total)`` as tasks finish."""
+    """Run every task of the sweep in ``folder`` not done yet, holding the folder's lock (a
+    second sweep on it is refused, naming the process that runs it; a killed one's lock is
+    free). Its scratch (Dask's, and each task's) lives in the folder, and what a killed
+    sweep left of it is removed first, and at the end. ``on_progress(done, running, failed,
+    total)`` as tasks finish."""
+    folder = Path(folder)
+    with staging.exclusive(folder / store.SWEEP_LOCK, f"sweep {folder}"):
+        _clear_scratch(folder)
+        try:
+            return _execute(folder, scheduler, n_workers, on_progress)
+        finally:
+            _clear_scratch(folder)
+
+
+def _clear_scratch(folder: Path) -> None:
+    """Remove the sweep's Dask scratch (the lock is ours: no cluster of another sweep uses
+    it) and the scratch folders of task processes that are gone."""
+    scratch = folder / store.DASK_SCRATCH
+    if staging.is_marked(scratch) and not scratch.is_symlink():
+        shutil.rmtree(scratch, ignore_errors=True)
+    staging.remove_stale(folder / store.TASKS, "*")
+    try:
+        (folder / store.TASKS).rmdir()  # only if empty
+    except OSError:
+        pass
+
+
+def _execute(folder: Path, scheduler: str | None, n_workers: int | None, on_progress=None) -> Outcome:
     from distributed import as_completed
 
     start = time.perf_counter()
@@ -267,7 +354,7 @@ def execute(folder: Path, scheduler: str | None, n_workers: int | None, on_progr
     write_state(folder, plan, states)
     total = len(states)
     failed: dict[str, str] = {}
-    with _client(scheduler, n_workers) as client:
+    with _client(scheduler, n_workers, folder / store.DASK_SCRATCH) as client:
         prefix = f"{Path(folder).name}-{os.getpid()}"
         futures = {}
         for pair in todo:
@@ -303,10 +390,9 @@ def execute(folder: Path, scheduler: str | None, n_workers: int | None, on_progr
                         failed[task] = states[task]["error"]
             write_state(folder, plan, states)
             report()
-    if not failed:
-        store.point_latest(Path(folder))  # sweeps/latest: the newest complete sweep
+    warning = store.point_latest(Path(folder)) if not failed else None  # sweeps/latest: the newest complete sweep
     done = sum(s["state"] == "done" for s in states.values())
-    return Outcome(Path(folder), done - skipped, failed, skipped, time.perf_counter() - start)
+    return Outcome(Path(folder), done - skipped, failed, skipped, time.perf_counter() - start, warning)
 
 
 def _message(error: BaseException) -> str:
@@ -323,33 +409,74 @@ def _running(client, prefix: str) -> int:
 
 
 def check_scheduler(scheduler: str) -> None:
-    """Refuse a scheduler address that cannot be reached (before a sweep folder exists)."""
+    """Refuse a scheduler address that is not one, or that cannot be reached (before a
+    sweep folder exists)."""
+    check_address(scheduler)
     with _client(scheduler, None):
         pass
 
 
+def check_address(scheduler: str) -> None:
+    """A Dask scheduler address, ``scheme://host:port`` (or ``host:port``, tcp), checked
+    before anything connects to it."""
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(scheduler)
+        if scheme not in SCHEDULER_SCHEMES:
+            raise ValueError(f"unknown scheme {scheme!r} (use {', '.join(SCHEDULER_SCHEMES)})")
+        if scheme != "inproc":
+            host, port = parse_host_port(location)
+            if not host or port is None or not 0 < int(port) < 65536:
+                raise ValueError("expected host:port")
+    except (ValueError, TypeError) as exc:
+        raise UserError(f"--scheduler {scheduler}: not a scheduler address ({exc}); e.g. tcp://host:8786") from None
+
+
 @contextmanager
-def _client(scheduler: str | None, n_workers: int | None):
+def _client(scheduler: str | None, n_workers: int | None, scratch: Path | None = None):
     """A Dask client: of the cluster at ``scheduler``, else of a LocalCluster with one
-    single-threaded worker process per core (``n_workers``), which ends with the sweep."""
+    single-threaded worker process per core (``n_workers``), which ends with the sweep, its
+    scratch space in ``scratch`` and its workers quiet (``dask_setup``)."""
     import dask
     from distributed import Client, LocalCluster
 
-    with dask.config.set({"distributed.scheduler.allowed-failures": 1, "logging.distributed": "error"}):
+    settings = {"distributed.scheduler.allowed-failures": 1, "logging.distributed": "error"}
+    if scratch is not None and not scheduler:  # the scheduler's scratch too, not the system's temporary folder
+        scratch.mkdir(exist_ok=True)
+        staging.mark(scratch, "a sweep's Dask scratch space")
+        settings["temporary-directory"] = str(scratch)
+    with dask.config.set(settings):
         if scheduler:
             try:
                 client = Client(scheduler, timeout=10)
-            except (OSError, TimeoutError) as exc:
+            except (OSError, TimeoutError, ValueError) as exc:
                 raise UserError(f"--scheduler {scheduler}: cannot connect ({exc})") from None
             with client:
                 yield client
             return
         n = n_workers or os.cpu_count() or 1
+        options = {} if scratch is None else {"local_directory": str(scratch)}
         with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
-                          silence_logs=logging.CRITICAL) as cluster:
+                          silence_logs=logging.CRITICAL, preload=[__name__], **options) as cluster:
             with Client(cluster) as client:
                 client.run(_end_with, os.getpid())
                 yield client
+
+
+def dask_setup(worker) -> None:
+    """Dask's preload hook, run in each worker process of the local cluster: a session of
+    its own, so that a Ctrl-C at the terminal reaches only the sweep (which ends the
+    cluster), and its output (logging, tracebacks) to nowhere: the sweep reports."""
+    os.setsid()
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    except ValueError:  # not the main thread: its own session keeps the terminal's Ctrl-C away
+        pass
+    null = os.open(os.devnull, os.O_WRONLY)
+    os.dup2(null, 1)
+    os.dup2(null, 2)
+    os.close(null)
 
 
 def _end_with(parent: int) -> None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import pickle
+import shutil
 import signal
 import subprocess
 import sys
@@ -31,6 +32,7 @@ from pathlib import Path
 from multiprocessing.connection import wait
 from typing import Any, Callable, Hashable
 
+from . import staging
 from .errors import ModelRunError
 
 CONTEXT = mp.get_context("spawn")
@@ -144,13 +146,20 @@ def in_fresh_process(func, *args):
     return run_tasks({func.__name__: (func, args)})[func.__name__]
 
 
-def in_subprocess(func, *args):
+def in_subprocess(func, *args, scratch: Path | None = None):
     """``func(*args)`` in a new interpreter started by ``subprocess``, for a caller that is
     itself a daemonic process (a Dask worker), which multiprocessing forbids to have
-    children. The call and its result (or exception) travel as pickles in files; the child
-    ignores Ctrl-C and ends when its parent dies, and an interrupted caller ends it."""
-    with tempfile.TemporaryDirectory(prefix="liftbench-task-") as tmp:
-        job, result = Path(tmp) / "job.pickle", Path(tmp) / "result.pickle"
+    children. The call and its result (or exception) travel as pickles in files, in a
+    folder of ``scratch`` (owned by this process, so that whoever cleans up after a kill
+    can tell it is stale; else the system's temporary folder), removed when it returns; the
+    child ignores Ctrl-C and ends when its parent dies, and an interrupted caller ends it."""
+    if scratch is not None:
+        Path(scratch).mkdir(parents=True, exist_ok=True)
+        tmp = staging.make(Path(scratch), f"task-{os.getpid()}-{time.monotonic_ns()}")
+    else:
+        tmp = Path(tempfile.mkdtemp(prefix="liftbench-task-"))
+    try:
+        job, result = tmp / "job.pickle", tmp / "result.pickle"
         job.write_bytes(pickle.dumps((func, args)))
         child = subprocess.Popen([sys.executable, "-m", __name__, str(job), str(result), str(os.getpid())],
                                  stdin=subprocess.DEVNULL)
@@ -164,6 +173,8 @@ def in_subprocess(func, *args):
             how = f"killed by signal {-code}" if code < 0 else f"exit code {code}"
             raise ModelRunError(f"the worker process of {func.__name__} died ({how}) without a result")
         kind, value = pickle.loads(result.read_bytes())
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
     if kind == "error":
         raise value
     return value

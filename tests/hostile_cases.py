@@ -77,13 +77,17 @@ def cli(*args: str) -> Callable:
     return lambda folder: list(args)
 
 
-def damaged(file: str, damage: Callable[[str], str], *args: str) -> Callable:
-    """``compare`` on a copy of a completed run whose ``file`` was damaged."""
+def damaged(file: str, damage: Callable[[str], str], *args: str, cmd: str = "compare",
+            remove: bool = False) -> Callable:
+    """``cmd`` (compare) on a copy of a completed run whose ``file`` was damaged (or removed)."""
 
     def setup(folder: Path) -> list[str]:
         path = folder / RUN / file
-        path.write_text(damage(path.read_text()))
-        return ["compare", RUN, *args] if args else ["compare", RUN]
+        if remove:
+            path.unlink()
+        else:
+            path.write_text(damage(path.read_text()))
+        return [cmd, RUN, *args]
 
     return setup
 
@@ -104,7 +108,7 @@ def rename_route(data: dict) -> None:
     data["demand"]["routes"]["m a<in"] = data["demand"]["routes"].pop("main")
 
 
-def sumocfg_with(routes_xml: str) -> Callable:
+def sumocfg_with(routes_xml: str, begin: float = 0, end: float = 600) -> Callable:
     def setup(folder: Path) -> list[str]:
         from tests.lift_nets import chain_net
 
@@ -112,7 +116,7 @@ def sumocfg_with(routes_xml: str) -> Callable:
         shutil.copy(chain_net(folder / "net", [("A", 200.0, 1), ("B", 200.0, 1)]), folder / "my.net.xml")
         (folder / "my.sumocfg").write_text(
             '<configuration><input><net-file value="my.net.xml"/><route-files value="my.rou.xml"/>'
-            '</input><time><end value="600"/></time></configuration>')
+            f'</input><time><begin value="{begin:g}"/><end value="{end:g}"/></time></configuration>')
         return ["run", "my.sumocfg", "--out", "out", "--no-progress"]
 
     return setup
@@ -164,7 +168,7 @@ CASES = [
     Case("500 lanes", scenario(LANEDROP, mutate("layout.edges.0.lanes", 500)), 2, "<= 16"),
     Case("horizon 1e12 in the file", scenario(CORRIDOR, mutate("horizon", 1e12)), 2, "horizon"),
     Case("negative horizon in the file", scenario(CORRIDOR, mutate("horizon", -5)), 2, "horizon"),
-    Case("seed 2^31 in the file", scenario(CORRIDOR, mutate("seed", 2**31)), 2, "<= 2.14748e+09"),
+    Case("seed 2^31 in the file", scenario(CORRIDOR, mutate("seed", 2**31)), 2, "<= 2147483647"),
     Case("vehicle 1e9 m long", scenario(CORRIDOR, mutate("vehicle.length", 1e9)), 2, "vehicle.length"),
     Case("link shorter than a vehicle (runs: it holds one per lane)",
          scenario(CORRIDOR, mutate("layout.link_length", 4.0)), 0, ""),
@@ -236,9 +240,15 @@ CASES = [
         2, "more than 2000000 departures"),
     Case("persons", sumocfg_with('<routes><person id="p" depart="0"><walk edges="A B"/></person></routes>'), 2,
          "persons"),
-    Case("SUMO rejects a departLane", sumocfg_with(
+    Case("a departLane the edge does not have", sumocfg_with(
         '<routes><vehicle id="a" depart="1" departLane="5"><route edges="A B"/></vehicle></routes>'),
-        1, "Invalid departLane definition for vehicle 'a'"),
+        2, "vehicle 'a': departLane=5: its first edge A has 1 lane(s)"),
+    Case("sumocfg whose begin is after its end", sumocfg_with(
+        '<routes><vehicle id="a" depart="1"><route edges="A B"/></vehicle></routes>', begin=600, end=300),
+        2, "my.sumocfg: begin: 600 s is not before end (300 s)"),
+    Case("a route with edges that do not connect", scenario(CORRIDOR, mutate("demand.routes.main.edges",
+                                                                             ["L0", "L1", "L3"])),
+         2, "s.yaml: demand.routes.main.edges: the network has no connection from L1 to L3"),
     # damaged results
     Case("--agg nan", damaged("manifest.json", lambda t: t, "--agg", "nan"), 2, "--agg", needs_run=True),
     Case("--agg inf", damaged("manifest.json", lambda t: t, "--agg", "inf"), 2, "--agg", needs_run=True),
@@ -275,6 +285,23 @@ CASES = [
     Case("manifest scenario '../../x'", damaged("manifest.json", _manifest(lambda d: d.update(scenario="../../x"))),
          2, "is not a valid name", needs_run=True),
     Case("not a run folder", cli("compare", "."), 2, "not a completed run folder"),
+    Case("compare on a missing run folder", cli("compare", "out/nope"), 2, "out/nope: no such run folder"),
+    Case("timespace on a missing run folder", cli("timespace", "out/nope"), 2, "out/nope: no such run folder"),
+    Case("ncurves on a missing run folder", cli("ncurves", "out/nope"), 2, "out/nope: no such run folder"),
+    Case("report on a missing run folder", cli("report", "out/nope"), 2, "out/nope: no such run folder"),
+    Case("--agg 7200.0000001", damaged("manifest.json", lambda t: t, "--agg", "7200.0000001"), 2,
+         "--agg 7200.0000001: must be", needs_run=True),
+    Case("ncurves on a run without stays", damaged("lift/stays.csv", lambda t: t, cmd="ncurves", remove=True), 2,
+         "stays.csv: missing: the run folder is damaged", needs_run=True),
+    Case("clean a folder that does not exist", cli("clean", "--out", "nope"), 2, "--out nope: no such folder"),
+    Case("--seeds 2147483648", cli("sweep", "corridor", "--seeds", "2147483648", "--out", "out"), 2,
+         "--seeds 2147483648: seed 2147483648 must be in [0, 2147483647]"),
+    Case("--seeds 5-2147483648", cli("sweep", "corridor", "--seeds", "2147483640-2147483648", "--out", "out"), 2,
+         "seed 2147483648 must be in [0, 2147483647]"),
+    Case("--scheduler that is no address", cli("sweep", "corridor", "--seeds", "1", "--scheduler", "nope://x",
+                                              "--out", "out"), 2, "--scheduler nope://x: not a scheduler address"),
+    Case("--scheduler without a port", cli("sweep", "corridor", "--seeds", "1", "--scheduler", "tcp://host",
+                                          "--out", "out"), 2, "--scheduler tcp://host: not a scheduler address"),
     # a sound run, for contrast
     Case("a sound run", cli("run", "corridor", "--horizon", "120", "--models", "lift", "--out", "out",
                             "--no-progress"), 0, ""),

@@ -232,7 +232,7 @@ def test_run_without_reference_model(tmp_path):
 
 def test_missing_run_is_a_clear_error(tmp_path):
     proc = liftbench("compare", str(tmp_path / "nowhere"))
-    assert proc.returncode == 2 and "no completed run" in proc.stderr
+    assert proc.returncode == 2 and f"{tmp_path / 'nowhere'}: no such run folder" in proc.stderr
     assert Path(tmp_path).exists()
 
 

@@ -114,7 +114,7 @@ def test_failed_run_leaves_nothing_that_looks_complete(tmp_path):
     assert sorted(p.name for p in folder.iterdir() if p.name != ".lock") == [".failed-second", "first", "latest"]
     assert (folder / "latest").resolve().name == "first"
     assert "RuntimeError: model crashed" in (folder / ".failed-second" / store.ERROR_LOG).read_text()
-    assert [p.name for p in store.clean(tmp_path)[0]] == [".failed-second"]
+    assert [p.name for p in store.clean(tmp_path).removed] == [".failed-second"]
 
 
 def test_resolve_run_errors(tmp_path):

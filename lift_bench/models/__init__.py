@@ -20,6 +20,7 @@ EDGEDATA = "edgedata.xml"
 TRIPINFO = "tripinfo.xml"
 STAYS = "stays.csv"
 STAY_COLUMNS = ["vehicle", "edge", "in", "out"]
+FLUIDS = ("lwr",)  # models of fluid vehicles: no stays.csv
 FCD = "fcd.xml"  # micro's vehicle positions each second, written only when a run records trajectories
 
 # model name -> "module:function", imported lazily so that a worker process loads only the

@@ -12,6 +12,8 @@ from pathlib import Path
 
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
+from ..scenarios.common import BUILD_INFO, read_build_info
+from ..scenarios.routes import feature_notes
 from . import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
 from .lift import Departure, Engine, Network, check_routes, read_network, unusable_greens
 from .lift.output import EdgeSums, Observers, StayLog, write_outputs
@@ -48,8 +50,17 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     p = params.lift
     network = network_of(built, p)
     never, short = unusable_greens(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends)
-    notes = unmodelled(built.net) + short_edge_notes(network) + green_notes(never, short, "lift and lwr", p.reaction)
+    notes = (unmodelled(built.net) + vehicle_notes(built) + short_edge_notes(network)
+             + green_notes(never, short, "lift and lwr", p.reaction))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
+
+
+def vehicle_notes(built: BuiltScenario) -> list[str]:
+    """What the departures ask of SUMO that lift, lwr and uxsim do not do (``routes.FEATURES``;
+    none known for a scenario put together without a build record)."""
+    if not (built.folder / BUILD_INFO).is_file():
+        return []
+    return feature_notes(read_build_info(built.folder).get("vehicle_features", {}))
 
 
 def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) -> Network:

@@ -16,7 +16,7 @@ from . import BASE_PERIOD, EDGEDATA, TRIPINFO
 from .lift import check_routes, unusable_greens
 from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
-from .lift_model import network_of, read_departures, route_set
+from .lift_model import network_of, read_departures, route_set, vehicle_notes
 from .lwr import LwrEngine
 from .lwr.engine import time_step
 from .lwr.output import write_outputs
@@ -31,7 +31,8 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     """What lwr leaves out on this network and how it reads its short edges (as LIFT)."""
     network = network_of(built, params.lift, stop_offset=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
-    notes = unmodelled(built.net) + short_edge_notes(network) + green_notes(never, [], "lift and lwr", None)
+    notes = (unmodelled(built.net) + vehicle_notes(built) + short_edge_notes(network)
+             + green_notes(never, [], "lift and lwr", None))
     return notes, {**short_edge_facts(network), "never_green": never}
 
 

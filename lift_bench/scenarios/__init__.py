@@ -10,12 +10,14 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
+import sumolib
+
 from .. import staging
 from ..config import MAX_DEPARTURES, Scenario
 from ..errors import UserError
 from . import corridor, grid, lanedrop, osm, sumo
 from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
-from .routes import RouteGroups, mix_of, read_vehicles, write_departures
+from .routes import RouteGroups, check_depart_lanes, feature_counts, mix_of, read_vehicles, write_departures
 
 NETWORK_BUILDERS = {"corridor": corridor.build_network, "lanedrop": lanedrop.build_network}
 # kinds whose builder writes net and routes itself and returns the inputs' route groups
@@ -33,8 +35,10 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
         else:
             groups = ROUTED_BUILDERS[scenario.kind](scenario, tmp)
         built = BuiltScenario(scenario.name, tmp, scenario.horizon, scenario.seed, scenario.signals_at_route_ends)
-        check_observed_edges(scenario, built.net)
+        net = sumolib.net.readNet(str(built.net))
+        check_observed_edges(scenario, net)
         vehicles, vtypes = read_vehicles(built.routes, groups)
+        check_depart_lanes(vehicles, net, f"{scenario.source}: routes")
         if not vehicles:
             raise UserError(f"{scenario.source}: demand: no vehicle departs before the horizon "
                             f"({scenario.horizon:g} s)")
@@ -43,7 +47,7 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
                             f"than the {MAX_DEPARTURES} liftbench runs")
         write_departures(vehicles, built.departures)
         note = mix_of(vehicles, vtypes).note()
-        write_build_info(scenario, tmp, len(vehicles), [note] if note else [])
+        write_build_info(scenario, tmp, len(vehicles), [note] if note else [], feature_counts(vehicles))
     return dataclasses.replace(built, folder=Path(folder))
 
 

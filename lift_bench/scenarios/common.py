@@ -24,6 +24,9 @@ from ..sumo_tools import run_tool, strip_header
 from .routes import VehicleMix, vehicle_mix
 
 
+BUILD_INFO = "build.json"
+
+
 @dataclass(frozen=True)
 class Departure:
     id: str
@@ -137,7 +140,7 @@ def write_demand(scenario: Scenario, folder: Path) -> None:
     """Write the route file of a corridor or lanedrop ``scenario`` into a folder with its net."""
     net = sumolib.net.readNet(str(folder / f"{scenario.name}.net.xml"))
     for name, route in scenario.demand.routes.items():
-        _check_route(net, name, route.edges)
+        _check_route(net, name, route.edges, scenario.source)
     lanes = {r.edges[0]: net.getEdge(r.edges[0]).getLaneNumber() for r in scenario.demand.routes.values()}
     departures = poisson_departures(scenario, lanes)
     lines = [vtype_element(scenario)]
@@ -161,24 +164,26 @@ def vtype_element(scenario: Scenario) -> str:
     )
 
 
-def _check_route(net, name: str, edges: tuple[str, ...]) -> None:
+def _check_route(net, name: str, edges: tuple[str, ...], source: str) -> None:
     for edge_id in edges:
         if not net.hasEdge(edge_id):
-            raise UserError(f"demand.routes.{name}.edges: edge {edge_id!r} is not in the network")
+            raise UserError(f"{source}: demand.routes.{name}.edges: edge {edge_id!r} is not in the network")
     for a, b in zip(edges, edges[1:]):
         if net.getEdge(b) not in net.getEdge(a).getOutgoing():
-            raise UserError(f"demand.routes.{name}.edges: no connection from {a} to {b}")
+            raise UserError(f"{source}: demand.routes.{name}.edges: the network has no connection from {a} to {b}")
 
 
-def check_observed_edges(scenario: Scenario, net_file: Path) -> None:
-    net = sumolib.net.readNet(str(net_file))
+def check_observed_edges(scenario: Scenario, net) -> None:
     for edge_id in scenario.observed_edges:
         if not net.hasEdge(edge_id):
             raise UserError(f"{scenario.source}: observed_edges: edge {edge_id!r} is not in the network")
 
 
-def write_build_info(scenario: Scenario, folder: Path, vehicles: int, notes: list[str]) -> None:
-    """``notes``: what a reader of the results must know about this build (vehicle types)."""
+def write_build_info(scenario: Scenario, folder: Path, vehicles: int, notes: list[str],
+                     features: dict[str, int] | None = None) -> None:
+    """``notes``: what a reader of the results must know about this build (vehicle types);
+    ``vehicle_features``: how many vehicles ask SUMO for what LIFT, lwr and uxsim do not
+    do (``routes.FEATURES``)."""
     info = {
         "scenario": scenario.name,
         "kind": scenario.kind,
@@ -188,9 +193,10 @@ def write_build_info(scenario: Scenario, folder: Path, vehicles: int, notes: lis
         "vehicles": vehicles,
         "signals_at_route_ends": scenario.signals_at_route_ends,
         "notes": notes,
+        "vehicle_features": features or {},
     }
-    (folder / "build.json").write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
+    (folder / BUILD_INFO).write_text(json.dumps(info, indent=2, sort_keys=True) + "\n")
 
 
 def read_build_info(folder: Path) -> dict:
-    return json.loads((folder / "build.json").read_text())
+    return json.loads((folder / BUILD_INFO).read_text())

@@ -34,6 +34,54 @@ class RouteVehicle:
     edges: tuple[str, ...]
     route: str  # the group travel times are reported for (see ``write_departures``)
     depart_lane: str
+    features: tuple[str, ...] = ()  # what SUMO drives of it that LIFT, lwr and uxsim do not (``FEATURES``)
+
+
+# What a vehicle may ask of SUMO that LIFT, lwr and uxsim do not do, in words for the run's
+# notes: an attribute given with a value other than those their rules already match (they
+# insert at the first edge's upstream end, at free speed, on pooled lanes, and leave at the
+# last edge's end), stops, and a rerouting device.
+FEATURES = {
+    "stops": "stop on the way (<stop>): lift, lwr and uxsim drive through",
+    "departLane": "depart on a given lane: lift, lwr and uxsim pool an edge's lanes",
+    "departPos": "depart mid-edge (departPos): lift, lwr and uxsim insert at the edge's upstream end",
+    "departSpeed": "depart at a given speed: lift, lwr and uxsim insert at free speed",
+    "arrivalLane": "arrive on a given lane: lift, lwr and uxsim pool an edge's lanes",
+    "arrivalPos": "arrive before the edge's end (arrivalPos): lift, lwr and uxsim leave at its end",
+    "arrivalSpeed": "arrive at a given speed: lift, lwr and uxsim keep theirs",
+    "via": "give via edges: every model drives the route duarouter made through them",
+    "rerouting": "carry a rerouting device: SUMO may change their routes, lift, lwr and uxsim drive the given ones",
+}
+_MATCHED = {  # the values of each attribute that the engines' rules already match
+    "departLane": {"", "best", "first", "free", "allowed", "random"},
+    "departPos": {"", "base", "0", "0.0", "0.00"},
+    "departSpeed": {"", "max", "desired", "speedLimit", "avg"},
+    "arrivalLane": {"", "current"},
+    "arrivalPos": {"", "max"},
+    "arrivalSpeed": {"", "current"},
+}
+
+
+def _features(el, route_stops: bool, vtype_reroutes: bool) -> tuple[str, ...]:
+    found = [name for name, matched in _MATCHED.items() if el.get(name, "") not in matched]
+    if el.find("stop") is not None or route_stops:
+        found.append("stops")
+    if el.get("via"):
+        found.append("via")
+    if vtype_reroutes or _reroutes(el):
+        found.append("rerouting")
+    return tuple(sorted(found))
+
+
+def _reroutes(el) -> bool:
+    """A rerouting device asked for by a vehicle's or a vType's own parameters."""
+    return any(p.get("key") in ("has.rerouting.device", "device.rerouting.probability")
+               and p.get("value", "").lower() not in ("false", "0", "0.0") for p in el.findall("param"))
+
+
+def feature_notes(counts: dict[str, int]) -> list[str]:
+    """One note per feature the vehicles use (``counts``: feature -> vehicles)."""
+    return [f"{n} vehicle(s) {FEATURES[f]}" for f, n in sorted(counts.items()) if n]
 
 
 @dataclass(frozen=True)
@@ -129,11 +177,16 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
     else ``first>last`` edge."""
     source = routes.name
     named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5)}, []
+    stops, reroute = set(), set()  # named routes with stops, vTypes with a rerouting device
     for _, el in ET.iterparse(routes, events=("end",)):
         if el.tag == "vType":
             vtypes[el.get("id")] = _vtype(el, source)
+            if _reroutes(el):
+                reroute.add(el.get("id"))
         elif el.tag == "route" and el.get("id"):
             named[el.get("id")] = tuple(el.get("edges", "").split())
+            if el.find("stop") is not None:
+                stops.add(el.get("id"))
         elif el.tag == "vehicle":
             vid = el.get("id")
             inline = el.find("route")
@@ -149,10 +202,31 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
             if vtype not in vtypes:
                 raise UserError(f"{source}: vehicle {vid!r}: vType {vtype!r} is not defined")
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
+            route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
-                                         el.get("departLane", "")))
+                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute)))
             el.clear()
     return vehicles, vtypes
+
+
+def check_depart_lanes(vehicles: list[RouteVehicle], net, source: str) -> None:
+    """Refuse a vehicle whose departLane is a lane its first edge does not have (SUMO
+    would stop every model's run on it, after the checks)."""
+    for v in vehicles:
+        if v.depart_lane.isdigit():
+            lanes = net.getEdge(v.edges[0]).getLaneNumber() if net.hasEdge(v.edges[0]) else None
+            if lanes is not None and int(v.depart_lane) >= lanes:
+                raise UserError(f"{source}: vehicle {v.id!r}: departLane={v.depart_lane}: its first edge "
+                                f"{v.edges[0]} has {lanes} lane(s) (0..{lanes - 1})")
+
+
+def feature_counts(vehicles: list[RouteVehicle]) -> dict[str, int]:
+    """Per feature (``FEATURES``), the vehicles that use it."""
+    counts: dict[str, int] = {}
+    for v in vehicles:
+        for f in v.features:
+            counts[f] = counts.get(f, 0) + 1
+    return dict(sorted(counts.items()))
 
 
 def vehicle_mix(routes: Path) -> VehicleMix:

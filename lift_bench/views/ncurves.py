@@ -19,7 +19,8 @@ import pandas as pd
 
 from .. import staging
 from ..evaluate import edges_tag
-from ..models import EDGEDATA, STAYS
+from ..errors import UserError
+from ..models import EDGEDATA, FLUIDS, STAYS
 from ..plots import panel_grid, save, style
 
 FLOWS = {"upstream": ("departed", "entered"), "downstream": ("arrived", "left")}
@@ -121,8 +122,12 @@ def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:
     ref = ref or run.reference
     selection = run.edges(edges, ref)
     horizon = run.manifest["horizon_s"]
-    curves = {m: stay_counts(run.folder / m / STAYS, selection.edges, horizon) if (run.folder / m / STAYS).is_file()
-              else counts(run.folder / m / EDGEDATA, selection.edges) for m in models}
+    for m in models:
+        if m not in FLUIDS and not (run.folder / m / STAYS).is_file():
+            raise UserError(f"{run.folder / m / STAYS}: missing: the run folder is damaged (every model but "
+                            f"{', '.join(FLUIDS)} writes it)")
+    curves = {m: counts(run.folder / m / EDGEDATA, selection.edges) if m in FLUIDS
+              else stay_counts(run.folder / m / STAYS, selection.edges, horizon) for m in models}
     final = run.folder / f"ncurves{edges_tag(edges)}"
     with staging.replacing(final) as out:
         table = pd.concat([c.assign(model=m) for m, c in curves.items()], ignore_index=True)

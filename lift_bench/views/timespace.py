@@ -53,22 +53,22 @@ def route_geometry(net_file: Path, edges) -> Route:
     starts, ends, position = [], [], 0.0
     for i, edge_id in enumerate(edges):
         if not net.hasEdge(edge_id):
-            raise UserError(f"--route: edge {edge_id!r} is not in the network")
+            raise UserError(f"--route: edge {edge_id!r} is not in the run's network ({net_file})")
         edge = net.getEdge(edge_id)
         if i:
-            position += _internal_length(net, net.getEdge(edges[i - 1]), edge)
+            position += _internal_length(net, net.getEdge(edges[i - 1]), edge, net_file)
         starts.append(position)
         position += edge.getLength()
         ends.append(position)
     return Route(tuple(edges), tuple(starts), tuple(ends))
 
 
-def _internal_length(net, a, b) -> float:
+def _internal_length(net, a, b, net_file: Path) -> float:
     """The internal path from ``a`` to ``b``, by the connection LIFT takes (its lowest lane)."""
     for target, connections in road_movements(a):
         if target.getID() == b.getID():
             return internal_path(net, min(connections, key=lambda c: c.getFromLane().getIndex()))[0]
-    raise UserError(f"--route: no connection from {a.getID()} to {b.getID()}")
+    raise UserError(f"--route: the run's network ({net_file}) has no connection from {a.getID()} to {b.getID()}")
 
 
 def density_matrix(table: pd.DataFrame, model: str, route: Route) -> tuple[np.ndarray, np.ndarray]:
@@ -167,7 +167,7 @@ def vehicle_paths(run, route: Route, models) -> tuple[dict, list[str]]:
         if (run.folder / "micro" / FCD).is_file():
             paths["micro"] = fcd_paths(run.folder / "micro" / FCD, route)
         else:
-            notes.append(f"micro: run {run.folder.name} has no {FCD} (record it with: liftbench run ... --trajectories)")
+            notes.append(f"micro: run {run.run_id} has no {FCD} (record it with: liftbench run ... --trajectories)")
     if "lift" in models:
         paths["lift"] = lift_paths(run.folder / "lift" / STAYS, run.net, run.manifest["effective_length"], route,
                                    run.manifest["horizon_s"])
