@@ -250,6 +250,10 @@ def test_two_resumes_started_together_one_runs_one_is_refused(tmp_path):
     for seed in (1, 2):
         name = f"s{seed}-paper/{store.TABLE}"
         assert (folder / name).read_bytes() == (other / name).read_bytes()
+    import psutil
+
+    left = [p for p in psutil.process_iter(["cmdline"]) if str(folder) in " ".join(p.info["cmdline"] or [])]
+    assert left == [], left
 
 
 @pytest.mark.parametrize("edit, says", [
@@ -312,3 +316,13 @@ def test_what_the_engines_leave_out_of_a_vehicle_is_counted_in_the_notes(tmp_pat
         "1 vehicle(s) carry a rerouting device: SUMO may change their routes, lift, lwr and uxsim drive the given ones",
     ]), notes
     assert all(f"note: {n}" in proc.stderr for n in notes)
+
+
+def test_an_edge_error_names_the_run_not_its_latest_link(corridor_run, tmp_path):
+    """``compare .../latest --edges NOPE``: the line names the run's id, not ``latest``."""
+    link = tmp_path / "latest"
+    link.symlink_to(corridor_run)
+    proc = liftbench("compare", str(link), "--edges", "NOPE")
+    assert proc.returncode == 2
+    (line,) = proc.stderr.strip().splitlines()
+    assert f"is not in run {corridor_run.name} " in line and "run latest" not in line, line
