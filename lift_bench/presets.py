@@ -65,6 +65,37 @@ class MesoParams:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Gap:
+    """Gap acceptance of a yielding movement: the lag it needs after the last vehicle of a
+    movement it lets go first, the headway of those that follow it into one gap, and the
+    time a lone vehicle loses approaching it beyond its speed changes (SUMO's vehicles slow
+    down before a link they must yield at, whether a foe comes or not)."""
+
+    critical_gap: float = field(check=_seconds())
+    follow_up: float = field(check=_seconds())
+    approach_delay: float = field(0.0, check=_seconds(zero=True))
+
+
+@dataclass(frozen=True, kw_only=True)
+class Gaps:
+    """Per yielding movement: a minor link's by its direction, a permissive green's (a turn
+    through the opposite stream) apart. The defaults are SUMO micro's (Krauss, the paper's
+    micro settings) on urban test junctions at 50 km/h, fitted to Harders' formula
+    (``liftbench calibrate`` measures them on a network's own geometry)."""
+
+    straight: Gap = field(Gap(critical_gap=6.8, follow_up=2.5, approach_delay=1.5))
+    left: Gap = field(Gap(critical_gap=7.7, follow_up=2.9, approach_delay=0.9))
+    right: Gap = field(Gap(critical_gap=9.3, follow_up=2.5, approach_delay=1.1))
+    permissive: Gap = field(Gap(critical_gap=6.3, follow_up=2.5, approach_delay=0.9))
+
+    def table(self) -> dict[str, tuple[float, float, float]]:
+        """kind (a direction, or permissive) -> (critical gap, follow-up, approach delay) (s)."""
+        return {k: (g.critical_gap, g.follow_up, g.approach_delay) for k, g in
+                (("straight", self.straight), ("left", self.left), ("right", self.right),
+                 ("permissive", self.permissive))}
+
+
+@dataclass(frozen=True, kw_only=True)
 class LiftParams:
     """Our LIFT engine: minimum headway, unit backward-space travel time, start-up reaction.
 
@@ -93,16 +124,34 @@ class LiftParams:
         [], check=each(_seconds()),
         doc="exit headways (s) of the 2nd, 3rd, ... vehicle of a queue that started at a red; then tau_f",
     )
+    turn_startup: bool = field(
+        True, doc="with tau_turn and startup_headways, a turning vehicle's start-up headway is at least tau_turn "
+                  "(the authors' code)",
+    )
+    movement_speeds: bool = field(
+        True, doc="a movement's exit headway is at least its own FD's, l_eff / v + tau_j at its internal lane's speed",
+    )
+    speed_changes: bool = field(
+        True, doc="a vehicle loses the time of braking to a movement's lower speed and of accelerating after it, "
+                  "and of a start from standing (the vehicles' accel and decel)",
+    )
+    yielding: bool = field(True, doc="movements yield as SUMO's right of way says (gap acceptance, ``gaps``)")
+    gaps: Gaps = field(Gaps(), doc="critical gap and follow-up time of yielding movements, per direction")
 
 
 @dataclass(frozen=True, kw_only=True)
 class LwrParams:
     """The exact kinematic-wave reference. Its fundamental diagram is LIFT's (tau_f, tau_j
-    and the vehicle length of the ``lift`` section), so only the time step is its own."""
+    and the vehicle length of the ``lift`` section; with ``movement_speeds`` and ``yielding``
+    each movement's own capacity and gap acceptance, with LIFT's ``gaps``), so only the time
+    step and the yielding's averaging are its own."""
 
     max_step: float = field(1.0, check=_step(), doc="largest time step (s); also capped by the shortest free travel time")
     min_step: float = field(0.5, check=_step(), doc="smallest time step (s): a link shorter than one step's free travel "
                                                     "is a one-step cell")
+    major_window: float = field(30.0, check=_seconds(600.0), doc="with the lift section's yielding: the time (s) over which a "
+                                                            "yielding movement averages its major streams' flow for "
+                                                            "Harders' capacity")
 
 
 UXSIM_CORES = ("python", "cpp")

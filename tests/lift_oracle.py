@@ -51,7 +51,10 @@ def exit_sequence(case: str, dt: float, folder: Path) -> str:
     sc = with_overrides(load_scenario(scenario), horizon=horizon)
     built = dataclasses.replace(build(sc, folder / case), signals_at_route_ends=route_end_signals)
     params = load_preset(preset, sc.name, sc.kind).for_scenario(sc.name, sc.kind)
-    _, result, _, _ = simulate(built, dataclasses.replace(params.lift, dt=dt, **changes), sc.horizon)
+    # the rules added since (issue 23) off: the oracle holds where they do not apply
+    lift = dataclasses.replace(params.lift, dt=dt, movement_speeds=False, yielding=False, turn_startup=False, speed_changes=False,
+                               **changes)
+    _, result, _, _ = simulate(built, lift, sc.horizon)
     visits = [(lid, v) for lid, vs in sorted(result.visits.items()) for v in vs]
     order = sorted((v.exit_seq, i) for i, (_, v) in enumerate(visits) if v.exit_seq is not None)
     rank = {i: r for r, (_, i) in enumerate(order)}

@@ -57,8 +57,8 @@ def test_an_osm_import_rebuilds_byte_identically(tmp_path):
 
 def test_every_model_runs_on_a_real_city(city_run):
     """All installed models ran; every tripinfo holds every departure once; edges.csv has
-    every road edge for every model; the short edges, the yielding the engines leave out and
-    the meso lane-queue guard are in the notes and the manifest."""
+    every road edge for every model; the short edges, how lift, lwr and uxsim read SUMO's
+    yielding and the meso lane-queue guard are in the notes and the manifest."""
     manifest = json.loads((city_run / "manifest.json").read_text())
     assert manifest["models"] == list(models.MODELS) and not manifest["failed_models"]
     departures = set(pd.read_csv(city_run / "scenario" / "departures.csv", dtype=str)["id"])
@@ -72,7 +72,9 @@ def test_every_model_runs_on_a_real_city(city_run):
     facts = manifest["model_facts"]
     assert facts["lift"]["raised_storage"] and facts["meso"]["lane_queue_off_for"]
     notes = " ".join(manifest["notes"])
-    assert "store more than k_j L" in notes and "yield in SUMO" in notes and "without lane queues" in notes
+    assert "store more than k_j L" in notes and "without lane queues" in notes
+    assert "lift and lwr yield there too" in notes
+    assert ("UXsim has no yielding" in notes) == ("uxsim" in manifest["models"])
 
 
 def test_compare_and_report_work_on_a_real_city(city_run):

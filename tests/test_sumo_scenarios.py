@@ -151,6 +151,8 @@ def test_permissive_greens_are_noted_and_protected_ones_are_not(tmp_path):
     assert notes(grid_files(tmp_path / "i", "incoming")) == []
     (note,) = notes(grid_files(tmp_path / "o", "opposites"))
     assert "yield in SUMO" in note and "lift and lwr have no yielding" in note
+    (note,) = notes(grid_files(tmp_path / "o", "opposites"), {"left": (7.7, 2.9)})
+    assert "yield in SUMO" in note and "lift and lwr yield there too" in note and "left 7.7 s / 2.9 s" in note
 
 
 def test_actuated_signals_are_noted(tmp_path):

@@ -21,6 +21,9 @@ from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
 
 
+STANDING = ("", "0", "0.0", "0.00")  # departSpeed values of a start from a standstill (SUMO's default: 0)
+
+
 def read_departures(path: Path, network=None) -> list[Departure]:
     """The departures, vehicles on one route sharing its tuple (a route's edge ids are
     held once, not once per vehicle); with a ``network``, routes are of its links (a merged
@@ -34,7 +37,8 @@ def read_departures(path: Path, network=None) -> list[Departure]:
         return routes[edges]
 
     with open(path, newline="") as fh:
-        return [Departure(row["id"], float(row["depart"]), route(row["edges"]), row["type"])
+        return [Departure(row["id"], float(row["depart"]), route(row["edges"]), row["type"],
+                          row.get("depart_speed", "") in STANDING)
                 for row in csv.DictReader(fh)]
 
 
@@ -50,7 +54,8 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     p = params.lift
     network = network_of(built, p)
     never, short = unusable_greens(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends)
-    notes = (unmodelled(built.net) + vehicle_notes(built) + short_edge_notes(network)
+    gaps = p.gaps.table() if p.yielding else None
+    notes = (unmodelled(built.net, gaps) + vehicle_notes(built) + short_edge_notes(network)
              + green_notes(never, short, "lift and lwr", p.reaction))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
 
@@ -67,8 +72,10 @@ def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) ->
     """The network as the LIFT-family models read it: the route file's vehicle size, the
     departures' routes (``read_network``), LIFT's FD; the stop offset only if asked (it is
     LIFT's calibration to micro, not kinematic-wave theory)."""
-    return read_network(built.net, built.vehicle_mix.effective_length, p.tau_j, p.yellow_is_green,
-                        p.stop_offset if stop_offset else None, route_set(built.departures), p.tau_f)
+    mix = built.vehicle_mix
+    return read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green,
+                        p.stop_offset if stop_offset else None, route_set(built.departures), p.tau_f,
+                        (mix.accel, mix.decel) if p.speed_changes else None)
 
 
 def route_set(departures: Path) -> set[tuple[str, ...]]:
@@ -89,7 +96,9 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     observer = Observers(sums, StayLog(stays, departures, network, horizon)) if sums is not None and stays is not None else sums
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
-                    observer=observer)
+                    observer=observer, movement_speeds=p.movement_speeds,
+                    gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
+                    accel=mix.accel if p.speed_changes else None)
     return network, engine.run(horizon, progress), mix.length, sums
 
 

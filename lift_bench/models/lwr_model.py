@@ -29,9 +29,11 @@ def check(built: BuiltScenario, params: ModelParams) -> None:
 
 def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
     """What lwr leaves out on this network and how it reads its short edges (as LIFT)."""
-    network = network_of(built, params.lift, stop_offset=False)
+    p = params.lift
+    network = network_of(built, p, stop_offset=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
-    notes = (unmodelled(built.net) + vehicle_notes(built) + short_edge_notes(network)
+    gaps = p.gaps.table() if p.yielding else None
+    notes = (unmodelled(built.net, gaps) + vehicle_notes(built) + short_edge_notes(network)
              + green_notes(never, [], "lift and lwr", None))
     return notes, {**short_edge_facts(network), "never_green": never}
 
@@ -42,7 +44,8 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     network = network_of(built, p, stop_offset=False)
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD, params.lwr.min_step)
     engine = LwrEngine(network, read_departures(built.departures, network), p.tau_f, dt, horizon,
-                       built.signals_at_route_ends, period=BASE_PERIOD)
+                       built.signals_at_route_ends, period=BASE_PERIOD, movement_speeds=p.movement_speeds,
+                       gaps=p.gaps.table() if p.yielding else None, major_window=params.lwr.major_window)
     return network, engine.run(progress), mix.length
 
 

@@ -118,6 +118,11 @@ def notes(layout: Plan, network: Network, interim: dict, cpp: bool) -> list[str]
         out.append(f"uxsim: {len(layout.lengthened)} edge(s) are shorter than one UXsim step at free speed, which "
                    f"would cut their capacity (a vehicle spends at least a step on a link): each is lengthened to one "
                    f"step in its lead-in, which its measures leave out, e.g. {shown}")
+    yielding = sorted(key for key, m in network.movements.items() if m.right is not None)
+    if yielding:
+        shown = ", ".join(f"{a}->{b}" for a, b in yielding[:3])
+        out.append(f"uxsim: {len(yielding)} movement(s) yield in SUMO (permissive greens, minor links, e.g. {shown}); "
+                   "UXsim has no yielding: it shares a merge by lanes and lets crossing streams pass unhindered")
     early = sum(1 for k in interim.values() if k < 0 or cpp)
     if early:
         why = "UXsim's C++ core cannot change a trip's destination" if cpp else "no junction on their way could stand in"

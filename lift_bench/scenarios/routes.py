@@ -23,6 +23,12 @@ VCLASS_LENGTH = {
     "emergency": 6.5, "authority": 6.5, "army": 6.5, "vip": 5.0, "delivery": 6.5, "truck": 7.1,
     "trailer": 16.5, "bus": 12.0, "coach": 14.0, "motorcycle": 2.2, "moped": 2.1, "bicycle": 1.6,
 }
+# SUMO's default acceleration and deceleration (m/s^2) by vehicle class, for vTypes that
+# give none (the classes not listed: a passenger car's)
+VCLASS_KINEMATICS = {"truck": (1.3, 4.0), "trailer": (1.1, 4.0), "bus": (1.2, 4.0), "coach": (2.0, 4.0),
+                     "motorcycle": (6.0, 10.0), "moped": (1.1, 7.0), "bicycle": (1.2, 3.0),
+                     "delivery": (2.6, 4.5), "emergency": (2.6, 4.5)}
+PASSENGER_KINEMATICS = (2.6, 4.5)
 SPREAD_WARNING = 0.10  # warn when vehicle types' length + minGap differ by more than 10 %
 
 
@@ -35,6 +41,7 @@ class RouteVehicle:
     route: str  # the group travel times are reported for (see ``write_departures``)
     depart_lane: str
     features: tuple[str, ...] = ()  # what SUMO drives of it that LIFT, lwr and uxsim do not (``FEATURES``)
+    depart_speed: str = ""  # as given ("": SUMO's default, from a standstill)
 
 
 # What a vehicle may ask of SUMO that LIFT, lwr and uxsim do not do, in words for the run's
@@ -104,6 +111,8 @@ class VehicleType:
     length: float
     min_gap: float
     vehicles: int
+    accel: float = PASSENGER_KINEMATICS[0]
+    decel: float = PASSENGER_KINEMATICS[1]
 
     @property
     def effective_length(self) -> float:
@@ -131,6 +140,14 @@ class VehicleMix:
     @property
     def length(self) -> float:
         return self._mean(lambda t: t.length)
+
+    @property
+    def accel(self) -> float:
+        return self._mean(lambda t: t.accel)
+
+    @property
+    def decel(self) -> float:
+        return self._mean(lambda t: t.decel)
 
     @property
     def spread(self) -> float:
@@ -161,22 +178,25 @@ def _float(element, key: str, default: float | None, source: str) -> float:
         raise UserError(f"{source}: {element.tag} {element.get('id')!r}: {key}={value!r} is not a number") from None
 
 
-def _vtype(element, source: str) -> tuple[float, float]:
+def _vtype(element, source: str) -> tuple[float, float, float, float]:
+    """(length, minGap, accel, decel) of a vType, SUMO's defaults for its vClass where it gives none."""
     vclass = element.get("vClass", "passenger")
     default_length = VCLASS_LENGTH.get(vclass)
     if default_length is None and element.get("length") is None:
         raise UserError(f"{source}: vType {element.get('id')!r}: vClass {vclass!r} is not road traffic "
                         "(give length and minGap to use it)")
     default_gap = 0.5 if vclass == "bicycle" else 2.5
-    return _float(element, "length", default_length, source), _float(element, "minGap", default_gap, source)
+    accel, decel = VCLASS_KINEMATICS.get(vclass, PASSENGER_KINEMATICS)
+    return (_float(element, "length", default_length, source), _float(element, "minGap", default_gap, source),
+            _float(element, "accel", accel, source), _float(element, "decel", decel, source))
 
 
 def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[list[RouteVehicle], dict]:
     """The vehicles of a built route file in file order, and its vTypes (id -> (length,
-    minGap)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
+    minGap, accel, decel)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
     else ``first>last`` edge."""
     source = routes.name
-    named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5)}, []
+    named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5, *PASSENGER_KINEMATICS)}, []
     stops, reroute = set(), set()  # named routes with stops, vTypes with a rerouting device
     for _, el in ET.iterparse(routes, events=("end",)):
         if el.tag == "vType":
@@ -204,7 +224,8 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
-                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute)))
+                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute),
+                                         el.get("departSpeed", "")))
             el.clear()
     return vehicles, vtypes
 
@@ -238,12 +259,13 @@ def mix_of(vehicles: list[RouteVehicle], vtypes: dict) -> VehicleMix:
     counts: dict[str, int] = {}
     for v in vehicles:
         counts[v.type] = counts.get(v.type, 0) + 1
-    return VehicleMix(tuple(VehicleType(t, *vtypes[t], n) for t, n in sorted(counts.items())))
+    return VehicleMix(tuple(VehicleType(t, vtypes[t][0], vtypes[t][1], n, vtypes[t][2], vtypes[t][3])
+                            for t, n in sorted(counts.items())))
 
 
 def write_departures(vehicles: list[RouteVehicle], path: Path) -> None:
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(["id", "route", "depart", "depart_lane", "type", "edges"])
+        writer.writerow(["id", "route", "depart", "depart_lane", "depart_speed", "type", "edges"])
         for v in vehicles:
-            writer.writerow([v.id, v.route, f"{v.depart:.2f}", v.depart_lane, v.type, " ".join(v.edges)])
+            writer.writerow([v.id, v.route, f"{v.depart:.2f}", v.depart_lane, v.depart_speed, v.type, " ".join(v.edges)])

@@ -18,7 +18,6 @@ fast.
 
 from __future__ import annotations
 
-import dataclasses
 import heapq
 import itertools
 import math
@@ -39,6 +38,7 @@ class Departure:
     depart: float
     route: tuple[str, ...]
     vtype: str = "DEFAULT_VEHTYPE"  # only reported (tripinfo): the engine has one vehicle size
+    standing: bool = False  # departs from a standstill (SUMO's default departSpeed 0)
 
 
 @dataclass(slots=True)
@@ -142,6 +142,25 @@ class _Link:
         return max(earliest, e_k, e_k + self.space_tt - ramp - delay)
 
 
+@dataclass(eq=False, slots=True)
+class _Turn:
+    """A movement as the engine drives it: the network's, with its exit headway and, where it
+    yields, its gap-acceptance parameters, the turns it lets go first, and, for those, when
+    each last crossed and which yield to it."""
+
+    internal_time: float
+    signal: object
+    turn: bool
+    headway: float = 0.0  # its own minimum exit headway (s), its lanes counted; 0: the link's
+    delay: float = 0.0  # the time braking to it and accelerating after it cost (s), at its link's stop line
+    right: object = None  # its ``priority.Yield`` (None: it does not yield)
+    critical_gap: float = 0.0
+    follow_up: float = 0.0  # per lane count already
+    foes: tuple = ()  # the _Turns it yields to
+    last: float = -INF  # exact due time of its last crossing
+    yielders: list = field(default_factory=list)  # (_Link, _Turn) of the turns that yield to it
+
+
 @dataclass(frozen=True)
 class LiftResult:
     departures: tuple[Departure, ...]
@@ -165,8 +184,14 @@ class Engine:
 
     def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float, *,
                  tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False,
-                 observer=None):
+                 observer=None, movement_speeds: bool = False, gaps: dict | None = None,
+                 turn_startup: bool = False, accel: float | None = None):
         self.network = network
+        self.turn_startup = turn_startup
+        self.accel = accel  # speed changes cost time (``Movement.delay``, a start from standing); None: free
+        self.tau_f = tau_f
+        self.movement_speeds = movement_speeds
+        self.gaps = gaps  # direction -> (critical gap, follow-up) (s); None: no movement yields
         self.observer = observer  # exited(link id, visit) and close({link id: visits still on it})
         self.reaction = reaction
         self.dt = dt
@@ -202,13 +227,29 @@ class Engine:
             self._schedule_entry(link)
 
     def _movement(self, key, cache: dict):
-        """The network's movement, with a signal whose greens all are too short for the
-        start-up reaction fitted to them (``Signal.fitted``)."""
+        """The network's movement as a _Turn (built once per key, with its foes): a signal
+        whose greens all are too short for the start-up reaction fitted to them
+        (``Signal.fitted``); with ``movement_speeds`` its exit headway max(tau_f, its own
+        FD's l_eff / v + tau_j at its internal lane's speed) over the lanes it leaves from;
+        with ``gaps``, how it yields (and, with ``accel``, its approach delay)."""
         if key not in cache:
             movement = self.network.movements[key]
-            signal = movement.signal
-            fitted = signal.fitted(self.reaction, self.dt) if signal is not None else None
-            cache[key] = movement if fitted is signal else dataclasses.replace(movement, signal=fitted)
+            signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
+            turn = cache[key] = _Turn(movement.internal_time, signal, movement.turn)
+            if self.movement_speeds:
+                turn.headway = max(self.tau_f, movement.headway) / movement.lanes
+            if self.accel is not None:
+                turn.delay = movement.delay
+            right = movement.right
+            if right is not None and self.gaps is not None:
+                critical_gap, follow_up, approach = self.gaps[right.kind]
+                turn.right, turn.critical_gap = right, critical_gap
+                turn.follow_up = follow_up / movement.lanes
+                if self.accel is not None:
+                    turn.delay += approach
+                turn.foes = tuple(self._movement(foe, cache) for foe in right.foes)
+                for foe in turn.foes:
+                    foe.yielders.append((self.links[key[0]], turn))
         return cache[key]
 
     # --- stepping: the two methods that define the semantics ---------------------------
@@ -286,6 +327,11 @@ class Engine:
             was_empty = not down.queue
             self._store(down, visit.vehicle, visit.leg + 1, t, due, due + movement.internal_time)
             self._reschedule((link, down) if was_empty else (link,), link, down)
+            if movement.yielders:
+                movement.last = due
+                for waiting, turn in movement.yielders:  # their gap is gone: later
+                    if waiting.head_move is turn and waiting is not link:
+                        self._schedule_exit(waiting)
         else:
             self.arrived[visit.vehicle] = t
             self._reschedule((link,), link, None)
@@ -299,7 +345,14 @@ class Engine:
         self._reschedule(new_heads, None, link)
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
-        visit = Visit(vehicle, leg, t, due, arrive, arrive + link.free_time, next(self._seq))
+        ready = arrive + link.free_time
+        if self.accel is not None:  # slower to the stop line: braking for its next movement, a standing start
+            leaving = self._route_moves[vehicle][leg]
+            if leaving is not None:
+                ready += leaving.delay
+            if leg == 0 and self.departures[vehicle].standing:
+                ready += link.spec.speed / (2.0 * self.accel)
+        visit = Visit(vehicle, leg, t, due, arrive, ready, next(self._seq))
         link.queue.append(visit)
         if self.observer is None:
             link.visits.append(visit)
@@ -383,6 +436,8 @@ class Engine:
             due, supply, onset = self._due(t), t, -INF
         else:
             due, supply, onset = self._signal_step(link, signal, head.ready, t)
+        if movement is not None and movement.right is not None and due != INF:
+            due, supply, onset = self._yield_step(link, head, movement, signal, due, supply, onset)
         key = None if due == INF else (due if due >= self.now else self.now, supply)
         if key != link.exit_key:
             link.exit_key = key
@@ -414,6 +469,34 @@ class Engine:
             supply, on, off = allowed, next_on, next_off
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
 
+    def _yield_step(self, link: _Link, head, movement: _Turn, signal, due: float, supply: float,
+                    onset: float) -> tuple[float, float, float]:
+        """(step, supply, onset) of a head whose movement yields (``priority``): while it
+        yields at its supply, it crosses only when none of the movements it lets go first has
+        crossed in the last critical gap, and a follow-up time after its link's last exit (a
+        stop sign: a start-up reaction after it reached the stop line, too); each later time
+        is checked against the signal again. Gap acceptance with the lag to the last major
+        vehicle: on Poisson major flows its capacity is Harders' formula."""
+        for _ in range(50):
+            if not movement.right.at(supply):
+                return due, supply, onset
+            earliest = link.prev_exit + movement.follow_up
+            for foe in movement.foes:
+                gap = foe.last + movement.critical_gap
+                if gap > earliest:
+                    earliest = gap
+            if movement.right.stop and head.ready + self.reaction > earliest:
+                earliest = head.ready + self.reaction
+            if earliest <= supply + EPS:
+                return due, supply, onset
+            if signal is None:
+                due, supply, onset = self._due(earliest), earliest, -INF
+            else:
+                due, supply, onset = self._signal_step(link, signal, head.ready, earliest)
+            if due == INF:
+                break
+        return due, supply, onset
+
     def _exit_signal(self, link: _Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it
         leaves freely, as SUMO's vehicles arrive before the stop line), unless the scenario
@@ -424,13 +507,20 @@ class Engine:
 
     def _exit_headway(self, link: _Link, movement) -> float:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
-        vehicle of a discharge that started at a red, then tau_f (``tau_turn`` on a
-        turning movement), each divided by the lanes."""
+        vehicle of a discharge that started at a red (with ``turn_startup``, on a turn at
+        least ``tau_turn``, as the authors' code has it), then tau_f (``tau_turn`` on a turning movement), each
+        divided by the lanes; with ``movement_speeds``, at least the movement's own."""
         lanes = link.lanes
+        turning = self.tau_turn is not None and movement is not None and movement.turn
         if 1 <= link.discharged <= len(self.startup_headways):
-            return self.startup_headways[link.discharged - 1] / lanes
-        if self.tau_turn is not None and movement is not None and movement.turn:
+            startup = self.startup_headways[link.discharged - 1]
+            if turning and self.turn_startup and startup < self.tau_turn:
+                startup = self.tau_turn
+            return startup / lanes
+        if turning:
             return self.tau_turn / lanes
+        if movement is not None and movement.headway > link.headway:
+            return movement.headway
         return link.headway
 
     def _due(self, supply: float) -> float:

@@ -16,6 +16,7 @@ import sumolib
 
 from ...errors import UserError
 from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
+from .priority import DIRECTIONS, MINOR, STOP, Yield, link_indexes, prohibitors
 from .signals import Signal
 
 
@@ -48,6 +49,11 @@ class Movement:
     internal_time: float  # free travel time over the internal lane(s)
     signal: Signal | None
     turn: bool = False  # SUMO's connection direction is not straight ('s')
+    speed: float = math.inf  # its internal lane's free speed (m/s; inf: none)
+    headway: float = 0.0  # its own FD's capacity headway per lane, l_eff / speed + tau_j (s)
+    delay: float = 0.0  # with ``kinematics``: the time braking to its speed and accelerating after it costs (s)
+    lanes: int = 1  # the lanes of its link it leaves from
+    right: Yield | None = None  # how it yields to other movements (``priority``); None: it does not
 
 
 @dataclass(frozen=True)
@@ -105,7 +111,8 @@ def storage(length: float, lanes: int, effective_length: float, stop_offset: flo
 
 
 def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_is_green: bool,
-                 stop_offset: float | None = None, routes=None, tau_f: float | None = None) -> Network:
+                 stop_offset: float | None = None, routes=None, tau_f: float | None = None,
+                 kinematics: tuple[float, float] | None = None) -> Network:
     """Read links (the net's road edges: their car lanes only), movements between them
     and signal plans from ``net_file``.
 
@@ -119,7 +126,9 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
     With ``tau_f`` (the engines' headway), no link stores fewer than the vehicles that pass
     it at capacity during one free-flow trip from the stop line upstream to its own, lanes
     x ceil((d + L / v) / tau_f), d the longest internal lane into it, and never fewer than
-    one vehicle per lane (``capacity_storage``); only links of a few metres reach it."""
+    one vehicle per lane (``capacity_storage``); only links of a few metres reach it. With
+    ``kinematics`` (the vehicles' acceleration and deceleration), each movement's ``delay``
+    (``speed_change_delay``)."""
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
     normal = sorted(road_edges(net), key=lambda e: e.getID())
     roads = {e.getID(): e for e in normal}
@@ -131,7 +140,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
     groups = sorted(short_edges(roads, outgoing, incoming, effective_length, routes))
     edge_link = {e: group[0] for group in groups for e in group}
     programs = _programs(net)
-    movements, route_end_signals, into = {}, {}, {}
+    movements, route_end_signals, into, indexes = {}, {}, {}, {}
     for group in groups:
         lid, signalized = group[0], []
         for target, connections in outgoing[group[-1]]:
@@ -143,7 +152,16 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
                 signal = Signal.from_phases(phases, conn.getTLLinkIndex(), offset, yellow_is_green)
             turn = conn.getDirection() != "s"
             target_link = edge_link[target.getID()]
-            movements[(lid, target_link)] = Movement(length, time, signal, turn)
+            node = roads[group[-1]].getToNode()
+            if node.getID() not in indexes:
+                indexes[node.getID()] = link_indexes(node)
+            right = _yield(node, indexes[node.getID()], conn, connections, lid, edge_link, programs)
+            speed = length / time if time > 0 else math.inf
+            delay = 0.0 if kinematics is None else speed_change_delay(
+                roads[group[-1]].getSpeed(), speed, target.getSpeed(), *kinematics)
+            movements[(lid, target_link)] = Movement(
+                length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, delay=delay,
+                lanes=len({c.getFromLane().getIndex() for c in connections}), right=right)
             into[target_link] = max(into.get(target_link, 0.0), time)
             if signal is not None:
                 signalized.append((turn, signal))
@@ -245,6 +263,40 @@ def short_edges(roads: dict, outgoing: dict, incoming: dict, effective_length: f
             for e in group:
                 group_of[e] = group
     return sorted(set(group_of.values()))
+
+
+def speed_change_delay(before: float, through: float, after: float, accel: float, decel: float) -> float:
+    """The time a vehicle loses passing a movement at free flow: braking from ``before`` (its
+    link's speed) to the slowest of the three at rate ``decel``, accelerating to ``after``
+    at ``accel`` (m/s, m/s^2): (v1 - v)^2 / (2 b v1) + (v2 - v)^2 / (2 a v2). SUMO micro's
+    lone vehicles lose this (1.2 s through a 6.5 m/s right turn from 13.9 m/s)."""
+    slowest = min(before, through, after)
+    return (before - slowest) ** 2 / (2 * decel * before) + (after - slowest) ** 2 / (2 * accel * after)
+
+
+def _yield(node, indexes: dict, conn, connections, lid: str, edge_link: dict, programs: dict) -> Yield | None:
+    """How the movement of ``connections`` (LIFT's signal and state are its first lane's,
+    ``conn``) yields at ``node``, from SUMO's right of way (``priority``); None if it does
+    not, or has nobody to yield to."""
+    permissive, stop = None, False
+    if conn.getTLSID():
+        phases, offset = programs[conn.getTLSID()]
+        if not any(state[conn.getTLLinkIndex()] == "g" for _, state in phases):
+            return None
+        permissive = Signal.of_states(phases, conn.getTLLinkIndex(), offset, {"g"})
+    elif conn.getState() in MINOR:
+        stop = conn.getState() in STOP
+    else:
+        return None
+    foes = set()
+    for c in connections:
+        for other in prohibitors(node, indexes, c):
+            a, b = edge_link.get(other.getFrom().getID()), edge_link.get(other.getTo().getID())
+            if a is not None and b is not None and a != lid:
+                foes.add((a, b))
+    if not foes:
+        return None
+    return Yield(DIRECTIONS.get(conn.getDirection(), "straight"), tuple(sorted(foes)), permissive, stop)
 
 
 def _first_connection(moves):

@@ -39,7 +39,11 @@ class Signal:
     @classmethod
     def from_phases(cls, phases, link_index: int, offset: float, yellow_is_green: bool) -> "Signal | None":
         """Build from SUMO (duration, state) phases; None if the movement is always green."""
-        allowed = GREEN_OR_YELLOW if yellow_is_green else GREEN
+        return cls.of_states(phases, link_index, offset, GREEN_OR_YELLOW if yellow_is_green else GREEN)
+
+    @classmethod
+    def of_states(cls, phases, link_index: int, offset: float, allowed) -> "Signal | None":
+        """The windows in which ``link_index``'s state is one of ``allowed``; None if always."""
         windows, t = [], 0.0
         for duration, state in phases:
             if state[link_index] in allowed:

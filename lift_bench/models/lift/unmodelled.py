@@ -21,7 +21,8 @@ MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
 EXAMPLES = 3
 
 
-def notes(net_file: Path) -> list[str]:
+def notes(net_file: Path, gaps: dict | None = None) -> list[str]:
+    """``gaps`` (direction -> critical gap, follow-up, ...; None: lift and lwr do not yield)."""
     net = sumolib.net.readNet(str(net_file), withPrograms=True)
     programs = {t.getID(): first_program(t) for t in net.getTrafficLights()}
     programs = {tls: p for tls, p in programs.items() if p is not None}
@@ -30,11 +31,16 @@ def notes(net_file: Path) -> list[str]:
     if yielding:
         junctions = {j for _, _, j in yielding}
         shown = ", ".join(f"{a}->{b} at {j}" for a, b, j in yielding[:EXAMPLES])
-        out.append(
-            f"{len(yielding)} movement(s) at {len(junctions)} junction(s) yield in SUMO (permissive 'g' "
-            f"greens or minor links, e.g. {shown}): lift and lwr have no yielding and serve them as "
-            "unhindered, so a difference on these links is a model limitation, not a bug"
-        )
+        what = f"{len(yielding)} movement(s) at {len(junctions)} junction(s) yield in SUMO (permissive 'g' greens or " \
+               f"minor links, e.g. {shown})"
+        if gaps is None:
+            out.append(f"{what}: lift and lwr have no yielding and serve them as unhindered, so a difference on "
+                       "these links is a model limitation, not a bug")
+        else:
+            table = ", ".join(f"{d} {c:g} s / {f:g} s" for d, (c, f, *_) in gaps.items())
+            out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
+                       f"right of way puts first (critical gap / follow-up: {table}); a stop sign stops first, and a "
+                       "zipper merges first come, first served")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(

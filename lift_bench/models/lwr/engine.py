@@ -115,7 +115,8 @@ class LwrEngine:
     being the triangle's lanes / (tau_j + l_eff / v)."""
 
     def __init__(self, network: Network, departures, tau_f: float, dt: float, horizon: float,
-                 signals_at_route_ends: bool = False, period: float | None = None, record: bool = False):
+                 signals_at_route_ends: bool = False, period: float | None = None, record: bool = False,
+                 movement_speeds: bool = False, gaps: dict | None = None, major_window: float = 30.0):
         self.network = network
         self.dt = dt
         self.horizon = horizon
@@ -139,11 +140,30 @@ class LwrEngine:
         self.move_delay = np.array([network.movements[key].internal_time for key in keys])
         self.nexts: list[list[int]] = [[] for _ in range(n)]
         self.signalized: list[list] = [[] for _ in range(n)]
+        # per link, its movements whose own capacity is below the link's: (next, its
+        # capacity, its Yield or None, the movement rows it yields to, critical gap, follow-up)
+        self.limited: list[list] = [[] for _ in range(n)]
         for (a, b), j in sorted(self.move_index.items(), key=lambda kv: kv[1]):
             self.nexts[a].append(b)
-            signal = network.movements[keys[j]].signal
-            if signal is not None:
-                self.signalized[a].append((b, signal))
+            movement = network.movements[keys[j]]
+            if movement.signal is not None:
+                self.signalized[a].append((b, movement.signal))
+            own = movement.lanes / max(tau_f, movement.headway) if movement_speeds else INF
+            right = movement.right if gaps is not None else None
+            if right is not None:
+                critical_gap, follow_up = gaps[right.kind][:2]
+                foes = [self.move_index[(index[x], index[y])] for x, y in right.foes if (index[x], index[y]) in
+                        self.move_index]
+                self.limited[a].append((b, own, right, foes, critical_gap, follow_up, movement.lanes))
+            elif own < INF:
+                self.limited[a].append((b, own, None, [], 0.0, 0.0, movement.lanes))
+        # the flow of each movement a yielding one yields to (veh/s), a moving average over
+        # ``major_window``: Harders' formula takes a stream's mean flow, and a fluid stream made of
+        # vehicles comes in pulses (over one step, a gap or a vehicle at capacity)
+        self.watched = np.array(sorted({j for links in self.limited for entry in links for j in entry[3]}),
+                                dtype=np.int64)
+        self.major_rate = np.zeros(len(keys))
+        self.major_weight = min(1.0, dt / major_window)
         if signals_at_route_ends:
             for lid, signal in network.route_end_signals.items():
                 self.signalized[index[lid]].append((NO_LINK, signal))
@@ -210,6 +230,10 @@ class LwrEngine:
             self._node(self.groups[group], sending_list, room_list, t)
         if self._due or self._ready:
             self._admit_all(t, room_list)
+        if len(self.watched):
+            w = self.watched
+            passed = (self.moved.data[w, c1] - self.moved.data[w, c0]) / dt
+            self.major_rate[w] += (passed - self.major_rate[w]) * self.major_weight
         self.k += 1
         self._sampled += 0.5 * dt * (self._on_before + (on := self._on_link(self.k)))
         self._on_before = on
@@ -274,9 +298,21 @@ class LwrEngine:
 
     def _movement_caps(self, i: int, t: float) -> dict:
         """Per next link (NO_LINK: the route ends here, if the scenario puts signals there),
-        what its signal lets pass this step: capacity times the green share of the step."""
+        what its movement lets pass this step: capacity (the link's, or the movement's own
+        where it is lower: its FD at its internal lane's speed, and while it yields Harders'
+        gap-acceptance capacity against its foes' flow, ``major_rate``) times the green share
+        of the step."""
         capacity = float(self.capacity[i])
-        return {nxt: capacity * signal.green_time(t, t + self.dt) for nxt, signal in self.signalized[i]}
+        caps = {}
+        for nxt, own, right, foes, critical_gap, follow_up, lanes in self.limited[i]:
+            cap = min(capacity, own)
+            if right is not None and right.at(t):
+                major = float(sum(self.major_rate[j] for j in foes))
+                cap = min(cap, lanes * harders(major, critical_gap, follow_up))
+            caps[nxt] = cap * self.dt
+        for nxt, signal in self.signalized[i]:
+            caps[nxt] = caps.get(nxt, capacity * self.dt) * signal.green_time(t, t + self.dt) / self.dt
+        return caps
 
     def _front(self, i: int, total: float, limits: dict):
         """The FIFO prefix of the link's vehicles that may leave: at most ``total``, and at
@@ -433,6 +469,14 @@ class LwrEngine:
 
     def left_network(self) -> float:
         return float(np.sum(self.sink.now(self.k)))
+
+
+def harders(major: float, critical_gap: float, follow_up: float) -> float:
+    """Harders' capacity (veh/s) of a minor stream against a random major flow (veh/s): gaps
+    of at least ``critical_gap``, one vehicle more every ``follow_up``."""
+    if major <= EPS:
+        return 1.0 / follow_up
+    return major * math.exp(-major * critical_gap) / -math.expm1(-major * follow_up)
 
 
 def _append(chunks: deque, amount: float, vehicle: int, leg: int) -> None:

@@ -1,0 +1,70 @@
+"""Right of way at a junction: which movements yield, to which, and when, read once from the
+net's ``<request>`` rows (their ``response``: the links a link must let go first) and each
+connection's state.
+
+A movement yields when SUMO makes it yield: at a junction without a signal, a minor link
+(``m``), one of equal rank (``=``, right before left) or a stop (``s``, ``w``: it stops
+first); at a signal, in the times its state is a permissive green ``g``. It yields to the
+movements whose connections its own must let go first (``response``), but for those from
+its own link (one queue, first in first out, orders them already). A zipper (``Z``) and a
+major link (``M``) yield to nobody here: LIFT's merge, first come first served, is a zipper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .signals import Signal
+
+MINOR = set("m=sw")  # unsignalized connection states that yield
+STOP = set("sw")  # ... and that stop first
+DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "left", "r": "right", "R": "right"}
+
+
+@dataclass(frozen=True, slots=True)
+class Yield:
+    """How one movement yields: its direction (a minor link's gap-acceptance parameters'
+    key, ``kind``), the movements it lets go first (LIFT's (from link, to link) keys), the windows of its signal
+    in which it does (None: always, a minor link) and whether it stops first."""
+
+    direction: str
+    foes: tuple[tuple[str, str], ...]
+    permissive: Signal | None = None
+    stop: bool = False
+
+    @property
+    def kind(self) -> str:
+        """Its gap-acceptance parameters' key: ``permissive`` at a signal, else its direction."""
+        return "permissive" if self.permissive is not None else self.direction
+
+    def at(self, t: float) -> bool:
+        """Whether the movement yields at time ``t``."""
+        return self.permissive is None or self.permissive.is_green(t)
+
+
+def link_indexes(node) -> dict:
+    """Each connection through ``node`` -> its index in the junction's request rows (SUMO's
+    order: by incoming lane, then the lane's connections, walking areas left out; sumolib's
+    ``Node.getLinkIndex`` for every connection at once)."""
+    index, out = 0, {}
+    for lane_id in node._incLanes:
+        edge_id, _, lane = lane_id.rpartition("_")
+        edges = [e for e in node.getIncoming() if e.getID() == edge_id]
+        if not edges or not lane.isdigit():
+            continue
+        for conn in edges[0].getLane(int(lane)).getOutgoing():
+            source, target = conn.getFromLane().getEdge().getFunction(), conn.getToLane().getEdge().getFunction()
+            if target == "walkingarea" or (source == "walkingarea" and target != "crossing"):
+                continue
+            out[conn] = index
+            index += 1
+    return out
+
+
+def prohibitors(node, indexes: dict, conn) -> list:
+    """The connections ``conn`` must let go first at ``node`` (its response row)."""
+    own = indexes.get(conn)
+    row = node._prohibits.get(own) if own is not None else None
+    if not row:
+        return []
+    return [other for other, j in indexes.items() if j < len(row) and row[-(j + 1)] == "1"]

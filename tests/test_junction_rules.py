@@ -1,0 +1,197 @@
+"""The junction rules of LIFT and lwr against numbers computed by hand: the authors' start-up
+rule on turns, each movement's own headway, the time speed changes cost, and yielding
+(priority read from SUMO's right of way, the lag rule, Harders' capacity)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sumolib
+
+from lift_bench.calibration.junctions import JunctionMovement, Vehicle, build
+from lift_bench.calibration.movements import fit_gaps, harders
+from lift_bench.models.lift import Departure, Engine, read_network
+from lift_bench.models.lift.network import speed_change_delay
+from lift_bench.models.lwr import LwrEngine
+from lift_bench.models.lwr.engine import harders as lwr_harders
+
+from .lift_nets import L_EFF, lift_network, tee_net
+
+TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
+GAPS = {"straight": (6.8, 2.5, 1.5), "left": (7.7, 2.9, 0.9), "right": (9.3, 2.5, 1.1), "permissive": (6.3, 2.5, 0.9)}
+CAR = Vehicle(5.0, 2.5)
+
+
+def exits(result, link):
+    return sorted(v.exit for v in result.visits[link] if v.exit is not None)
+
+
+def test_turn_startup_is_at_least_the_turn_headway(tmp_path):
+    """startup_headways (3.03, 2.0), tau_turn 2.5, four turning vehicles queued at the red
+    (green from 60 s): the authors' rule gives the 2nd max(3.03, 2.5) = 3.03 s, the 3rd
+    max(2.0, 2.5) = 2.5 s, then tau_turn: 61, 64.03, 66.53, 69.03; without it the 3rd gets
+    the start-up headway 2.0 s (66.03, 68.53); straight vehicles keep 2.0 s, then tau_f."""
+    net = lift_network(tee_net(tmp_path, [(50, "GG"), (10, "rr")]))
+    turning = [Departure(f"v{k}", 45.0 + 0.5 * k, ("A", "T")) for k in range(4)]
+    straight = [Departure(f"v{k}", 45.0 + 0.5 * k, ("A", "S")) for k in range(4)]
+    rules = {"tau_turn": 2.5, "startup_headways": (3.03, 2.0)}
+    assert exits(Engine(net, turning, TAU_F, REACTION, 0.0, turn_startup=True, **rules).run(120), "A") == \
+        pytest.approx([61.0, 64.03, 66.53, 69.03])
+    assert exits(Engine(net, turning, TAU_F, REACTION, 0.0, **rules).run(120), "A") == \
+        pytest.approx([61.0, 64.03, 66.03, 68.53])
+    assert exits(Engine(net, straight, TAU_F, REACTION, 0.0, turn_startup=True, **rules).run(120), "A") == \
+        pytest.approx([61.0, 64.03, 66.03, 66.03 + TAU_F])
+
+
+def test_a_movement_discharges_at_its_own_fd_headway(tmp_path):
+    """With movement_speeds, a queue discharging through the left turn A -> T leaves one per
+    l_eff / v + tau_j, v its internal lane's speed as the net says it (slower than 12.5 m/s, so
+    above tau_f); the straight movement keeps tau_f (its speed 12.5 m/s gives 1.6 s < 1.67 s)."""
+    net_file = tee_net(tmp_path, [(50, "GG"), (10, "rr")])
+    net = lift_network(net_file)
+    sumo = sumolib.net.readNet(str(net_file), withInternal=True)
+    (conn,) = sumo.getEdge("A").getOutgoing()[sumo.getEdge("T")]
+    v = sumo.getLane(conn.getViaLaneID()).getSpeed()
+    assert net.movements[("A", "T")].speed == pytest.approx(v) and v < 12.5
+    headway = L_EFF / v + TAU_J
+    assert headway > TAU_F
+    turning = [Departure(f"v{k}", 45.0 + 0.5 * k, ("A", "T")) for k in range(5)]
+    times = exits(Engine(net, turning, TAU_F, REACTION, 0.0, movement_speeds=True).run(200), "A")
+    assert np.diff(times) == pytest.approx([headway] * 4)
+    straight = [Departure(f"v{k}", 45.0 + 0.5 * k, ("A", "S")) for k in range(5)]
+    times = exits(Engine(net, straight, TAU_F, REACTION, 0.0, movement_speeds=True).run(200), "A")
+    assert np.diff(times) == pytest.approx([TAU_F] * 4)
+
+
+def test_speed_change_delay_by_hand():
+    """13.89 m/s -> a 6.5 m/s turn -> 13.89 m/s, decel 4.5, accel 2.6 m/s^2: braking costs
+    (13.89 - 6.5)^2 / (2 x 4.5 x 13.89) = 0.437 s, accelerating 7.39^2 / (2 x 2.6 x 13.89)
+    = 0.756 s; a turn no slower than the links costs nothing."""
+    assert speed_change_delay(13.89, 6.5, 13.89, 2.6, 4.5) == pytest.approx(0.4369 + 0.7561, abs=1e-3)
+    assert speed_change_delay(13.89, 20.0, 13.89, 2.6, 4.5) == 0.0
+    assert speed_change_delay(13.89, 13.89, 8.0, 2.6, 4.5) == pytest.approx(5.89 ** 2 / (2 * 4.5 * 13.89))
+
+
+def test_a_lone_vehicle_loses_its_speed_changes(tmp_path):
+    """With the vehicles' kinematics, a lone vehicle through the turn A -> T reaches A's stop
+    line later by the movement's speed-change delay; one departing from standing, also by
+    v / (2 a) (accelerating to v at a costs half the time it takes)."""
+    net_file = tee_net(tmp_path, [(60, "GG")])
+    plain = lift_network(net_file)
+    kinematic = read_network(net_file, L_EFF, TAU_J, False, kinematics=(2.6, 4.5))
+    movement = kinematic.movements[("A", "T")]
+    expected = speed_change_delay(12.5, movement.speed, 12.5, 2.6, 4.5)
+    assert movement.delay == pytest.approx(expected) and expected > 0.3
+    moving = [Departure("v", 0.0, ("A", "T"))]
+    standing = [Departure("v", 0.0, ("A", "T"), standing=True)]
+    free = Engine(plain, moving, TAU_F, REACTION, 0.0).run(120).arrived[0]
+    assert Engine(kinematic, moving, TAU_F, REACTION, 0.0, accel=2.6).run(120).arrived[0] == \
+        pytest.approx(free + expected)
+    assert Engine(kinematic, standing, TAU_F, REACTION, 0.0, accel=2.6).run(120).arrived[0] == \
+        pytest.approx(free + expected + 12.5 / (2 * 2.6))
+
+
+@pytest.fixture(scope="module")
+def merge(tmp_path_factory):
+    """A minor road S joining the major road W-E of a priority junction, turning right into
+    it (into Eout, where W's vehicles go): SUMO's test junction of ``calibrate``."""
+    m = JunctionMovement("right", "minor", 13.89, 1, 9.03, 6.51)
+    return build(tmp_path_factory.mktemp("merge"), m, CAR, [], None, 100.0).net
+
+
+@pytest.fixture(scope="module")
+def crossing(tmp_path_factory):
+    """The same junction, the minor road S crossing the major road straight on to N."""
+    m = JunctionMovement("straight", "minor", 13.89, 1, 14.4, 13.89)
+    return build(tmp_path_factory.mktemp("crossing"), m, CAR, [], None, 100.0).net
+
+
+def test_priority_is_read_from_sumo(merge):
+    """S -> Eout is a minor link: it yields (no stop, at all times) to W's straight
+    vehicles into Eout; the major movements do not yield."""
+    net = read_network(merge, L_EFF, TAU_J, False)
+    right = net.movements[("S", "Eout")].right
+    assert right is not None and right.direction == "right" and not right.stop and right.at(0.0)
+    assert ("W", "Eout") in right.foes
+    assert all(a in ("W", "E") for a, _ in right.foes)
+    assert net.movements[("W", "Eout")].right is None and net.movements[("E", "Wout")].right is None
+
+
+def test_lag_rule_by_hand(crossing):
+    """Major vehicles cross C at 20, 40, 60, ... s; minor vehicles queue on S from the start
+    to cross straight on. A minor vehicle crosses only a critical gap (6.8 s) after the last
+    major crossing and a follow-up (2.5 s) after the minor before it: in the gap from 40 s at
+    46.8, 49.3, 51.8, 54.3, 56.8 and 59.3 s (the lag to the last major vehicle decides, as in
+    Harders' model); the majors are not held."""
+    net = read_network(crossing, L_EFF, TAU_J, False)
+    right = net.movements[("S", "Nout")].right
+    assert {("W", "Eout"), ("E", "Wout")} <= set(right.foes) and right.direction == "straight"
+    w = net.links["W"].length / net.links["W"].speed  # W's free trip to C
+    majors = [Departure(f"M{k}", 20.0 * (k + 1) - w, ("W", "Eout")) for k in range(6)]
+    minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(60)]
+    result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=GAPS).run(200.0)
+    major_times = exits(result, "W")
+    assert major_times == pytest.approx([20.0 * (k + 1) for k in range(6)])
+    minor_times = exits(result, "S")
+    assert [t for t in minor_times if 40.0 < t <= 60.0] == pytest.approx([46.8, 49.3, 51.8, 54.3, 56.8, 59.3])
+    assert all(t - max(m for m in major_times if m <= t) >= 6.8 - 1e-9 for t in minor_times if t > 20.0)
+
+
+def _poisson(rate: float, horizon: float, seed: int, start: float = 0.0) -> list[float]:
+    rng = np.random.default_rng(seed)
+    t, out = start, []
+    while True:
+        t += rng.exponential(1.0 / rate)
+        if t >= horizon:
+            return out
+        out.append(t)
+
+
+@pytest.mark.parametrize("flow", [300.0, 900.0, 1500.0])
+def test_lag_rule_on_a_poisson_stream_is_harders(merge, flow):
+    """A saturated minor stream against a Poisson major stream (exact times, no step): LIFT's
+    lag rule passes Harders' q e^{-q t_c} / (1 - e^{-q t_f}) (its gaps are the stream's
+    headways; 4 h, within 6 %)."""
+    net = read_network(merge, L_EFF, TAU_J, False)
+    w = net.links["W"].length / net.links["W"].speed
+    horizon = 4 * 3600.0
+    arrivals = _poisson(flow / 3600.0, horizon, 7, start=w)
+    majors = [Departure(f"M{k}", t - w, ("W", "Eout")) for k, t in enumerate(arrivals)]
+    minors = [Departure(f"m{k}", 0.25 * k, ("S", "Eout")) for k in range(int(horizon / 0.25))]
+    result = Engine(net, majors + minors, 0.5, REACTION, 0.0, gaps=GAPS).run(horizon)
+    crossed = exits(result, "W")
+    q = len(crossed) / (crossed[-1] - crossed[0])
+    minor = [t for t in exits(result, "S") if 600.0 <= t < horizon]
+    capacity = len(minor) / (horizon - 600.0)
+    assert capacity == pytest.approx(lwr_harders(q, *GAPS["right"][:2]), rel=0.06)
+
+
+def test_lwr_yields_harders_capacity(merge, tmp_path):
+    """lwr on the same junction, majors every 5 s (q = 0.2 veh/s, smooth over the 30 s
+    window): the minor stream passes Harders' capacity at 0.2 veh/s; without yielding its
+    own FD's capacity."""
+    net = read_network(merge, L_EFF, TAU_J, False)
+    w = net.links["W"].length / net.links["W"].speed
+    horizon = 3600.0
+    majors = [Departure(f"M{k}", 5.0 * k, ("W", "Eout")) for k in range(int(horizon / 5.0))]
+    minors = [Departure(f"m{k}", 0.5 * k, ("S", "Eout")) for k in range(int(horizon / 0.5))]
+    deps = majors + minors
+    result = LwrEngine(net, deps, TAU_F, 0.5, horizon, gaps=GAPS).run()
+    arrived = [t for d, t in zip(result.departures, result.arrived) if d.id.startswith("m") and t is not None
+               and t >= 600.0]
+    capacity = len(arrived) / (horizon - 600.0)
+    assert capacity == pytest.approx(lwr_harders(0.2, *GAPS["right"][:2]), rel=0.03)
+    free = LwrEngine(net, deps, TAU_F, 0.5, horizon).run()
+    unhindered = [t for d, t in zip(free.departures, free.arrived) if d.id.startswith("m") and t is not None
+                  and 600.0 <= t < horizon - w]
+    assert len(unhindered) / (horizon - w - 600.0) > 2 * capacity
+
+
+def test_harders_fit_recovers_its_parameters():
+    """fit_gaps on points of a Harders curve returns its critical gap and follow-up."""
+    flows = np.arange(0.0, 1801.0, 300.0)
+    assert fit_gaps(flows, harders(flows, 7.1, 2.6)) == pytest.approx((7.1, 2.6), abs=0.01)
+    assert harders([0.0], 7.1, 2.6)[0] == pytest.approx(3600 / 2.6)
+    assert math.isclose(float(harders([900.0], 7.1, 2.6)[0]), 3600 * lwr_harders(0.25, 7.1, 2.6))
