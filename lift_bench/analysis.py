@@ -95,26 +95,33 @@ def travel_time_summary(travel: pd.DataFrame, max_routes: int = 12) -> pd.DataFr
     return travel
 
 
-NETWORK_COLUMNS = ["model", "edges", "rmse_median", "rmse_p90", "rmse_max", "vht_h", "vht_diff_pct",
-                   "vkt_km", "mean_speed_kmh"]
+NETWORK_COLUMNS = ["model", "edges", "rmse_median", "rmse_p90", "rmse_max", "congested_edges",
+                   "rmse_median_congested", "vht_h", "vht_diff_pct", "vkt_km", "mean_speed_kmh"]
+CONGESTED = 25.0  # veh/km per lane: an edge the reference congests reaches it in some interval
 
 
 def network_metrics(agg: pd.DataFrame, per_edge: pd.DataFrame, ref: str) -> pd.DataFrame:
     """Per model, over every edge of ``agg``: the distribution of per-edge density RMSE
     against ``ref`` (median, 90th percentile, max; veh/km; ``per_edge`` is
-    ``density_metrics(agg, ref, ...)``), vehicle-hours and vehicle-kilometres travelled
+    ``density_metrics(agg, ref, ...)``), and the median over the edges ``ref`` congests (a
+    density above ``CONGESTED`` per lane in some interval: on a city most edges are nearly
+    empty, and their RMSE says little), vehicle-hours and vehicle-kilometres travelled
     (Edie's totals: sampled seconds and distance), VHT relative to ``ref`` and the
     network's space-mean speed VKT / VHT."""
     totals = agg.groupby("model", sort=False)[["sampled_seconds", "distance"]].sum()
     ref_vht = totals.loc[ref, "sampled_seconds"] / 3600.0
+    reference = agg[agg["model"] == ref]
+    congested = set(reference.loc[reference["density"] / reference["lanes"] > CONGESTED, "edge"])
     rows = []
     for model, block in per_edge.groupby("model", sort=False):
         vht = totals.loc[model, "sampled_seconds"] / 3600.0
         vkt = totals.loc[model, "distance"] / 1000.0
+        jammed = block[block["edge"].isin(congested)]
         rows.append({
             "model": model, "edges": len(block),
             "rmse_median": float(block["rmse"].median()), "rmse_p90": float(block["rmse"].quantile(0.9)),
-            "rmse_max": float(block["rmse"].max()),
+            "rmse_max": float(block["rmse"].max()), "congested_edges": len(jammed),
+            "rmse_median_congested": float(jammed["rmse"].median()) if len(jammed) else np.nan,
             "vht_h": vht, "vht_diff_pct": 100.0 * (vht - ref_vht) / ref_vht if ref_vht > 0 else np.nan,
             "vkt_km": vkt, "mean_speed_kmh": vkt / vht if vht > 0 else np.nan,
         })

@@ -449,12 +449,16 @@ def calibrate(
     out: Optional[Path] = typer.Option(None, help="Preset to write [default: <figures>/<scenario>-calibrated.yaml; "
                                                   "configs/<scenario>-calibrated.yaml replaces the shipped one]."),
     figures: Path = typer.Option(RESULTS / "calibration", help="Folder for the fit figure (and the preset)."),
+    gap_seconds: Optional[float] = typer.Option(None, help="Measured time of each gap-acceptance run on a network's "
+                                                           "test junctions, after 300 s of warm-up [default: 1800]."),
 ):
-    """Measure micro SUMO on small test networks and derive MESO and LIFT parameters from it."""
+    """Measure micro SUMO on small test networks and derive MESO and LIFT parameters from it:
+    a corridor or lane drop on its own approach, any other network on test junctions of each
+    of its movement types (saturation headways, free-flow delays, gap acceptance)."""
     from .calibration import calibrate as run_calibration
     from .calibration import summary_rows
 
-    cal = run_calibration(scenario, sigma, seeds, cycles, out, figures)
+    cal = run_calibration(scenario, sigma, seeds, cycles, out, figures, gap_seconds=gap_seconds)
     width = max(len(r[0]) for r in summary_rows(cal))
     typer.echo(f"{'':<{width}}  {'calibrated / measured':<34}  paper")
     for name, value, paper in summary_rows(cal):
@@ -462,6 +466,8 @@ def calibrate(
     for key, why in cal.reasons.items():
         typer.echo(f"{key}: {why}")
     typer.echo(f"preset: {cal.preset_path}\nfigure: {cal.figure}")
+    for path in getattr(cal, "files", ()):
+        typer.echo(f"table: {path}")
 
 
 @app.command()
@@ -489,7 +495,7 @@ METAVARS = {
     "repeat": "N", "vehicles": "N", "workers": "N", "top": "N", "cycles": "N", "models": "MODELS",
     "params": "PRESET", "out": "DIR", "figures": "DIR", "resume": "SWEEP_DIR", "threshold": "VEH_PER_KM",
     "sizes": "SIDES", "scheduler": "ADDRESS", "sigma": "X", "edges": "EDGES", "ref": "MODEL",
-    "scenario": "SCENARIO", "target": "TARGET", "route": "EDGES", "uxsim_core": "CORE",
+    "scenario": "SCENARIO", "target": "TARGET", "route": "EDGES", "uxsim_core": "CORE", "gap_seconds": "SECONDS",
 }
 
 

@@ -230,6 +230,11 @@ CASES = [
     Case("calibrate --cycles 0", cli("calibrate", "corridor", "--cycles", "0", "--out", "p.yaml"), 2, "--cycles"),
     Case("calibrate --seeds 0", cli("calibrate", "corridor", "--seeds", "0", "--out", "p.yaml"), 2, "--seeds"),
     Case("calibrate --seeds 1000", cli("calibrate", "corridor", "--seeds", "1000", "--out", "p.yaml"), 2, "--seeds"),
+    Case("calibrate grid --cycles 3", cli("calibrate", "grid", "--cycles", "3", "--out", "p.yaml"), 2, "--cycles"),
+    Case("calibrate corridor --gap-seconds", cli("calibrate", "corridor", "--gap-seconds", "600", "--out", "p.yaml"), 2,
+         "--gap-seconds"),
+    Case("calibrate grid --gap-seconds 5", cli("calibrate", "grid", "--gap-seconds", "5", "--out", "p.yaml"), 2,
+         "--gap-seconds 5"),
     Case("bench --repeat 1000000", cli("bench", "corridor", "--repeat", "1000000"), 2, "--repeat"),
     Case("build --out with a comma", cli("build", "corridor", "--out", "a,b"), 2, "comma"),
     # a user's SUMO files

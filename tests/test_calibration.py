@@ -140,3 +140,59 @@ def test_params_calibrated_finds_the_scenario_preset():
     preset = load_preset("calibrated", "corridor")
     assert preset.source == "corridor-calibrated.yaml"
     assert preset.for_scenario("corridor").lift.tau_f > 0
+
+
+def _default_grid(folder):
+    """A 3x3 netgenerate grid with netconvert's default signals (left turns on a permissive
+    green against the opposite straight) and a sumocfg with a flow across it."""
+    from lift_bench.sumo_tools import run_tool
+
+    folder.mkdir(parents=True, exist_ok=True)
+    run_tool("netgenerate", ["--grid", "--grid.number", "3", "--grid.length", "200", "--grid.attach-length", "200",
+                             "--default-junction-type", "traffic_light", "--no-turnarounds", "true",
+                             "--output-file", "net.xml"], cwd=folder)
+    (folder / "trips.xml").write_text('<routes>\n    <flow id="f" begin="0" end="300" period="10" from="bottom1B0" '
+                                      'to="B2top1"/>\n</routes>\n')
+    (folder / "user.sumocfg").write_text('<configuration><input><net-file value="net.xml"/><route-files '
+                                         'value="trips.xml"/></input><time><begin value="0"/><end value="300"/>'
+                                         '</time></configuration>\n')
+    return folder / "user.sumocfg"
+
+
+def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
+    """On a network of its own, calibrate measures each movement type on a test junction of
+    the net's geometry: the left turns' internal lanes as the net has them, their permissive
+    green's gap acceptance fitted (Harders) and written into the preset with LIFT's and
+    lwr's capacities beside micro's, tau_f the straight saturation headway; the preset runs."""
+    import csv
+
+    import sumolib
+
+    cfg = _default_grid(tmp_path / "user")
+    preset = tmp_path / "p.yaml"
+    proc = liftbench("calibrate", str(cfg), "--seeds", "1", "--gap-seconds", "300", "--out", str(preset),
+                     "--figures", str(tmp_path / "fig"))
+    assert proc.returncode == 0, proc.stderr
+    folder = tmp_path / "fig" / "user"
+    rows = {(r["direction"], r["control"]): r for r in csv.DictReader(open(folder / "movements.csv"))}
+    assert ("left", "permissive") in rows and ("straight", "signalized") in rows
+    net = sumolib.net.readNet(str(cfg.parent / "net.xml"), withInternal=True)
+    lefts = [net.getLane(c.getViaLaneID()).getSpeed() for e in net.getEdges() for cs in e.getOutgoing().values()
+             for c in cs if c.getDirection() == "l" and c.getViaLaneID()]
+    assert float(rows[("left", "permissive")]["internal_speed_m_s"]) == pytest.approx(float(np.median(lefts)), abs=0.01)
+    params = load_preset(preset).for_scenario("user")
+    left = rows[("left", "permissive")]
+    assert params.lift.gaps.permissive.critical_gap == pytest.approx(float(left["critical_gap_s"]), abs=0.01)
+    assert params.lift.gaps.permissive.follow_up == pytest.approx(float(left["follow_up_s"]), abs=0.01)
+    assert params.lift.tau_f == pytest.approx(float(rows[("straight", "signalized")]["saturation_headway_s"]), abs=1e-3)
+    assert params.lift.yielding and params.lift.movement_speeds
+    curves = [r for r in csv.DictReader(open(folder / "gap_acceptance.csv")) if r["direction"] == "left"]
+    micro = [float(r["micro_veh_h"]) for r in curves]
+    assert len(curves) == 7 and micro[0] > 1000 and micro[-1] < 0.3 * micro[0]
+    for model in ("lift", "lwr"):
+        values = [float(r[f"{model}_veh_h"]) for r in curves]
+        assert values[0] == pytest.approx(micro[0], rel=0.2) and values[-1] < 0.5 * values[0], model
+    assert (folder / "movements.png").stat().st_size > 0
+    run = liftbench("run", str(cfg), "--params", str(preset), "--models", "lift,lwr", "--horizon", "120",
+                    "--out", str(tmp_path / "res"), "--no-progress")
+    assert run.returncode == 0, run.stderr

@@ -1,8 +1,10 @@
 """``liftbench calibrate``: measure micro SUMO on small test networks, derive MESO and LIFT
 parameters from the measurements, and write them as a preset with their provenance.
 
-The test networks come from the scenario's vehicle type, link speed and signal plan only,
-never from its evaluation results, and run with the benchmark's own micro settings.
+A corridor or a lane drop: its approach, its vehicle type, link speed and signal plan
+(``experiments``). Any other network (grid, sumo, osm): test junctions of each of its own
+movement types (``network``, ``movements``). The test networks never read the scenario's
+evaluation results and run with the benchmark's own micro settings.
 """
 
 from __future__ import annotations
@@ -13,15 +15,17 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import yaml
-
 from ..config import CorridorLayout, load_scenario
 from ..presets import ModelParams, load_preset
-from .. import staging, workers
+from .. import workers
 from ..errors import UserError
 from ..sumo_tools import sumo_version
 from .derive import Measured, derive, measure
 from .experiments import Experiment, experiment_for, meso_served_per_green, run_experiment
+from .network import KINDS as NETWORK_KINDS
+from .network import NetworkCalibration, calibrate_network
+from .network import summary_rows as network_rows
+from .preset_file import write_preset
 
 
 @dataclass(frozen=True)
@@ -36,27 +40,41 @@ class Calibration:
     experiment: Experiment
 
 
-CALIBRATED_KINDS = ("corridor", "lanedrop")  # the kinds ``experiments`` builds a test network for
+EXPERIMENT_KINDS = ("corridor", "lanedrop")  # the kinds ``experiments`` builds a test network for
 
 
 def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles: int | None = None,
               out: Path | None = None, figure_dir: Path = Path("results") / "calibration",
-              base_preset: str = "paper") -> Calibration:
+              base_preset: str = "paper", gap_seconds: float | None = None) -> Calibration | NetworkCalibration:
     sc = load_scenario(scenario)
-    if sc.kind not in CALIBRATED_KINDS:
-        raise UserError(f"calibrate: scenario kind {sc.kind!r} has no micro test network to calibrate on "
-                        f"(kinds: {', '.join(CALIBRATED_KINDS)}); its runs use the preset's default section")
     if seeds < 1:
         raise UserError(f"--seeds {seeds}: must be >= 1")
     if cycles is not None and not 1 <= cycles <= 1000:
         raise UserError(f"--cycles {cycles}: must be in [1, 1000]")
     if sigma is not None and not 0 <= sigma <= 1:
         raise UserError(f"--sigma {sigma:g}: must be in [0, 1]")
-    base = load_preset(base_preset).for_scenario(sc.name, sc.kind)
-    micro = dataclasses.replace(base.micro, sigma=sigma) if sigma is not None else base.micro
-    base = dataclasses.replace(base, micro=micro)
-    exp = experiment_for(sc, cycles)
+    if gap_seconds is not None and not 60 <= gap_seconds <= 36000:
+        raise UserError(f"--gap-seconds {gap_seconds:g}: must be in [60, 36000]")
+    network = sc.kind in NETWORK_KINDS
+    if network and cycles is not None:
+        raise UserError(f"--cycles: only for the kinds {', '.join(EXPERIMENT_KINDS)} (a {sc.kind} network is "
+                        "measured on test junctions of its own movements)")
+    if not network and gap_seconds is not None:
+        raise UserError(f"--gap-seconds: only for the kinds {', '.join(NETWORK_KINDS)} (a {sc.kind} has no "
+                        "yielding movement)")
+    paper = load_preset(base_preset).for_scenario(sc.name, sc.kind)
+    micro = dataclasses.replace(paper.micro, sigma=sigma) if sigma is not None else paper.micro
+    base = dataclasses.replace(paper, micro=micro)
     seed_list = [sc.seed + k for k in range(seeds)]
+    # by default beside the figure, never over the tracked configs/*-calibrated.yaml (every
+    # later manifest would say "-dirty"); --out configs/<name>-calibrated.yaml replaces one
+    preset_path = Path(out) if out else Path(figure_dir) / f"{sc.name}-calibrated.yaml"
+    command = f"liftbench calibrate {scenario}" + (f" --sigma {sigma:g}" if sigma is not None else "")
+    if network:
+        times = {} if gap_seconds is None else {"measured": float(gap_seconds)}
+        return calibrate_network(sc, base, paper, command + (f" --gap-seconds {gap_seconds:g}" if times else ""),
+                                 seed_list, preset_path, figure_dir, **times)
+    exp = experiment_for(sc, cycles)
     with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
         tasks = {f"micro seed {s}": (run_experiment, (sc, micro, exp, Path(tmp) / f"seed{s}", s)) for s in seed_list}
         results = workers.run_tasks(tasks)
@@ -73,11 +91,8 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
         with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
             meso_served = workers.in_fresh_process(meso_served_per_green, sc, probe, exp, Path(tmp), sc.seed)
     params, reasons = derive(measured, base, l_eff, sc.speed, green, yellow, meso_served)
-    # by default beside the figure, never over the tracked configs/*-calibrated.yaml (every
-    # later manifest would say "-dirty"); --out configs/<name>-calibrated.yaml replaces one
-    preset_path = Path(out) if out else Path(figure_dir) / f"{sc.name}-calibrated.yaml"
     provenance = {
-        "command": f"liftbench calibrate {scenario}" + (f" --sigma {sigma:g}" if sigma is not None else ""),
+        "command": command,
         "scenario": sc.source,
         "sumo": sumo_version(),
         "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),
@@ -97,8 +112,7 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
     figure_dir.mkdir(parents=True, exist_ok=True)
     figure = calibration_fit(greens, measured, params.lift, green, yellow, f"{sc.name}: micro calibration",
                              figure_dir / "calibration")[0]
-    return Calibration(sc.name, measured, params, load_preset(base_preset).for_scenario(sc.name, sc.kind), reasons,
-                       preset_path, figure, exp)
+    return Calibration(sc.name, measured, params, paper, reasons, preset_path, figure, exp)
 
 
 def _signal_lengths(layout) -> tuple[float | None, float]:
@@ -111,17 +125,10 @@ def _signal_lengths(layout) -> tuple[float | None, float]:
     return green, yellow
 
 
-def write_preset(path: Path, scenario: str, params: ModelParams, provenance: dict) -> None:
-    body = {"provenance": provenance, scenario: dataclasses.asdict(params)}
-    header = (f"# Generated by `{provenance['command']}`: parameters derived from micro SUMO test\n"
-              "# networks (see provenance). Use it with: liftbench run "
-              f"{scenario} --params calibrated\n")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    staging.write_text(path, header + yaml.safe_dump(body, sort_keys=False))
-
-
-def summary_rows(cal: Calibration) -> list[tuple[str, str, str]]:
+def summary_rows(cal: Calibration | NetworkCalibration) -> list[tuple[str, str, str]]:
     """(quantity, calibrated or measured, paper) rows for the terminal table."""
+    if isinstance(cal, NetworkCalibration):
+        return network_rows(cal)
     m = cal.measured
 
     def spread(e, unit=""):

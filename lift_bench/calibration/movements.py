@@ -1,0 +1,281 @@
+"""The movement table: SUMO micro measured on test junctions rebuilt from a network's own
+movement types, and the LIFT parameters derived from it (``liftbench calibrate`` on a grid,
+a user's network or an OpenStreetMap city).
+
+A network's movements are grouped by direction (straight, left, right) and control
+(signalized: a protected green; permissive: a green 'g' that yields; priority: the major
+road at a junction without a signal; minor: a link that yields there). Each type's test
+junction (``junctions``) has the type's median approach speed and lanes and its median
+internal lane, length and speed. On it micro is measured three ways:
+
+- saturation (per direction): the saturation headway of a standing queue discharging at a
+  long green, the first vehicle's lost time, the start-up wave, the stop offset; beside
+  it, the headway of the movement's own fundamental diagram, l_eff / v + tau_j at its
+  internal lane's speed (LIFT's ``movement_speeds`` rule);
+- free flow (every type): the time a lone vehicle loses through the junction, beside the
+  braking and accelerating that LIFT's ``speed_changes`` rule counts;
+- gap acceptance (types that yield): the capacity of a saturated minor stream against a
+  Poisson major stream of 0 to 1800 veh/h, and the critical gap and follow-up time of the
+  Harders curve fitted to it (LIFT's and lwr's ``gaps``), with LIFT's and lwr's own
+  capacities on the same test junction beside it.
+
+Nothing here reads a run's results.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import statistics
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..models.lift.network import speed_change_delay
+from ..models.lift.priority import DIRECTIONS, MINOR
+from ..presets import Gap, Gaps, MicroParams, ModelParams
+from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
+from .derive import Measured, measure
+from .junctions import JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
+
+FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
+CONTROLS = ("signalized", "permissive", "priority", "minor")
+
+
+@dataclass(frozen=True)
+class MovementType:
+    direction: str
+    control: str
+    count: int  # movements of the network of this type
+    speed: float  # median approach speed (m/s)
+    lanes: int
+    internal_length: float  # median (m)
+    internal_speed: float  # median (m/s)
+
+    def test(self) -> JunctionMovement:
+        return JunctionMovement(self.direction, self.control, self.speed, self.lanes, self.internal_length,
+                            self.internal_speed)
+
+    @property
+    def yields(self) -> bool:
+        return self.control in ("permissive", "minor")
+
+
+def movement_types(net_file: Path) -> list[MovementType]:
+    """The network's movement types (turnarounds left out: no test junction turns round)."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
+    programs = {t.getID(): t.getPrograms()[sorted(t.getPrograms())[0]] for t in net.getTrafficLights()
+                if t.getPrograms()}
+    found: dict[tuple[str, str], list] = defaultdict(list)
+    for edge in road_edges(net):
+        for target, connections in road_movements(edge):
+            conn = min(connections, key=lambda c: c.getFromLane().getIndex())
+            if conn.getDirection() not in DIRECTIONS or conn.getDirection() == "t":
+                continue
+            if conn.getTLSID():
+                program = programs.get(conn.getTLSID())
+                states = {p.state[conn.getTLLinkIndex()] for p in program.getPhases()} if program else set()
+                control = "permissive" if "g" in states else "signalized"
+            else:
+                control = "minor" if conn.getState() in MINOR else "priority"
+            length, time = internal_path(net, conn)
+            speed = length / time if time > 0 else edge.getSpeed()
+            lanes = len({c.getFromLane().getIndex() for c in connections})
+            found[(DIRECTIONS[conn.getDirection()], control)].append(
+                (edge.getSpeed(), min(lanes, road_lanes(edge)), length, min(speed, edge.getSpeed())))
+    types = []
+    for (direction, control), rows in sorted(found.items(), key=lambda kv: (kv[0][0], CONTROLS.index(kv[0][1]))):
+        speeds, lanes, lengths, internal = zip(*rows)
+        types.append(MovementType(direction, control, len(rows), round(statistics.median(speeds), 2),
+                                  int(statistics.median_low(lanes)), round(max(statistics.median(lengths), 1.0), 2),
+                                  round(statistics.median(internal), 2)))
+    return types
+
+
+@dataclass
+class Row:
+    """One movement type's measurements (NaN where the type has none)."""
+
+    type: MovementType
+    saturation: Measured | None = None  # micro's standing queues through it (types that do not yield)
+    saturation_headway: float = math.nan  # s, micro
+    fd_headway: float = math.nan  # s, l_eff / v_internal + tau_j
+    first_lost_time: float = math.nan  # s, micro
+    free_delay: float = math.nan  # s, micro: lone vehicle's time lost through the junction
+    kinematic_delay: float = math.nan  # s, LIFT's braking and accelerating rule
+    approach_delay: float = math.nan  # s, yielding types: what micro's lone vehicle loses beyond the rule
+    critical_gap: float = math.nan  # s, fitted
+    follow_up: float = math.nan  # s, fitted
+    capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
+    models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
+
+    def fitted(self, flows):
+        """The fitted Harders curve (veh/h) at major flows (veh/h)."""
+        return harders(flows, self.critical_gap, self.follow_up)
+
+    def record(self) -> dict:
+        t = self.type
+        return {"direction": t.direction, "control": t.control, "count": t.count, "speed_m_s": t.speed,
+                "lanes": t.lanes, "internal_length_m": t.internal_length, "internal_speed_m_s": t.internal_speed,
+                "saturation_headway_s": _r(self.saturation_headway), "fd_headway_s": _r(self.fd_headway),
+                "first_lost_time_s": _r(self.first_lost_time), "free_delay_s": _r(self.free_delay),
+                "kinematic_delay_s": _r(self.kinematic_delay), "approach_delay_s": _r(self.approach_delay),
+                "critical_gap_s": _r(self.critical_gap),
+                "follow_up_s": _r(self.follow_up)}
+
+
+def _r(value: float, digits: int = 3):
+    return None if value is None or math.isnan(value) else round(float(value), digits)
+
+
+@dataclass
+class Table:
+    rows: list[Row]
+    reference: Row | None  # the most common straight type that does not yield: tau_j, reaction, stop offset
+    flows: tuple[float, ...]
+
+
+def harders(flow, critical_gap: float, follow_up: float):
+    """Harders' capacity (veh/h) against major flows (veh/h)."""
+    q = np.asarray(flow, dtype=float) / 3600.0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = np.where(q > 0, q * np.exp(-q * critical_gap) / -np.expm1(-q * follow_up), 1.0 / follow_up)
+    return c * 3600.0
+
+
+def fit_gaps(flows, capacities) -> tuple[float, float]:
+    """(critical gap, follow-up) of the Harders curve nearest the measured capacities (least
+    squares, each point weighted by the capacity at zero flow, so that the near-empty end
+    does not weigh more than the rest)."""
+    from scipy.optimize import least_squares
+
+    q, c = np.asarray(flows, float), np.asarray(capacities, float)
+    scale = max(float(c.max()), 1.0)
+    fit = least_squares(lambda p: (harders(q, *p) - c) / scale, x0=[6.0, 2.5], bounds=([0.5, 0.5], [30.0, 10.0]))
+    return float(fit.x[0]), float(fit.x[1])
+
+
+def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
+                  flows=FLOWS, warmup: float = 300.0, measured: float = 1800.0, run_tasks=None) -> Table:
+    """Every type's micro measurements, each in a fresh worker (``run_tasks``): a standing
+    queue through each type that does not yield (a priority movement's at a green of its
+    own: it discharges as it would unhindered), a lone vehicle's delay through every type,
+    and each yielding type's capacity against ``flows``."""
+    tasks = {}
+    for t in types:
+        name = f"{t.direction}-{t.control}"
+        if not t.yields:
+            protected = dataclasses.replace(t.test(), control="signalized")
+            for seed in seeds:
+                tasks[("saturation", name, seed)] = (saturation, (protected, vehicle, micro,
+                                                                  folder / f"sat-{name}-{seed}", seed))
+        tasks[("free", name)] = (free_flow, (t.test(), vehicle, micro, folder / f"free-{name}", 1))
+        if t.yields:
+            for q in flows:
+                for seed in seeds:
+                    tasks[("gap", name, q, seed)] = (gap_acceptance, (t.test(), vehicle, micro,
+                                                                      folder / _gap_folder(t, q, seed), seed, q,
+                                                                      warmup, measured))
+    results = run_tasks(tasks)
+    rows = [Row(t) for t in types]
+    for row in rows:
+        t, name = row.type, f"{row.type.direction}-{row.type.control}"
+        if not t.yields:
+            row.saturation = measure([g for s in seeds for g in results[("saturation", name, s)]])
+            row.saturation_headway = row.saturation.saturation_headway.mean
+            row.first_lost_time = row.saturation.first_lost_time.mean
+        free = results[("free", name)]
+        row.free_delay = free["duration"] - free["free"]
+        row.kinematic_delay = speed_change_delay(t.speed, t.internal_speed, t.speed, vehicle.accel, vehicle.decel)
+        if t.yields:
+            row.approach_delay = max(0.0, row.free_delay - row.kinematic_delay)
+            row.capacities = {q: float(np.mean([results[("gap", name, q, s)] for s in seeds])) for q in flows}
+            row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
+    straight = [r for r in rows if r.saturation is not None and r.type.direction == "straight"]
+    reference = max(straight, key=lambda r: r.type.count) if straight else None
+    tau_j = vehicle.effective_length / reference.saturation.wave_speed_pooled if reference else 1.0
+    for row in rows:
+        row.fd_headway = vehicle.effective_length / row.type.internal_speed + tau_j
+    return Table(rows, reference, tuple(flows))
+
+
+def gaps_of(table: Table, base: Gaps) -> Gaps:
+    """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
+    of each direction) on its most common type, with the approach delay measured there;
+    else ``base``'s."""
+    fitted = {}
+    for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
+        kind = "permissive" if row.type.control == "permissive" else row.type.direction
+        fitted[kind] = Gap(critical_gap=round(row.critical_gap, 2), follow_up=round(row.follow_up, 2),
+                           approach_delay=round(row.approach_delay, 2))
+    return dataclasses.replace(base, **fitted)
+
+
+def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[ModelParams, dict]:
+    """LIFT from the table: tau_f the smallest saturation headway measured (the fastest
+    movement's; with ``movement_speeds`` a slower movement keeps its own FD's, l_eff / v +
+    tau_j), tau_j l_eff / w of the most common straight type's start-up wave, the reaction
+    its first vehicle's lost time, the stop offset where it stood; the rules that read the
+    network on (movement speeds, speed changes, yielding) and the fitted gaps. MESO (one
+    headway for every edge, to which SUMO adds l_eff / v itself): tauff = taufj = taujf the
+    net gap of the reference's saturation headway at its speed, taujj = tau_j. Micro is
+    unchanged. Also the reasons, in words."""
+    ref = table.reference
+    reasons = {}
+    gaps = gaps_of(table, base.lift.gaps)
+    if ref is None:
+        lift = dataclasses.replace(base.lift, gaps=gaps)
+        reasons["lift"] = "the network has no straight movement that does not yield to measure a saturation " \
+                          "headway on: tau_f, tau_j and the reaction stay the base preset's"
+        return dataclasses.replace(base, lift=lift), reasons
+    fastest = min((r for r in table.rows if r.saturation is not None), key=lambda r: r.saturation_headway)
+    s = ref.saturation
+    tau_f = fastest.saturation_headway
+    tau_j = vehicle.effective_length / s.wave_speed_pooled
+    lift = dataclasses.replace(base.lift, tau_f=round(tau_f, 3), tau_j=round(tau_j, 3),
+                               reaction=round(max(0.0, s.first_lost_time.mean), 3),
+                               stop_offset=round(max(0.0, s.stop_offset.mean), 3), movement_speeds=True,
+                               speed_changes=True, yielding=True, gaps=gaps)
+    reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
+                       f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
+                       f"tau_j, reaction and stop offset from {ref.type.direction} {ref.type.control} at "
+                       f"{ref.type.speed:g} m/s ({ref.type.count} movements, the most common straight type)")
+    speed = ref.type.speed
+    net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
+    meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))
+    reasons["meso"] = (f"tauff = taufj = taujf = the net gap of the saturation headway {ref.saturation_headway:.3f} s "
+                       f"at {speed:g} m/s; taujj = tau_j")
+    return dataclasses.replace(base, lift=lift, meso=meso), reasons
+
+
+def model_capacities(table: Table, params: ModelParams, folder: Path, seeds, warmup: float,
+                     measured: float) -> None:
+    """LIFT's and lwr's capacities on every yielding type's test junctions (the ones micro
+    ran on, with its departures), into ``Row.models``: minor vehicles arrived per hour after
+    the warm-up (micro counts its stop-line crossings; saturated, both are the capacity)."""
+    from ..models import lift_model, lwr_model
+    from ..scenarios.common import BuiltScenario
+
+    horizon = warmup + measured
+    for row in table.rows:
+        if not row.type.yields:
+            continue
+        counts: dict[str, dict[float, list]] = {"lift": defaultdict(list), "lwr": defaultdict(list)}
+        for q in table.flows:
+            for seed in seeds:
+                built = BuiltScenario("j", folder / _gap_folder(row.type, q, seed), horizon, seed)
+                _, lift, _, _ = lift_model.simulate(built, params.lift, horizon)
+                _, lwr, _ = lwr_model.simulate(built, params, horizon)
+                for name, result in (("lift", lift), ("lwr", lwr)):
+                    counts[name][q].append(sum(1 for d, t in zip(result.departures, result.arrived)
+                                               if d.id.startswith("m") and t is not None and t >= warmup))
+        row.models = {name: {q: float(np.mean(v)) / measured * 3600.0 for q, v in by_flow.items()}
+                      for name, by_flow in counts.items()}
+
+
+def _gap_folder(t: MovementType, flow: float, seed: int) -> str:
+    return f"gap-{t.direction}-{t.control}-{flow:g}-{seed}"

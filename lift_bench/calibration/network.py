@@ -1,0 +1,127 @@
+"""``liftbench calibrate`` on a whole network (kinds grid, sumo, osm): the movement table
+measured in micro on test junctions of the network's own movement types (``movements``),
+the preset derived from it, LIFT's and lwr's capacities on the same junctions, and the
+table, the curves and the figure written beside the preset."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import workers
+from ..config import Scenario
+from ..errors import UserError
+from ..presets import ModelParams
+from ..scenarios import build
+from ..sumo_tools import sumo_version
+from .junctions import Vehicle
+from .movements import FLOWS, Table, derive_network, measure_table, model_capacities, movement_types
+from .preset_file import write_preset
+
+KINDS = ("grid", "sumo", "osm")
+TABLE = "movements.csv"
+CURVES = "gap_acceptance.csv"
+
+
+@dataclass(frozen=True)
+class NetworkCalibration:
+    scenario: str
+    table: Table
+    params: ModelParams
+    paper: ModelParams
+    reasons: dict
+    preset_path: Path
+    figure: Path
+    files: tuple[Path, ...]
+
+
+def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, command: str, seeds: list[int],
+                      preset_path: Path, figure_dir: Path, warmup: float = 300.0, measured: float = 1800.0,
+                      flows=FLOWS) -> NetworkCalibration:
+    with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
+        built = build(sc, Path(tmp) / "scenario")
+        types = movement_types(built.net)
+        if not types:
+            raise UserError(f"calibrate: {sc.source}: the network has no movement between two road edges")
+        mix = built.vehicle_mix
+        vehicle = Vehicle(round(mix.length, 3), round(mix.effective_length - mix.length, 3), round(mix.accel, 3),
+                          round(mix.decel, 3))
+        tests = Path(tmp) / "tests"
+        table = measure_table(types, vehicle, base.micro, tests, seeds, flows, warmup, measured, workers.run_tasks)
+        params, reasons = derive_network(table, base, vehicle)
+        model_capacities(table, params, tests, seeds, warmup, measured)
+    provenance = {
+        "command": command,
+        "scenario": sc.source,
+        "sumo": sumo_version(),
+        "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),
+        "seeds": seeds,
+        "micro": dataclasses.asdict(base.micro),
+        "vehicle": dataclasses.asdict(vehicle),
+        "gap_acceptance": {"major_flows_veh_h": list(flows), "warmup_s": warmup, "measured_s": measured},
+        "movements": [row.record() for row in table.rows],
+        "choices": reasons,
+    }
+    from ..plots import movement_table
+
+    write_preset(preset_path, sc.name, params, provenance)
+    folder = Path(figure_dir) / sc.name
+    folder.mkdir(parents=True, exist_ok=True)
+    files = (_write_table(table, folder / TABLE), _write_curves(table, folder / CURVES))
+    figure = movement_table(table, params.lift, vehicle.effective_length, f"{sc.name}: micro movement table",
+                            folder / "movements")[0]
+    return NetworkCalibration(sc.name, table, params, paper, reasons, preset_path, figure, files)
+
+
+def _write_table(table: Table, path: Path) -> Path:
+    records = [row.record() for row in table.rows]
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(records[0]))
+        writer.writeheader()
+        writer.writerows(records)
+    return path
+
+
+def _write_curves(table: Table, path: Path) -> Path:
+    """Per yielding type and major flow: micro's capacity, the fitted Harders curve, lift's
+    and lwr's (veh/h)."""
+    with open(path, "w", newline="") as fh:
+        writer = csv.writer(fh)
+        writer.writerow(["direction", "control", "major_veh_h", "micro_veh_h", "harders_veh_h", "lift_veh_h",
+                         "lwr_veh_h"])
+        for row in table.rows:
+            for q, micro in row.capacities.items():
+                fit = float(row.fitted([q])[0])
+                writer.writerow([row.type.direction, row.type.control, f"{q:g}", f"{micro:.1f}", f"{fit:.1f}",
+                                 *(f"{row.models[m][q]:.1f}" if q in row.models.get(m, {}) else "" for m in
+                                   ("lift", "lwr"))])
+    return path
+
+
+def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
+    """(quantity, calibrated or measured, paper) rows for the terminal table."""
+    rows = []
+    for row in cal.table.rows:
+        t = row.type
+        name = f"{t.direction} {t.control} ({t.count}, {t.internal_speed:g} m/s)"
+        parts = []
+        if row.saturation_headway == row.saturation_headway:
+            parts.append(f"headway {row.saturation_headway:.2f} s (FD {row.fd_headway:.2f})")
+        parts.append(f"delay {row.free_delay:.2f} s (rule {row.kinematic_delay:.2f})")
+        if row.critical_gap == row.critical_gap:
+            parts.append(f"approach +{row.approach_delay:.2f} s, gap {row.critical_gap:.1f}/{row.follow_up:.1f} s")
+        rows.append((name, ", ".join(parts), ""))
+    lift, paper = cal.params.lift, cal.paper.lift
+    for name in ("tau_f", "tau_j", "reaction", "stop_offset"):
+        rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
+    for direction in ("straight", "left", "right", "permissive"):
+        g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)
+        rows.append((f"lift gaps.{direction}", f"{g.critical_gap} / {g.follow_up} / {g.approach_delay}",
+                     f"{p.critical_gap} / {p.follow_up} / {p.approach_delay}"))
+    for name in ("tauff", "taufj", "taujf", "taujj"):
+        rows.append((f"meso {name}", str(getattr(cal.params.meso, name)), str(getattr(cal.paper.meso, name))))
+    return rows
