@@ -195,7 +195,7 @@ class GridSignals:
 
     ``incoming``: each approach has its own green, so no movement ever has to yield.
     ``opposites``: opposite approaches share a green and left turns are permissive (``g``):
-    SUMO makes them yield to oncoming traffic, LIFT and lwr do not (the run notes it).
+    SUMO makes them yield to oncoming traffic, and LIFT and lwr do, by gap acceptance (the run notes it).
     """
 
     layout: str = field("incoming", check=lambda v: None if v in GRID_TLS_LAYOUTS else

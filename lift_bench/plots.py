@@ -313,9 +313,10 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
         fine = np.linspace(0.0, q.max(), 100)
         ax.plot(q, list(r.capacities.values()), "o", color="black", label="micro")
         ax.plot(fine, r.fitted(fine), color="tab:gray", ls="--",
-                label=f"Harders: t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
+                label=f"Harders (lwr's): t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
         for i, (model, values) in enumerate(r.models.items()):
-            ax.plot(list(values), list(values.values()), marker=".", label=model, **style(model, i))
+            label = f"lift: lag rule t_c {r.lag_critical_gap:.1f} s, t_f {r.lag_follow_up:.1f} s" if model == "lift" else model
+            ax.plot(list(values), list(values.values()), marker=".", label=label, **style(model, i))
         ax.set_xlabel("major flow (veh/h)")
         ax.set_ylabel("minor capacity (veh/h)")
         ax.set_title(f"{r.type.direction} {r.type.control} ({r.type.lanes} lane, {r.type.speed:g} m/s)", fontsize=9)

@@ -7,6 +7,8 @@ optional ``default`` section; a scenario uses its own section, else its kind's, 
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -111,7 +113,12 @@ class LiftParams:
     tau_j: float = field(check=_seconds())
     reaction: float = field(1.0, check=_seconds(zero=True))
     dt: float = field(0.25, check=_step(zero=True), doc="step; 0 = exact continuous-time events")
-    yellow_is_green: bool = field(False)
+    yellow_is_green: bool = field(False, doc="every yellow counts as green")
+    yellow_used: float = field(
+        0.0, check=_seconds(zero=True),
+        doc="seconds of the yellow after a green that count as green (micro's vehicles that cannot stop go on; "
+            "calibrate measures it); yellow_is_green counts all of it",
+    )
     stop_offset: float | None = field(
         None, check=all_of(non_negative, at_most(50.0, " m")),
         doc="front of the first standing vehicle to the stop line (m); None: the paper's storage rule",
@@ -139,12 +146,19 @@ class LiftParams:
     gaps: Gaps = field(Gaps(), doc="critical gap and follow-up time of yielding movements, per direction")
 
 
+    @property
+    def yellow_green(self) -> float:
+        """Seconds of a yellow that LIFT's signals count as green."""
+        return math.inf if self.yellow_is_green else self.yellow_used
+
+
 @dataclass(frozen=True, kw_only=True)
 class LwrParams:
     """The exact kinematic-wave reference. Its fundamental diagram is LIFT's (tau_f, tau_j
     and the vehicle length of the ``lift`` section; with ``movement_speeds`` and ``yielding``
-    each movement's own capacity and gap acceptance, with LIFT's ``gaps``), so only the time
-    step and the yielding's averaging are its own."""
+    each movement's own capacity and gap acceptance), so only the time step, the yielding's
+    averaging and, if given, the gaps of its capacity formula are its own (``calibrate``
+    fits LIFT's gaps to LIFT's lag rule and lwr's to Harders' formula)."""
 
     max_step: float = field(1.0, check=_step(), doc="largest time step (s); also capped by the shortest free travel time")
     min_step: float = field(0.5, check=_step(), doc="smallest time step (s): a link shorter than one step's free travel "
@@ -152,6 +166,8 @@ class LwrParams:
     major_window: float = field(30.0, check=_seconds(600.0), doc="with the lift section's yielding: the time (s) over which a "
                                                             "yielding movement averages its major streams' flow for "
                                                             "Harders' capacity")
+    gaps: Gaps | None = field(None, doc="critical gap and follow-up time of Harders' formula, per direction; None: the "
+                                        "lift section's")
 
 
 UXSIM_CORES = ("python", "cpp")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 from lift_bench.config import (
@@ -43,7 +44,7 @@ def chain_net(folder: Path, edges, speed: float = 12.5) -> Path:
 
 
 def lift_network(net_file: Path, tau_j: float = 1.0, yellow_is_green: bool = False, tau_f: float | None = None):
-    return read_network(net_file, L_EFF, tau_j, yellow_is_green, tau_f=tau_f)
+    return read_network(net_file, L_EFF, tau_j, math.inf if yellow_is_green else 0.0, tau_f=tau_f)
 
 
 def grid_net(folder: Path, cycle: int = 40) -> Path:

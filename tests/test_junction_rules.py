@@ -11,9 +11,10 @@ import pytest
 import sumolib
 
 from lift_bench.calibration.junctions import JunctionMovement, Vehicle, build
-from lift_bench.calibration.movements import fit_gaps, harders
+from lift_bench.calibration.movements import fit_gaps, fit_lag_rule, harders, lag_rule_counts
 from lift_bench.models.lift import Departure, Engine, read_network
 from lift_bench.models.lift.network import speed_change_delay
+from lift_bench.models.lift.signals import Signal
 from lift_bench.models.lwr import LwrEngine
 from lift_bench.models.lwr.engine import harders as lwr_harders
 
@@ -80,7 +81,7 @@ def test_a_lone_vehicle_loses_its_speed_changes(tmp_path):
     v / (2 a) (accelerating to v at a costs half the time it takes)."""
     net_file = tee_net(tmp_path, [(60, "GG")])
     plain = lift_network(net_file)
-    kinematic = read_network(net_file, L_EFF, TAU_J, False, kinematics=(2.6, 4.5))
+    kinematic = read_network(net_file, L_EFF, TAU_J, 0.0, kinematics=(2.6, 4.5))
     movement = kinematic.movements[("A", "T")]
     expected = speed_change_delay(12.5, movement.speed, 12.5, 2.6, 4.5)
     assert movement.delay == pytest.approx(expected) and expected > 0.3
@@ -111,7 +112,7 @@ def crossing(tmp_path_factory):
 def test_priority_is_read_from_sumo(merge):
     """S -> Eout is a minor link: it yields (no stop, at all times) to W's straight
     vehicles into Eout; the major movements do not yield."""
-    net = read_network(merge, L_EFF, TAU_J, False)
+    net = read_network(merge, L_EFF, TAU_J, 0.0)
     right = net.movements[("S", "Eout")].right
     assert right is not None and right.direction == "right" and not right.stop and right.at(0.0)
     assert ("W", "Eout") in right.foes
@@ -125,7 +126,7 @@ def test_lag_rule_by_hand(crossing):
     major crossing and a follow-up (2.5 s) after the minor before it: in the gap from 40 s at
     46.8, 49.3, 51.8, 54.3, 56.8 and 59.3 s (the lag to the last major vehicle decides, as in
     Harders' model); the majors are not held."""
-    net = read_network(crossing, L_EFF, TAU_J, False)
+    net = read_network(crossing, L_EFF, TAU_J, 0.0)
     right = net.movements[("S", "Nout")].right
     assert {("W", "Eout"), ("E", "Wout")} <= set(right.foes) and right.direction == "straight"
     w = net.links["W"].length / net.links["W"].speed  # W's free trip to C
@@ -154,7 +155,7 @@ def test_lag_rule_on_a_poisson_stream_is_harders(merge, flow):
     """A saturated minor stream against a Poisson major stream (exact times, no step): LIFT's
     lag rule passes Harders' q e^{-q t_c} / (1 - e^{-q t_f}) (its gaps are the stream's
     headways; 4 h, within 6 %)."""
-    net = read_network(merge, L_EFF, TAU_J, False)
+    net = read_network(merge, L_EFF, TAU_J, 0.0)
     w = net.links["W"].length / net.links["W"].speed
     horizon = 4 * 3600.0
     arrivals = _poisson(flow / 3600.0, horizon, 7, start=w)
@@ -172,7 +173,7 @@ def test_lwr_yields_harders_capacity(merge, tmp_path):
     """lwr on the same junction, majors every 5 s (q = 0.2 veh/s, smooth over the 30 s
     window): the minor stream passes Harders' capacity at 0.2 veh/s; without yielding its
     own FD's capacity."""
-    net = read_network(merge, L_EFF, TAU_J, False)
+    net = read_network(merge, L_EFF, TAU_J, 0.0)
     w = net.links["W"].length / net.links["W"].speed
     horizon = 3600.0
     majors = [Departure(f"M{k}", 5.0 * k, ("W", "Eout")) for k in range(int(horizon / 5.0))]
@@ -195,3 +196,33 @@ def test_harders_fit_recovers_its_parameters():
     assert fit_gaps(flows, harders(flows, 7.1, 2.6)) == pytest.approx((7.1, 2.6), abs=0.01)
     assert harders([0.0], 7.1, 2.6)[0] == pytest.approx(3600 / 2.6)
     assert math.isclose(float(harders([900.0], 7.1, 2.6)[0]), 3600 * lwr_harders(0.25, 7.1, 2.6))
+
+
+def test_yellow_used_extends_only_the_green_before_it_and_at_most_the_yellow():
+    """``yellow_used`` seconds of a yellow right after a green count as green; a yellow
+    that follows a red does not; inf is ``yellow_is_green`` (the whole yellow)."""
+    import math
+
+    from lift_bench.models.lift.signals import Signal
+
+    phases = [(20.0, "G"), (3.0, "y"), (30.0, "r"), (3.0, "y"), (4.0, "r")]
+    assert Signal.from_phases(phases, 0, 0.0, 0.0).windows == ((0.0, 20.0),)
+    assert Signal.from_phases(phases, 0, 0.0, 2.0).windows == ((0.0, 22.0),)
+    assert Signal.from_phases(phases, 0, 0.0, 5.0).windows == ((0.0, 23.0),)
+    assert Signal.from_phases(phases, 0, 0.0, math.inf).windows == ((0.0, 23.0), (53.0, 56.0))
+
+
+def test_lag_rule_counts_by_hand():
+    """Majors at 10 and 30 s, window [0, 40), critical gap 6 s, follow-up 2.5 s: before 10
+    the queue goes at 0, 2.5, 5, 7.5 (4); after 10: 16, 18.5, 21, 23.5, 26, 28.5 (6); after
+    30: 36, 38.5 (2): 12. A 21 s critical gap leaves only the first four."""
+
+    assert list(lag_rule_counts([10.0, 30.0], 0.0, 40.0, [6.0, 21.0], 2.5)) == [12.0, 4.0]
+    # and the fit recovers the rule's own parameters from counts it made
+    rng = np.random.default_rng(3)
+    runs = []
+    for q in (0.0, 0.1, 0.2, 0.3):
+        majors = np.cumsum(rng.exponential(1.0 / q, 400)) if q else []
+        runs.append((majors, float(lag_rule_counts(majors, 100.0, 1900.0, [7.3], 2.6)[0])))
+    t_c, t_f = fit_lag_rule(runs, 100.0, 1900.0)
+    assert t_f == pytest.approx(2.6, abs=0.02) and t_c == pytest.approx(7.3, abs=0.1)

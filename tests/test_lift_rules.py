@@ -125,12 +125,12 @@ def test_stop_offset_storage_only_behind_a_stop_line(tmp_path):
     line: 15 on the corridor's 110 m signalized links; elsewhere it is k_j L = L / l_eff."""
     net_file = corridor_net(tmp_path / "c", 3, 60, ALWAYS, [("Gr", 22), ("yr", 3), ("rr", 35)])
     paper = lift_network(net_file)
-    measured = read_network(net_file, 7.5, 1.0, False, stop_offset=0.9)
+    measured = read_network(net_file, 7.5, 1.0, 0.0, stop_offset=0.9)
     assert [paper.links[x].storage for x in ("L1", "L2", "L3")] == pytest.approx([110 / 7.5] * 3)
     assert [measured.links[x].storage for x in ("L1", "L2", "L3")] == pytest.approx(
         [15, 15, 110 / 7.5])  # L3 ends the route
     assert measured.links["M"].storage == 27  # ends at J1's signal: ceil((200 - 0.9) / 7.5)
-    chain = read_network(chain_net(tmp_path / "ch", [("A", 30.0, 2), ("B", 30.0, 1)]), 7.5, 1.0, False, 0.9)
+    chain = read_network(chain_net(tmp_path / "ch", [("A", 30.0, 2), ("B", 30.0, 1)]), 7.5, 1.0, 0.0, 0.9)
     assert chain.links["A"].storage == pytest.approx(8)  # unsignalized: 2 * 30 / 7.5
     assert storage(30.0, 2, 7.5, 0.0) == 8  # five fronts would need the fifth at the upstream end
 

@@ -266,7 +266,7 @@ def test_sidewalks_are_not_lanes_and_walking_areas_not_links(tmp_path):
 
     net = grid_files(tmp_path, sidewalks=True)
     assert {e.getLaneNumber() for e in sumolib.net.readNet(str(net)).getEdges(withInternal=False)} == {2}
-    network = read_network(net, 7.5, 1.0, False)
+    network = read_network(net, 7.5, 1.0, 0.0)
     assert len(network.links) == 24 and {spec.lanes for spec in network.links.values()} == {1}
     assert all(not b.startswith(":") for _, b in network.movements)
     (tmp_path / "r.xml").write_text('<routes><flow id="f" begin="0" end="600" vehsPerHour="600" '

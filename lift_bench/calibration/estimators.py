@@ -48,6 +48,22 @@ def saturation_headway(greens: list[Green], skip: int = 4) -> Estimate:
     return _estimate(gaps)
 
 
+def startup_headways(greens: list[Green], saturation: float, positions: int = 8,
+                     margin: float = 0.02) -> list[float]:
+    """Mean headways of the 2nd, 3rd, ... queued vehicle of a green (over the greens that
+    discharge that many), as long as each is more than ``margin`` (relative) above the
+    ``saturation`` headway: micro's start-up, vehicle by vehicle, that LIFT's
+    ``startup_headways`` replays before its steady headway."""
+    out = []
+    for k in range(1, positions):
+        h = [float(np.diff(np.sort(np.asarray(g.queued, dtype=float))[k - 1:k + 1])[0]) for g in greens
+             if len(g.queued) > k]
+        if not h or float(np.mean(h)) <= saturation * (1.0 + margin):
+            break
+        out.append(round(float(np.mean(h)), 2))
+    return out
+
+
 def vehicles_per_green(greens: list[Green]) -> Estimate:
     return _estimate(len(g.crossings) for g in greens)
 

@@ -121,13 +121,13 @@ def link_states(net_file: Path, green: set[tuple[str, str]], permissive: set[tup
 
 
 class _Crossings:
-    """Per step: the crossings of the stop line of S and, at each green onset, the vehicles
-    standing on S and when they start. A crossing is the step a vehicle left S, less the time
+    """Per step: the crossings of the stop lines of ``lanes`` and, at each green onset, the
+    vehicles standing on them and when they start. A crossing is the step a vehicle left S, less the time
     it took to drive what it is past the line by then (a loop before the line would count a
     vehicle that stopped on it at the red before the green)."""
 
-    def __init__(self, lanes: int, onsets: list[float], step: float, green: float = 0.0):
-        self.lanes = [f"S_{k}" for k in range(lanes)]
+    def __init__(self, lanes: list[str], onsets: list[float], step: float, green: float = 0.0):
+        self.lanes = lanes
         self.step = step
         self.greens = [Green(onset=t, green=green) for t in onsets]
         self.crossings: dict[str, float] = {}
@@ -169,10 +169,11 @@ class _Crossings:
 
 
 def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder: Path, seed: int,
-               red: float = 60.0, green: float = 60.0, cycles: int = 6) -> list[Green]:
-    """Worker body: S's queue discharging through the movement at a long green, every cycle
-    after the first (a saturated stream: a vehicle a second on each lane)."""
-    cycle = red + green
+               red: float = 60.0, green: float = 60.0, cycles: int = 6, yellow: float = 0.0) -> list[Green]:
+    """Worker body: S's queue discharging through the movement at a long green and the
+    ``yellow`` after it, every cycle after the first (a saturated stream: a vehicle a second
+    on each lane)."""
+    cycle = red + green + yellow
     horizon = cycles * cycle
     route = ["S", f"{TARGETS[m.direction]}out"]
     vehicles = [element("route", id="r", edges=" ".join(route))]
@@ -180,9 +181,10 @@ def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder
                          departPos="base", departSpeed="max") for k in range(int(horizon)) for lane in range(m.lanes)]
     probe = build(folder / "probe", m, vehicle, vehicles, None, 1.0, traffic_light=True)  # C's link order
     state = link_states(probe.net, {tuple(route)})
-    built = build(folder, m, vehicle, vehicles, ((red, "r" * len(state)), (green, state)), horizon)
+    phases = ((red, "r" * len(state)), (green, state)) + (((yellow, state.replace("G", "y")),) if yellow > 0 else ())
+    built = build(folder, m, vehicle, vehicles, phases, horizon)
     onsets = [k * cycle + red for k in range(1, cycles)]
-    observer = _Crossings(m.lanes, onsets, micro.step, green)
+    observer = _Crossings(_lanes("S", m.lanes), onsets, micro.step, green)
     with console_to(folder / "out" / "console.log"):
         run_sumo(built, folder / "out", horizon, micro.step, micro_options(micro), lambda t: None,
                  micro_setup(micro), observe=observer)
@@ -190,10 +192,12 @@ def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder
 
 
 def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder: Path, seed: int,
-                   major_flow: float, warmup: float = 300.0, measured: float = 1800.0) -> float:
+                   major_flow: float, warmup: float = 300.0, measured: float = 1800.0) -> dict:
     """Worker body: the minor movement's capacity (veh/h) against ``major_flow`` (veh/h,
     Poisson, seeded, split evenly over its major streams ``MAJORS``): the crossings of S's
-    stop line per hour of a saturated minor stream, after a warm-up. A permissive movement
+    stop line per hour of a saturated minor stream, after a warm-up; and the times the
+    major vehicles crossed their stop lines (the stream the minor one saw, no longer
+    Poisson once the road has spaced it). A permissive movement
     is a green 'g' against the opposite approach N's straight 'G' (SUMO makes it yield); a
     minor one crosses the priority junction's major road W-E."""
     horizon = warmup + measured
@@ -223,12 +227,17 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
         probe = build(folder / "probe", m, vehicle, lines, None, 1.0, traffic_light=True)
         signal = ((horizon, link_states(probe.net, {("N", "Sout")}, {("S", target)})),)
     built = build(folder, m, vehicle, lines, signal, horizon)
-    observer = _Crossings(m.lanes, [], micro.step)
+    observer = _Crossings([lane for arm in ("S", *majors) for lane in _lanes(arm, m.lanes)], [], micro.step)
     with console_to(folder / "out" / "console.log"):
         run_sumo(built, folder / "out", horizon, micro.step, micro_options(micro), lambda t: None,
                  micro_setup(micro), observe=observer)
     minor = [t for vid, t in observer.crossings.items() if vid.startswith("m") and t >= warmup]
-    return len(minor) / measured * 3600.0
+    crossed = sorted(round(t, 2) for vid, t in observer.crossings.items() if not vid.startswith("m"))
+    return {"capacity": len(minor) / measured * 3600.0, "majors": crossed}
+
+
+def _lanes(arm: str, lanes: int) -> list[str]:
+    return [f"{arm}_{k}" for k in range(lanes)]
 
 
 def free_flow(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder: Path, seed: int,

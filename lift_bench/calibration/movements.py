@@ -38,6 +38,7 @@ from ..models.lift.priority import DIRECTIONS, MINOR
 from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
+from .estimators import startup_headways
 from .junctions import JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
@@ -96,6 +97,26 @@ def movement_types(net_file: Path) -> list[MovementType]:
     return types
 
 
+def network_signal(net_file: Path) -> tuple[float, float]:
+    """(green, yellow): the median durations (s) of the network's greens and of the yellows
+    that follow them ((60, 0): no signal). The saturation test junctions run that green and
+    that yellow, so micro's start-up and its use of the yellow are the network's."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withPrograms=True)
+    greens, yellows = [], []
+    for tls in net.getTrafficLights():
+        for program in tls.getPrograms().values():
+            phases = program.getPhases()
+            for before, phase in zip(phases[-1:] + phases[:-1], phases):
+                if "y" in phase.state.lower() and any(c in "Gg" for c in before.state):
+                    yellows.append(float(phase.duration))
+                    greens.append(float(before.duration))
+    if not greens:
+        return 60.0, 0.0
+    return max(10.0, float(statistics.median(greens))), float(statistics.median(yellows))
+
+
 @dataclass
 class Row:
     """One movement type's measurements (NaN where the type has none)."""
@@ -108,8 +129,11 @@ class Row:
     free_delay: float = math.nan  # s, micro: lone vehicle's time lost through the junction
     kinematic_delay: float = math.nan  # s, LIFT's braking and accelerating rule
     approach_delay: float = math.nan  # s, yielding types: what micro's lone vehicle loses beyond the rule
-    critical_gap: float = math.nan  # s, fitted
-    follow_up: float = math.nan  # s, fitted
+    startup_headways: list = field(default_factory=list)  # s, micro: 2nd, 3rd, ... vehicle above saturation
+    critical_gap: float = math.nan  # s, fitted to Harders' formula (lwr's rule)
+    follow_up: float = math.nan  # s, fitted to Harders' formula
+    lag_critical_gap: float = math.nan  # s, fitted to LIFT's lag rule on micro's major crossings
+    lag_follow_up: float = math.nan  # s, the same
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
 
@@ -124,8 +148,9 @@ class Row:
                 "saturation_headway_s": _r(self.saturation_headway), "fd_headway_s": _r(self.fd_headway),
                 "first_lost_time_s": _r(self.first_lost_time), "free_delay_s": _r(self.free_delay),
                 "kinematic_delay_s": _r(self.kinematic_delay), "approach_delay_s": _r(self.approach_delay),
-                "critical_gap_s": _r(self.critical_gap),
-                "follow_up_s": _r(self.follow_up)}
+                "startup_headways_s": " ".join(f"{h:g}" for h in self.startup_headways),
+                "critical_gap_s": _r(self.critical_gap), "follow_up_s": _r(self.follow_up),
+                "lag_critical_gap_s": _r(self.lag_critical_gap), "lag_follow_up_s": _r(self.lag_follow_up)}
 
 
 def _r(value: float, digits: int = 3):
@@ -137,6 +162,7 @@ class Table:
     rows: list[Row]
     reference: Row | None  # the most common straight type that does not yield: tau_j, reaction, stop offset
     flows: tuple[float, ...]
+    yellow: float = 0.0  # s, the network's (median) yellow, after the saturation tests' greens
 
 
 def harders(flow, critical_gap: float, follow_up: float):
@@ -159,8 +185,44 @@ def fit_gaps(flows, capacities) -> tuple[float, float]:
     return float(fit.x[0]), float(fit.x[1])
 
 
+def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float) -> np.ndarray:
+    """Crossings in [start, end) of a saturated minor stream under LIFT's lag rule (it goes
+    a critical gap after the last major crossing, its followers a follow-up apart, until
+    the next major crossing) against the major crossing times ``majors``, for each of
+    ``critical_gaps``."""
+    m = np.concatenate(([-1e9], np.sort(np.asarray(majors, dtype=float)), [1e9]))
+    t_c = np.asarray(critical_gaps, dtype=float)[None, :]
+    first = m[:-1, None] + t_c
+    first = np.where(first < start, first + np.ceil((start - first) / follow_up) * follow_up, first)
+    upper = np.minimum(m[1:], end)[:, None]
+    return np.maximum(0.0, np.ceil((upper - first) / follow_up - 1e-9)).sum(axis=0)
+
+
+def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:
+    """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
+    crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
+    squares over ``runs``, each (major crossing times, minor crossings)): LIFT's major
+    streams are spaced by the road as micro's are, so fitting its own rule to them, not a
+    Poisson formula, is what makes its capacity micro's. A coarse grid, then a fine one."""
+    observed = np.asarray([count for _, count in runs], dtype=float)
+
+    def best(critical, follow):
+        score, at = math.inf, (math.nan, math.nan)
+        for t_f in follow:
+            counts = np.stack([lag_rule_counts(majors, start, end, critical, t_f / lanes) for majors, _ in runs])
+            error = ((counts - observed[:, None]) ** 2).sum(axis=0)
+            k = int(np.argmin(error))
+            if error[k] < score:
+                score, at = float(error[k]), (float(critical[k]), float(t_f))
+        return at
+
+    t_c, t_f = best(np.arange(1.0, 15.0001, 0.1), np.arange(1.0, 5.0001, 0.1))
+    return best(np.arange(max(0.5, t_c - 0.1), t_c + 0.1001, 0.01), np.arange(max(0.5, t_f - 0.1), t_f + 0.1001, 0.01))
+
+
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
-                  flows=FLOWS, warmup: float = 300.0, measured: float = 1800.0, run_tasks=None) -> Table:
+                  flows=FLOWS, warmup: float = 300.0, measured: float = 1800.0, run_tasks=None,
+                  signal: tuple[float, float] = (60.0, 0.0)) -> Table:
     """Every type's micro measurements, each in a fresh worker (``run_tasks``): a standing
     queue through each type that does not yield (a priority movement's at a green of its
     own: it discharges as it would unhindered), a lone vehicle's delay through every type,
@@ -172,7 +234,8 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
             protected = dataclasses.replace(t.test(), control="signalized")
             for seed in seeds:
                 tasks[("saturation", name, seed)] = (saturation, (protected, vehicle, micro,
-                                                                  folder / f"sat-{name}-{seed}", seed))
+                                                                  folder / f"sat-{name}-{seed}", seed, 60.0, signal[0],
+                                                                  6, signal[1]))
         tasks[("free", name)] = (free_flow, (t.test(), vehicle, micro, folder / f"free-{name}", 1))
         if t.yields:
             for q in flows:
@@ -185,32 +248,41 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
     for row in rows:
         t, name = row.type, f"{row.type.direction}-{row.type.control}"
         if not t.yields:
-            row.saturation = measure([g for s in seeds for g in results[("saturation", name, s)]])
+            greens = [g for s in seeds for g in results[("saturation", name, s)]]
+            row.saturation = measure(greens)
             row.saturation_headway = row.saturation.saturation_headway.mean
+            row.startup_headways = startup_headways(greens, row.saturation_headway)
             row.first_lost_time = row.saturation.first_lost_time.mean
         free = results[("free", name)]
         row.free_delay = free["duration"] - free["free"]
         row.kinematic_delay = speed_change_delay(t.speed, t.internal_speed, t.speed, vehicle.accel, vehicle.decel)
         if t.yields:
             row.approach_delay = max(0.0, row.free_delay - row.kinematic_delay)
-            row.capacities = {q: float(np.mean([results[("gap", name, q, s)] for s in seeds])) for q in flows}
+            runs = {(q, s): results[("gap", name, q, s)] for q in flows for s in seeds}
+            row.capacities = {q: float(np.mean([runs[q, s]["capacity"] for s in seeds])) for q in flows}
             row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
+            row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(
+                [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs.values()], warmup, warmup + measured,
+                t.lanes)
     straight = [r for r in rows if r.saturation is not None and r.type.direction == "straight"]
     reference = max(straight, key=lambda r: r.type.count) if straight else None
     tau_j = vehicle.effective_length / reference.saturation.wave_speed_pooled if reference else 1.0
     for row in rows:
         row.fd_headway = vehicle.effective_length / row.type.internal_speed + tau_j
-    return Table(rows, reference, tuple(flows))
+    return Table(rows, reference, tuple(flows), signal[1])
 
 
-def gaps_of(table: Table, base: Gaps) -> Gaps:
+def gaps_of(table: Table, base: Gaps, rule: str) -> Gaps:
     """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
     of each direction) on its most common type, with the approach delay measured there;
-    else ``base``'s."""
+    else ``base``'s. ``rule``: ``lag`` (LIFT's event rule, fitted on micro's own major
+    streams) or ``harders`` (lwr's formula, fitted against the nominal major flows)."""
     fitted = {}
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
         kind = "permissive" if row.type.control == "permissive" else row.type.direction
-        fitted[kind] = Gap(critical_gap=round(row.critical_gap, 2), follow_up=round(row.follow_up, 2),
+        gap, follow = ((row.lag_critical_gap, row.lag_follow_up) if rule == "lag"
+                       else (row.critical_gap, row.follow_up))
+        fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
                            approach_delay=round(row.approach_delay, 2))
     return dataclasses.replace(base, **fitted)
 
@@ -226,7 +298,9 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
     unchanged. Also the reasons, in words."""
     ref = table.reference
     reasons = {}
-    gaps = gaps_of(table, base.lift.gaps)
+    gaps = gaps_of(table, base.lift.gaps, "lag")
+    lwr = dataclasses.replace(base.lwr, gaps=gaps_of(table, base.lwr.gaps or base.lift.gaps, "harders"))
+    base = dataclasses.replace(base, lwr=lwr)
     if ref is None:
         lift = dataclasses.replace(base.lift, gaps=gaps)
         reasons["lift"] = "the network has no straight movement that does not yield to measure a saturation " \
@@ -239,11 +313,18 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
     lift = dataclasses.replace(base.lift, tau_f=round(tau_f, 3), tau_j=round(tau_j, 3),
                                reaction=round(max(0.0, s.first_lost_time.mean), 3),
                                stop_offset=round(max(0.0, s.stop_offset.mean), 3), movement_speeds=True,
-                               speed_changes=True, yielding=True, gaps=gaps)
+                               speed_changes=True, yielding=True, gaps=gaps,
+                               startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0)
     reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
                        f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
-                       f"tau_j, reaction and stop offset from {ref.type.direction} {ref.type.control} at "
-                       f"{ref.type.speed:g} m/s ({ref.type.count} movements, the most common straight type)")
+                       f"tau_j, reaction, start-up headways and stop offset from {ref.type.direction} "
+                       f"{ref.type.control} at {ref.type.speed:g} m/s ({ref.type.count} movements, the most common "
+                       f"straight type); yellow_used stays 0 (micro's vehicles took {s.yellow_crossings.mean:.2f} "
+                       f"per {table.yellow:g} s yellow at the end of a saturated test green, "
+                       f"{s.yellow_crossings.mean * ref.saturation_headway:.2f} s of it at the saturation headway, "
+                       f"but a network's discharges mostly end behind queues, and on the built-in grid counting "
+                       f"it made lift's VHT 17 % short of micro's, against 5.5 % over without it); gaps fitted to LIFT's lag rule on micro's major streams, lwr's to "
+                       f"Harders' formula")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))

@@ -19,7 +19,7 @@ from ..presets import ModelParams
 from ..scenarios import build
 from ..sumo_tools import sumo_version
 from .junctions import Vehicle
-from .movements import FLOWS, Table, derive_network, measure_table, model_capacities, movement_types
+from .movements import FLOWS, Table, derive_network, measure_table, model_capacities, movement_types, network_signal
 from .preset_file import write_preset
 
 KINDS = ("grid", "sumo", "osm")
@@ -51,7 +51,8 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
         vehicle = Vehicle(round(mix.length, 3), round(mix.effective_length - mix.length, 3), round(mix.accel, 3),
                           round(mix.decel, 3))
         tests = Path(tmp) / "tests"
-        table = measure_table(types, vehicle, base.micro, tests, seeds, flows, warmup, measured, workers.run_tasks)
+        table = measure_table(types, vehicle, base.micro, tests, seeds, flows, warmup, measured, workers.run_tasks,
+                              network_signal(built.net))
         params, reasons = derive_network(table, base, vehicle)
         model_capacities(table, params, tests, seeds, warmup, measured)
     provenance = {
@@ -113,15 +114,22 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
             parts.append(f"headway {row.saturation_headway:.2f} s (FD {row.fd_headway:.2f})")
         parts.append(f"delay {row.free_delay:.2f} s (rule {row.kinematic_delay:.2f})")
         if row.critical_gap == row.critical_gap:
-            parts.append(f"approach +{row.approach_delay:.2f} s, gap {row.critical_gap:.1f}/{row.follow_up:.1f} s")
+            parts.append(f"approach +{row.approach_delay:.2f} s, gap {row.critical_gap:.1f}/{row.follow_up:.1f} s "
+                         f"(lag rule {row.lag_critical_gap:.1f}/{row.lag_follow_up:.1f})")
+        if row.startup_headways:
+            parts.append("start-up " + " ".join(f"{h:g}" for h in row.startup_headways) + " s")
         rows.append((name, ", ".join(parts), ""))
     lift, paper = cal.params.lift, cal.paper.lift
-    for name in ("tau_f", "tau_j", "reaction", "stop_offset"):
+    for name in ("tau_f", "tau_j", "reaction", "stop_offset", "startup_headways", "yellow_used"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
     for direction in ("straight", "left", "right", "permissive"):
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)
         rows.append((f"lift gaps.{direction}", f"{g.critical_gap} / {g.follow_up} / {g.approach_delay}",
                      f"{p.critical_gap} / {p.follow_up} / {p.approach_delay}"))
+    lwr, paper_lwr = cal.params.lwr.gaps or lift.gaps, cal.paper.lwr.gaps or paper.gaps
+    for direction in ("straight", "left", "right", "permissive"):
+        g, p = getattr(lwr, direction), getattr(paper_lwr, direction)
+        rows.append((f"lwr gaps.{direction}", f"{g.critical_gap} / {g.follow_up}", f"{p.critical_gap} / {p.follow_up}"))
     for name in ("tauff", "taufj", "taujf", "taujj"):
         rows.append((f"meso {name}", str(getattr(cal.params.meso, name)), str(getattr(cal.paper.meso, name))))
     return rows

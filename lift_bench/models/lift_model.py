@@ -73,7 +73,7 @@ def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) ->
     departures' routes (``read_network``), LIFT's FD; the stop offset only if asked (it is
     LIFT's calibration to micro, not kinematic-wave theory)."""
     mix = built.vehicle_mix
-    return read_network(built.net, mix.effective_length, p.tau_j, p.yellow_is_green,
+    return read_network(built.net, mix.effective_length, p.tau_j, p.yellow_green,
                         p.stop_offset if stop_offset else None, route_set(built.departures), p.tau_f,
                         (mix.accel, mix.decel) if p.speed_changes else None)
 

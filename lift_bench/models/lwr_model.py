@@ -32,7 +32,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     p = params.lift
     network = network_of(built, p, stop_offset=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
-    gaps = p.gaps.table() if p.yielding else None
+    gaps = (params.lwr.gaps or p.gaps).table() if p.yielding else None
     notes = (unmodelled(built.net, gaps) + vehicle_notes(built) + short_edge_notes(network)
              + green_notes(never, [], "lift and lwr", None))
     return notes, {**short_edge_facts(network), "never_green": never}
@@ -45,7 +45,8 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD, params.lwr.min_step)
     engine = LwrEngine(network, read_departures(built.departures, network), p.tau_f, dt, horizon,
                        built.signals_at_route_ends, period=BASE_PERIOD, movement_speeds=p.movement_speeds,
-                       gaps=p.gaps.table() if p.yielding else None, major_window=params.lwr.major_window)
+                       gaps=(params.lwr.gaps or p.gaps).table() if p.yielding else None,
+                       major_window=params.lwr.major_window)
     return network, engine.run(progress), mix.length
 
 

@@ -78,7 +78,7 @@ def lift_paths(stays: Path, net: Path, effective_length: float, route: Route, ho
     behind the vehicles still ahead of it, moving up as each crosses the stop line; it is
     sampled every ``step`` s and at its arrival and exit. Across a junction it moves
     evenly from one stop line to the next link's upstream end."""
-    network = read_network(net, effective_length, tau_j=1.0, yellow_is_green=False)  # geometry only
+    network = read_network(net, effective_length, tau_j=1.0, yellow_green=0.0)  # geometry only
     table = pd.read_csv(stays, dtype={"vehicle": str, "edge": str})
     table["out"] = table["out"].fillna(np.inf)
     table = table.sort_values(["vehicle", "in"], kind="stable")

@@ -110,7 +110,7 @@ def storage(length: float, lanes: int, effective_length: float, stop_offset: flo
     return float(lanes * math.ceil((length - stop_offset) / effective_length - 1e-9))
 
 
-def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_is_green: bool,
+def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_green: float,
                  stop_offset: float | None = None, routes=None, tau_f: float | None = None,
                  kinematics: tuple[float, float] | None = None) -> Network:
     """Read links (the net's road edges: their car lanes only), movements between them
@@ -149,7 +149,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_i
             signal = None
             if conn.getTLSID():
                 phases, offset = programs[conn.getTLSID()]
-                signal = Signal.from_phases(phases, conn.getTLLinkIndex(), offset, yellow_is_green)
+                signal = Signal.from_phases(phases, conn.getTLLinkIndex(), offset, yellow_green)
             turn = conn.getDirection() != "s"
             target_link = edge_link[target.getID()]
             node = roads[group[-1]].getToNode()
@@ -296,7 +296,8 @@ def _yield(node, indexes: dict, conn, connections, lid: str, edge_link: dict, pr
                 foes.add((a, b))
     if not foes:
         return None
-    return Yield(DIRECTIONS.get(conn.getDirection(), "straight"), tuple(sorted(foes)), permissive, stop)
+    return Yield(DIRECTIONS.get(conn.getDirection(), "straight"), tuple(sorted(foes)), permissive, stop,
+                 bool(conn.getTLSID()))
 
 
 def _first_connection(moves):

@@ -25,17 +25,19 @@ DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "left", "r": "righ
 class Yield:
     """How one movement yields: its direction (a minor link's gap-acceptance parameters'
     key, ``kind``), the movements it lets go first (LIFT's (from link, to link) keys), the windows of its signal
-    in which it does (None: always, a minor link) and whether it stops first."""
+    in which it does (None: always: a minor link, or a signal whose every phase is its
+    permissive green), whether it stops first and whether it is at a signal."""
 
     direction: str
     foes: tuple[tuple[str, str], ...]
     permissive: Signal | None = None
     stop: bool = False
+    signalized: bool = False
 
     @property
     def kind(self) -> str:
         """Its gap-acceptance parameters' key: ``permissive`` at a signal, else its direction."""
-        return "permissive" if self.permissive is not None else self.direction
+        return "permissive" if self.signalized else self.direction
 
     def at(self, t: float) -> bool:
         """Whether the movement yields at time ``t``."""

@@ -37,13 +37,18 @@ class Signal:
         object.__setattr__(self, "greens", tuple(greens))
 
     @classmethod
-    def from_phases(cls, phases, link_index: int, offset: float, yellow_is_green: bool) -> "Signal | None":
-        """Build from SUMO (duration, state) phases; None if the movement is always green."""
-        return cls.of_states(phases, link_index, offset, GREEN_OR_YELLOW if yellow_is_green else GREEN)
+    def from_phases(cls, phases, link_index: int, offset: float, yellow_green: float) -> "Signal | None":
+        """Build from SUMO (duration, state) phases; None if the movement is always green.
+        ``yellow_green``: the seconds of a yellow right after a green that count as green
+        (0: none; inf: every yellow, ``yellow_is_green``)."""
+        if yellow_green == math.inf:
+            return cls.of_states(phases, link_index, offset, GREEN_OR_YELLOW)
+        return cls.of_states(phases, link_index, offset, GREEN, yellow_green)
 
     @classmethod
-    def of_states(cls, phases, link_index: int, offset: float, allowed) -> "Signal | None":
-        """The windows in which ``link_index``'s state is one of ``allowed``; None if always."""
+    def of_states(cls, phases, link_index: int, offset: float, allowed, yellow_green: float = 0.0) -> "Signal | None":
+        """The windows in which ``link_index``'s state is one of ``allowed``, each followed by
+        up to ``yellow_green`` seconds of the yellow after it; None if always."""
         windows, t = [], 0.0
         for duration, state in phases:
             if state[link_index] in allowed:
@@ -51,6 +56,8 @@ class Signal:
                     windows[-1] = (windows[-1][0], t + duration)
                 else:
                     windows.append((t, t + duration))
+            elif state[link_index] in "yY" and yellow_green > 0 and windows and windows[-1][1] == t:
+                windows[-1] = (windows[-1][0], t + min(duration, yellow_green))
             t += duration
         if windows == [(0.0, t)]:
             return None
