@@ -175,14 +175,21 @@ def harders(flow, critical_gap: float, follow_up: float):
 
 def fit_gaps(flows, capacities) -> tuple[float, float]:
     """(critical gap, follow-up) of the Harders curve nearest the measured capacities (least
-    squares, each point weighted by the capacity at zero flow, so that the near-empty end
-    does not weigh more than the rest)."""
+    squares of relative errors, ``_relative``)."""
     from scipy.optimize import least_squares
 
     q, c = np.asarray(flows, float), np.asarray(capacities, float)
-    scale = max(float(c.max()), 1.0)
+    scale = _relative(c)
     fit = least_squares(lambda p: (harders(q, *p) - c) / scale, x0=[6.0, 2.5], bounds=([0.5, 0.5], [30.0, 10.0]))
     return float(fit.x[0]), float(fit.x[1])
+
+
+def _relative(capacities) -> np.ndarray:
+    """The scale of each capacity's error in a fit: the capacity itself, but at least a tenth
+    of the largest (the zero-flow one), so that the fit is one of relative errors across the
+    range without the near-blocked end, where a vehicle more or less is most of it, ruling."""
+    c = np.asarray(capacities, dtype=float)
+    return np.maximum(c, max(0.1 * float(c.max()), 1.0))
 
 
 def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float) -> np.ndarray:
@@ -201,16 +208,17 @@ def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: 
 def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
     crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
-    squares over ``runs``, each (major crossing times, minor crossings)): LIFT's major
+    squares of relative errors over ``runs``, each (major crossing times, minor crossings)): LIFT's major
     streams are spaced by the road as micro's are, so fitting its own rule to them, not a
     Poisson formula, is what makes its capacity micro's. A coarse grid, then a fine one."""
     observed = np.asarray([count for _, count in runs], dtype=float)
+    scale = _relative(observed)[:, None]
 
     def best(critical, follow):
         score, at = math.inf, (math.nan, math.nan)
         for t_f in follow:
             counts = np.stack([lag_rule_counts(majors, start, end, critical, t_f / lanes) for majors, _ in runs])
-            error = ((counts - observed[:, None]) ** 2).sum(axis=0)
+            error = (((counts - observed[:, None]) / scale) ** 2).sum(axis=0)
             k = int(np.argmin(error))
             if error[k] < score:
                 score, at = float(error[k]), (float(critical[k]), float(t_f))
