@@ -131,7 +131,11 @@ def network_metrics(agg: pd.DataFrame, per_edge: pd.DataFrame, ref: str) -> pd.D
 def edges_by_density(agg: pd.DataFrame, models) -> list[str]:
     """Edges by decreasing mean density over ``models`` (the reference alone, usually)."""
     sub = agg[agg["model"].isin(models)]
-    mean = sub.groupby("edge", sort=False)["density"].mean()
+    return edges_by_mean(sub.groupby("edge", sort=False)["density"].mean())
+
+
+def edges_by_mean(mean: pd.Series) -> list[str]:
+    """The edges of a per-edge mean density, by decreasing mean (ties in their order)."""
     return list(mean.sort_values(ascending=False, kind="stable").index)
 
 

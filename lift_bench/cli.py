@@ -150,13 +150,15 @@ def run(
                                                   "large) for timespace --trajectories."),
     uxsim_core: Optional[str] = typer.Option(None, help="The uxsim model's core: python or cpp [default: the "
                                                         "preset's, python]."),
+    xml: bool = typer.Option(False, help="Every model also writes SUMO's edgedata.xml beside its edgedata.parquet."),
     progress: bool = typer.Option(True, help="Show progress bars."),
 ):
     """Build a scenario and run every model on the same departures; store edge series."""
     from .runner import FAILED_SUFFIX, execute, make_request
     from .store import read_manifest
 
-    request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma, trajectories, uxsim_core)
+    request = make_request(scenario, _comma_list(models), horizon, seed, params, out, sigma, trajectories, uxsim_core,
+                           xml)
     outcome = execute(request, show_progress=progress)
     for note in read_manifest(outcome.folder)["notes"]:
         typer.echo(f"note: {note}", err=True)
@@ -413,6 +415,27 @@ def ncurves(
     run = Run.load(_run_folder(target, results))
     folder, _ = draw_ncurves(run, _comma_list(edges), _comma_list(models), ref)
     typer.echo(f"written: {folder}")
+
+
+@app.command()
+@user_errors
+def export(
+    target: Optional[str] = RUN_ARGUMENT,
+    csv: bool = typer.Option(False, "--csv/--no-csv", help="Write the edge table as one CSV (the edges.csv of older runs)."),
+    results: Path = RESULTS_OPTION,
+):
+    """Write a run's stored tables in another format, into RUN/export/."""
+    from . import staging
+    from .edge_table import CSV, export_csv
+    from .evaluate import Run
+
+    if not csv:
+        raise UserError("export: name a format: --csv")
+    run = Run.load(_run_folder(target, results))
+    final = run.folder / "export"
+    with staging.replacing(final) as out:
+        export_csv(run.edge_store, out / CSV)
+    typer.echo(f"written: {final / CSV}")
 
 
 @app.command()

@@ -19,7 +19,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import analysis, measures, plots, seed_stats, staging, standstills, store, sweep
+from . import analysis, plots, seed_stats, staging, standstills, store, sweep
+from .edge_table import EdgeTable
 from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
 from .errors import UserError
@@ -41,7 +42,7 @@ class EdgeSelection:
 class Run:
     folder: Path
     manifest: dict
-    table: pd.DataFrame
+    edge_store: EdgeTable  # read lazily: the models, edges and columns asked for
 
     @classmethod
     def load(cls, folder: Path) -> "Run":
@@ -50,10 +51,15 @@ class Run:
         if unknown or not SCENARIO_NAME.fullmatch(manifest["scenario"]):
             what = f"model {unknown[0]!r} is unknown" if unknown else f"scenario {manifest['scenario']!r} is not a valid name"
             raise UserError(f"{folder / store.MANIFEST}: {what}")
-        table = measures.read_table(folder / store.TABLE, manifest["models"], manifest["horizon_s"],
-                                    manifest["base_period_s"])
-        store.verify(folder, manifest, store.TABLE)
+        table = EdgeTable.open(folder, manifest["models"], manifest["horizon_s"], manifest["base_period_s"])
+        for name in table.files:
+            store.verify(folder, manifest, name)
         return cls(folder, manifest, table)
+
+    @property
+    def table(self) -> pd.DataFrame:
+        """The whole edge table (a small run's; analysis reads ``edge_store`` lazily)."""
+        return self.edge_store.read(self.manifest["models"])
 
     @property
     def reference(self) -> str:
@@ -126,7 +132,7 @@ class Run:
 
     @property
     def all_edges(self) -> list[str]:
-        return list(dict.fromkeys(self.table["edge"]))
+        return self.edge_store.edges
 
     def edges(self, chosen, ref: str, top: int = TOP_EDGES) -> "EdgeSelection":
         """The edges to show: ``chosen``, else the scenario's observed edges, else all of
@@ -145,14 +151,14 @@ class Run:
         if len(have) <= top:
             return EdgeSelection(have, "every edge")
         by = [ref] if ref in self.manifest["models"] else self.manifest["models"]
-        ranked = analysis.edges_by_density(self.table, by)
+        ranked = analysis.edges_by_mean(self.edge_store.mean_density(by))
         return EdgeSelection(ranked[:top], f"the {top} of {len(have)} edges with the largest mean "
                                            f"{' and '.join(by) if len(by) < 3 else 'all-model'} density")
 
     def aggregated(self, models: list[str], edges: list[str], period: float) -> pd.DataFrame:
         """The run's series for these models and edges, aggregated to ``period`` seconds."""
-        table = self.table[self.table["model"].isin(models) & self.table["edge"].isin(edges)]
-        return measures.aggregate(table, period)
+        every = len(edges) == len(self.all_edges) and set(edges) == set(self.all_edges)
+        return self.edge_store.aggregated(models, None if every else edges, period)
 
 
 def markdown_table(df: pd.DataFrame, digits: int = 1) -> str:

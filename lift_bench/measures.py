@@ -1,4 +1,4 @@
-"""Edge time series: read SUMO edgeData, derive Edie's measures, aggregate to longer periods.
+"""Edge time series: from edgeData intervals (``edgedata.read``), derive Edie's measures, aggregate to longer periods.
 
 Edie's generalized definitions over an interval of length T on an edge of length L:
 density k = total time spent / (T * L), flow q = total distance travelled / (T * L), and
@@ -13,7 +13,6 @@ speed (m/s), sampled_seconds (veh*s), distance (veh*m), entered, left.
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
@@ -35,29 +34,6 @@ def edge_geometry(net_file: Path) -> pd.DataFrame:
     net = sumolib.net.readNet(str(net_file))
     rows = [(e.getID(), e.getLength(), road_lanes(e)) for e in road_edges(net)]
     return pd.DataFrame(rows, columns=["edge", "length", "lanes"])
-
-
-def read_edgedata(path: Path) -> pd.DataFrame:
-    """Raw edgeData intervals: edge, begin, end, sampled_seconds, distance, entered, left.
-
-    SUMO reports ``speed`` as distance / sampledSeconds, so distance = speed * sampledSeconds
-    (written with 4 decimals by our runs). Edges absent from an interval had no vehicle.
-    Counts are read as numbers, not integers: the fluid lwr model passes fractions of vehicles.
-    """
-    rows = []
-    for _, interval in ET.iterparse(path, events=("end",)):
-        if interval.tag != "interval":
-            continue
-        begin, end = float(interval.get("begin")), float(interval.get("end"))
-        for edge in interval.iter("edge"):
-            sampled = float(edge.get("sampledSeconds", 0.0))
-            speed = float(edge.get("speed", 0.0))
-            rows.append(
-                (edge.get("id"), begin, end, sampled, speed * sampled,
-                 float(edge.get("entered", 0)), float(edge.get("left", 0)))
-            )
-        interval.clear()
-    return pd.DataFrame(rows, columns=["edge", "begin", "end", "sampled_seconds", "distance", "entered", "left"])
 
 
 def edge_series(raw: pd.DataFrame, geometry: pd.DataFrame, model: str, period: float, horizon: float) -> pd.DataFrame:
@@ -166,7 +142,3 @@ def table_problem(df: pd.DataFrame, models: list[str], horizon: float, base: flo
         return (f"{row['model']} {row['edge']} at {row['begin']:g} s: density {row['density']:g} does not match "
                 "sampled_seconds / (period * length)")
     return None
-
-
-def write_table(df: pd.DataFrame, path: Path) -> None:
-    df.to_csv(path, index=False, float_format="%.6g")

@@ -18,9 +18,7 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-import pandas as pd
-
-from . import __version__, measures, standstills, store, workers
+from . import __version__, edge_table, edgedata, measures, standstills, store, workers
 from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
 from .presets import UXSIM_CORES, ModelParams, load_preset
 from .errors import ModelRunError, UserError
@@ -41,12 +39,13 @@ class RunRequest:
     horizon: float
     out_root: Path
     trajectories: bool = False  # micro writes FCD (``models.FCD``)
+    xml: bool = False  # every model writes SUMO's edgedata.xml beside its Parquet
 
 
 def make_request(
     scenario: str, models: list[str] | None, horizon: float | None, seed: int | None,
     preset: str, out_root: Path, sigma: float | None = None, trajectories: bool = False,
-    uxsim_core: str | None = None,
+    uxsim_core: str | None = None, xml: bool = False,
 ) -> RunRequest:
     """Validate the user's choices into a RunRequest (UserError on anything wrong)."""
     if horizon is not None and not (horizon > 0 and horizon % BASE_PERIOD == 0):  # nan and inf too
@@ -74,7 +73,7 @@ def make_request(
         if uxsim_core not in UXSIM_CORES:
             raise UserError(f"--uxsim-core {uxsim_core}: must be one of {', '.join(UXSIM_CORES)}")
         params = dataclasses.replace(params, uxsim=dataclasses.replace(params.uxsim, core=uxsim_core))
-    return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root), trajectories)
+    return RunRequest(sc, p.name, params, chosen, sc.horizon, Path(out_root), trajectories, xml)
 
 
 def check_out_root(root: Path) -> None:
@@ -114,8 +113,7 @@ def execute(request: RunRequest, show_progress: bool = True) -> RunOutcome:
             raise ModelRunError("every model failed: " + "; ".join(failed[m] for m in request.models))
         for model in failed:
             keep_model_logs(run.staging, model, failed[model])
-        table = collect_series(built, ran, run.staging, request.horizon)
-        measures.write_table(table, run.staging / store.TABLE)
+        write_series(built, ran, run.staging, request.horizon)
         record = manifest(request, built, run.final.name, run.staging, stats, ran, failed)
         record["checksums"] = store.checksums(run.staging, analysed_files(ran))
         store.write_manifest(run.staging, record)
@@ -124,7 +122,7 @@ def execute(request: RunRequest, show_progress: bool = True) -> RunOutcome:
 
 def analysed_files(models) -> list[str]:
     """The files of a run that compare, fd and report read (besides the manifest)."""
-    return [store.TABLE, store.DEPARTURES, *(f"{m}/{TRIPINFO}" for m in models)]
+    return [*(edge_table.part(m) for m in models), store.DEPARTURES, *(f"{m}/{TRIPINFO}" for m in models)]
 
 
 def check_models(built: BuiltScenario, request: RunRequest) -> None:
@@ -159,19 +157,19 @@ def keep_model_logs(folder: Path, model: str, error: str) -> Path:
     return kept
 
 
-def collect_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, horizon: float) -> pd.DataFrame:
+def write_series(built: BuiltScenario, models: tuple[str, ...], folder: Path, horizon: float) -> list[str]:
+    """Each model's edge series from its edgeData into the run's edge table, one model at a
+    time (``edge_table``); the files written."""
     geometry = measures.edge_geometry(built.net)
-    frames = [
-        measures.edge_series(measures.read_edgedata(folder / m / EDGEDATA), geometry, m, BASE_PERIOD, horizon)
-        for m in models
-    ]
-    return pd.concat(frames, ignore_index=True)
+    return [edge_table.write_model(measures.edge_series(edgedata.read(folder / m / EDGEDATA), geometry, m,
+                                                        BASE_PERIOD, horizon), folder, m)
+            for m in models]
 
 
 def run_models(built: BuiltScenario, request: RunRequest, folder: Path, show_progress: bool) -> tuple[dict, dict]:
     """Run every requested model in parallel worker processes: (per-model stats of those
     that ran, model -> one-line error of those that failed)."""
-    tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m, request.trajectories))
+    tasks = {m: (run_one, (m, built, request.params, request.horizon, folder / m, request.trajectories, request.xml))
              for m in request.models}
     with RunDisplay(request.models, request.horizon, show_progress) as display:
         results = workers.run_tasks(tasks, display.update, keep_going=True)
@@ -188,7 +186,7 @@ def _failure_line(model: str, error: BaseException) -> str:
 
 
 def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: float, out: Path,
-            trajectories: bool = False) -> dict:
+            trajectories: bool = False, xml: bool = False) -> dict:
     """Worker body: run one model, console output to ``console.log``; return wall time and
     memory. The cyclic garbage collector is off: the engines make no reference cycles, but
     their millions of small records made it rescan the heap again and again (1.5 of 5 s of
@@ -199,7 +197,7 @@ def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: floa
             gc.disable()  # see below
             _reset_peak_rss()
             start = time.perf_counter()
-            runner(model, trajectories)(built, params, horizon, out, workers.report)
+            runner(model, trajectories)(built, params, horizon, out, workers.report, xml)
             wall = time.perf_counter() - start
     except UserError as exc:
         raise UserError(f"model {model}: {exc}") from None
@@ -279,6 +277,7 @@ def manifest(request: RunRequest, built: BuiltScenario, run_id: str, folder: Pat
         "models": list(ran),
         "failed_models": {m: {"error": failed[m], "logs": f"{m}{FAILED_SUFFIX}"} for m in request.models if m in failed},
         "trajectories": request.trajectories,
+        "xml": request.xml,
         "observed_edges": list(sc.observed_edges),
         "reference": sc.reference,
         "model_stats": stats,

@@ -1,7 +1,7 @@
 """The results store: ``results/<scenario>/<run-id>/`` plus a ``latest`` symlink per scenario.
 
 A run is written into a hidden ``.<run-id>.partial`` folder and renamed when complete, so a
-folder without the dot always holds a finished run (manifest.json and edges.csv included).
+folder without the dot always holds a finished run (manifest.json and the edge table included).
 A run that failed on something other than the user's input keeps its logs in a hidden
 ``.failed-<run-id>`` folder, named in the error message. Run ids carry the start time to
 the millisecond and are reserved by an atomic mkdir, so runs started together never
@@ -31,7 +31,6 @@ except ImportError:  # not on Windows: concurrent runs there may race for ``late
     fcntl = None
 
 MANIFEST = "manifest.json"
-TABLE = "edges.csv"
 DEPARTURES = "scenario/departures.csv"  # the built scenario's, in every run folder
 LATEST = "latest"
 PARTIAL = ".partial"

@@ -30,12 +30,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import measures, schema, staging, store, workers
+from . import schema, staging, store, workers
 from .config import MAX_HORIZON, MAX_SEED, OSM_SUFFIXES, SCENARIO_DIR
 from .models import BASE_PERIOD, KNOWN_MODELS
 from .schema import all_of, between, each, field, non_empty, non_negative
 from .errors import ModelRunError, UserError
-from .runner import RunRequest, analysed_files, check_models, check_out_root, collect_series, make_request
+from .runner import RunRequest, analysed_files, check_models, check_out_root, write_series, make_request
 from .runner import manifest as run_manifest
 from .runner import run_one
 from .scenarios import BuiltScenario, build
@@ -282,10 +282,10 @@ def run_model(pair: Pair, built: BuiltScenario, model: str) -> dict:
 
 
 def finish_pair(pair: Pair, built: BuiltScenario, stats: list[dict]) -> str:
-    """Write the pair's edges.csv and manifest, as ``liftbench run`` does, and publish it."""
+    """Write the pair's edge table and manifest, as ``liftbench run`` does, and publish it."""
     r = pair.request
     folder = pair.partial
-    measures.write_table(collect_series(built, r.models, folder, r.horizon), folder / store.TABLE)
+    write_series(built, r.models, folder, r.horizon)
     record = run_manifest(r, built, pair.name, folder, dict(zip(r.models, stats)))
     record["checksums"] = store.checksums(folder, analysed_files(r.models))
     store.write_manifest(folder, record)

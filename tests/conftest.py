@@ -36,18 +36,25 @@ def mutate(path: str, value):
     return apply
 
 
-def short_run(scenario: str, out: Path, horizon: int = 900) -> Path:
-    """Every model on ``scenario`` for ``horizon`` seconds; the completed run folder."""
-    proc = liftbench("run", scenario, "--horizon", str(horizon), "--out", str(out), "--no-progress")
+def edge_table_bytes(run: Path) -> bytes:
+    """The bytes of a run's stored edge table, every model's partition in turn."""
+    return b"".join(p.read_bytes() for p in sorted(Path(run).glob("edges/model=*/part-0.parquet")))
+
+
+def short_run(scenario: str, out: Path, horizon: int = 900, xml: bool = False) -> Path:
+    """Every model on ``scenario`` for ``horizon`` seconds (with ``xml``, SUMO's edgedata.xml
+    beside the Parquet); the completed run folder."""
+    proc = liftbench("run", scenario, "--horizon", str(horizon), "--out", str(out), "--no-progress",
+                     *(["--xml"] if xml else []))
     assert proc.returncode == 0, proc.stderr
     return (out / scenario / "latest").resolve()
 
 
 @pytest.fixture(scope="session")
 def corridor_run(tmp_path_factory) -> Path:
-    return short_run("corridor", tmp_path_factory.mktemp("results"))
+    return short_run("corridor", tmp_path_factory.mktemp("results"), xml=True)
 
 
 @pytest.fixture(scope="session")
 def lanedrop_run(tmp_path_factory) -> Path:
-    return short_run("lanedrop", tmp_path_factory.mktemp("results"))
+    return short_run("lanedrop", tmp_path_factory.mktemp("results"), xml=True)

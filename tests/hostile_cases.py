@@ -29,6 +29,8 @@ LANEDROP = yaml.safe_load((ROOT / "scenarios" / "lanedrop.yaml").read_text())
 GRID = yaml.safe_load((ROOT / "scenarios" / "grid.yaml").read_text())
 PAPER = yaml.safe_load((ROOT / "configs" / "paper.yaml").read_text())
 RUN = "run"  # a case's folder name for a copy of a completed run
+CSV = "edges.csv"  # the edge table of runs made before the Parquet store
+LIFT_PART = "edges/model=lift/part-0.parquet"
 
 
 @dataclass(frozen=True)
@@ -77,12 +79,43 @@ def cli(*args: str) -> Callable:
     return lambda folder: list(args)
 
 
+def damaged_bytes(file: str, damage, cmd: str = "compare") -> Callable:
+    """``cmd`` on a copy of a completed run whose binary ``file`` was damaged (None: removed)."""
+
+    def setup(folder: Path) -> list[str]:
+        path = folder / RUN / file
+        if damage is None:
+            path.unlink()
+        else:
+            path.write_bytes(damage(path.read_bytes()))
+        return [cmd, RUN]
+
+    return setup
+
+
+def as_older_run(run: Path) -> None:
+    """Make a run folder one of before the Parquet store: its edge table as ``edges.csv``
+    with that file's checksum in the manifest, and no ``edges/``."""
+    from lift_bench import store
+    from lift_bench.edge_table import DIRECTORY, EdgeTable, export_csv
+
+    manifest = json.loads((run / store.MANIFEST).read_text())
+    table = EdgeTable.open(run, manifest["models"], manifest["horizon_s"], manifest["base_period_s"])
+    export_csv(table, run / CSV)
+    shutil.rmtree(run / DIRECTORY)
+    sums = {k: v for k, v in manifest["checksums"].items() if not k.startswith(DIRECTORY + "/")}
+    manifest["checksums"] = {CSV: store.file_sha256(run / CSV), **sums}
+    (run / store.MANIFEST).write_text(json.dumps(manifest, indent=2))
+
+
 def damaged(file: str, damage: Callable[[str], str], *args: str, cmd: str = "compare",
             remove: bool = False) -> Callable:
     """``cmd`` (compare) on a copy of a completed run whose ``file`` was damaged (or removed)."""
 
     def setup(folder: Path) -> list[str]:
         path = folder / RUN / file
+        if file == CSV:
+            as_older_run(folder / RUN)
         if remove:
             path.unlink()
         else:
@@ -260,19 +293,25 @@ CASES = [
     Case("--agg 5e-08", damaged("manifest.json", lambda t: t, "--agg", "5e-08"), 2, "--agg", needs_run=True),
     Case("--threshold nan", damaged("manifest.json", lambda t: t, "--threshold", "nan"), 2, "--threshold",
          needs_run=True),
-    Case("truncated edges.csv", damaged("edges.csv", _drop_last_lines(50)), 2, "incomplete", needs_run=True),
-    Case("edges.csv cut mid-line", damaged("edges.csv", lambda t: t[: len(t) // 2]), 2, "edges.csv", needs_run=True),
-    Case("duplicated rows", damaged("edges.csv", _duplicate_rows), 2, "appears twice", needs_run=True),
-    Case("negative density", damaged("edges.csv", _cell(5, 6, "-3")), 2, "not a number >= 0", needs_run=True),
-    Case("NaN cell", damaged("edges.csv", _cell(5, 9, "nan")), 2, "not a number >= 0", needs_run=True),
-    Case("text cell", damaged("edges.csv", _cell(5, 7, "lots")), 2, "not a number >= 0", needs_run=True),
-    Case("edited density", damaged("edges.csv", _cell(5, 6, "99")), 2, "does not match", needs_run=True),
-    Case("edited count", damaged("edges.csv", _cell(5, 11, "7")), 2, "changed or damaged", needs_run=True),
+    Case("truncated edges.csv", damaged(CSV, _drop_last_lines(50)), 2, "incomplete", needs_run=True),
+    Case("edges.csv cut mid-line", damaged(CSV, lambda t: t[: len(t) // 2]), 2, "edges.csv", needs_run=True),
+    Case("duplicated rows", damaged(CSV, _duplicate_rows), 2, "appears twice", needs_run=True),
+    Case("negative density", damaged(CSV, _cell(5, 6, "-3")), 2, "not a number >= 0", needs_run=True),
+    Case("NaN cell", damaged(CSV, _cell(5, 9, "nan")), 2, "not a number >= 0", needs_run=True),
+    Case("text cell", damaged(CSV, _cell(5, 7, "lots")), 2, "not a number >= 0", needs_run=True),
+    Case("edited density", damaged(CSV, _cell(5, 6, "99")), 2, "does not match", needs_run=True),
+    Case("edited count", damaged(CSV, _cell(5, 11, "7")), 2, "changed or damaged", needs_run=True),
     Case("edited travel time", damaged("lift/tripinfo.xml", lambda t: t.replace('duration="', 'duration="1', 1)), 2,
          "changed or damaged", needs_run=True),
-    Case("renamed column", damaged("edges.csv", lambda t: t.replace("density", "dens", 1)), 2, "missing",
+    Case("renamed column", damaged(CSV, lambda t: t.replace("density", "dens", 1)), 2, "missing",
          needs_run=True),
-    Case("empty edges.csv", damaged("edges.csv", lambda t: ""), 2, "edges.csv", needs_run=True),
+    Case("empty edges.csv", damaged(CSV, lambda t: ""), 2, "edges.csv", needs_run=True),
+    Case("truncated edge table partition", damaged_bytes(LIFT_PART, lambda b: b[: len(b) // 2]), 2,
+         "not a readable Parquet file", needs_run=True),
+    Case("edited edge table partition", damaged_bytes(LIFT_PART, lambda b: b[:100] + bytes([b[100] ^ 1]) + b[101:]),
+         2, "model=lift/part-0.parquet", needs_run=True),
+    Case("removed edge table partition", damaged_bytes(LIFT_PART, None), 2, "not a readable Parquet file",
+         needs_run=True),
     Case("invalid manifest", damaged("manifest.json", lambda t: t[:40]), 2, "not a valid manifest", needs_run=True),
     Case("Infinity in manifest", damaged("manifest.json", lambda t: t.replace('"horizon_s": 900.0', '"horizon_s": Infinity')),
          2, "not a valid manifest", needs_run=True),

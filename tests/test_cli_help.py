@@ -33,7 +33,7 @@ def test_every_option_shows_its_default_and_a_readable_value_name(command, capsy
 
 def test_the_commands_are_those_the_readme_lists():
     assert set(COMMANDS) == {"build", "run", "bench", "sweep", "compare", "fd", "timespace", "ncurves", "report",
-                             "calibrate", "clean"}
+                             "export", "calibrate", "clean"}
 
 
 def test_version(capsys):

@@ -23,6 +23,7 @@ from hypothesis import strategies as st
 
 from lift_bench import cli, config, store
 from lift_bench.errors import UserError
+from lift_bench.edge_table import CSV, DIRECTORY, export_csv
 from lift_bench.evaluate import Run, read_trips
 from lift_bench.presets import load_preset
 from lift_bench.runner import make_request
@@ -154,12 +155,13 @@ def _mangle_csv(text: str, data) -> str:
 @GENERATED
 @given(data=st.data())
 def test_a_mangled_table_is_an_error_or_unchanged(corridor_run, data):
-    original = Run.load(corridor_run).table
+    """An older run's edges.csv (its checksum left out: the reader's own checks)."""
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         shutil.copy(corridor_run / store.MANIFEST, folder)
-        text = (corridor_run / store.TABLE).read_text()
-        (folder / store.TABLE).write_text(_mangle_csv(text, data))
+        text = export_csv(Run.load(corridor_run).edge_store, folder / CSV).read_text()
+        original = Run.load(folder).table
+        (folder / CSV).write_text(_mangle_csv(text, data))
         try:
             table = Run.load(folder).table
         except UserError:
@@ -174,7 +176,8 @@ def test_a_mangled_tripinfo_is_an_error_or_unchanged(corridor_run, cut, drop):
     original = read_trips(run, ["lift"])
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
-        for name in (store.MANIFEST, store.TABLE, "scenario/departures.csv", "lift/tripinfo.xml"):
+        shutil.copytree(corridor_run / DIRECTORY, folder / DIRECTORY)
+        for name in (store.MANIFEST, "scenario/departures.csv", "lift/tripinfo.xml"):
             (folder / name).parent.mkdir(exist_ok=True)
             shutil.copy(corridor_run / name, folder / name)
         trips = folder / "lift" / "tripinfo.xml"

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from lift_bench import measures
+from lift_bench import edgedata, measures
 from lift_bench.config import load_scenario
 from lift_bench.presets import load_preset
 from lift_bench.models import BASE_PERIOD, EDGEDATA, lift_model
@@ -23,7 +23,7 @@ def five_minute_density(built, lift_params, folder):
     params = dataclasses.replace(load_preset("paper").for_scenario("corridor"), lift=lift_params)
     lift_model.run(built, params, built.horizon, folder, progress=lambda t: None)
     series = measures.edge_series(
-        measures.read_edgedata(folder / EDGEDATA), measures.edge_geometry(built.net), "lift", BASE_PERIOD, built.horizon
+        edgedata.read(folder / EDGEDATA), measures.edge_geometry(built.net), "lift", BASE_PERIOD, built.horizon
     )
     agg = measures.aggregate(series, 300)
     return agg.pivot_table(index="begin", columns="edge", values="density")
@@ -63,7 +63,7 @@ def test_runs_on_a_netgenerate_grid_like_a_sumo_model(tmp_path):
     params = ModelParams(micro=MicroParams(), meso=MesoParams(), lift=LiftParams(tau_f=1.8, tau_j=1.0))
     lift_model.run(built, params, 900.0, tmp_path / "out", progress=lambda t: None)
     geometry = measures.edge_geometry(net)
-    series = measures.edge_series(measures.read_edgedata(tmp_path / "out" / EDGEDATA), geometry, "lift", BASE_PERIOD, 900.0)
+    series = measures.edge_series(edgedata.read(tmp_path / "out" / EDGEDATA), geometry, "lift", BASE_PERIOD, 900.0)
     assert set(series["edge"]) == set(geometry["edge"])
     used = {e for r in routes for e in r}
     busy = series[series["edge"].isin(used)].groupby("edge")["sampled_seconds"].sum()

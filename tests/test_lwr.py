@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lift_bench import measures
+from lift_bench import edgedata, measures
 from lift_bench.presets import LiftParams, MesoParams, MicroParams, ModelParams
 from lift_bench.models import BASE_PERIOD, EDGEDATA, TRIPINFO, lwr_model
 from lift_bench.models.lift import Departure
@@ -29,7 +29,7 @@ def test_free_flow_density_is_flow_over_speed(tmp_path):
     built = built_scenario(tmp_path, net, deps, 1800.0)
     params = ModelParams(micro=MicroParams(), meso=MesoParams(), lift=LiftParams(tau_f=TAU_F, tau_j=TAU_J))
     lwr_model.run(built, params, 1800.0, tmp_path / "out", progress=lambda t: None)
-    series = measures.edge_series(measures.read_edgedata(tmp_path / "out" / EDGEDATA),
+    series = measures.edge_series(edgedata.read(tmp_path / "out" / EDGEDATA),
                                   measures.edge_geometry(net), "lwr", BASE_PERIOD, 1800.0)
     steady = series[(series["begin"] >= 180) & (series["begin"] < 1740)]
     assert steady["density"].to_numpy() == pytest.approx(900 / 45.0, rel=1e-6)

@@ -20,6 +20,7 @@ import pytest
 import yaml
 
 from lift_bench import models
+from lift_bench.evaluate import Run
 from lift_bench.scenarios.common import netconvert
 
 from .conftest import ROOT, liftbench
@@ -56,7 +57,7 @@ def test_an_osm_import_rebuilds_byte_identically(tmp_path):
 
 
 def test_every_model_runs_on_a_real_city(city_run):
-    """All installed models ran; every tripinfo holds every departure once; edges.csv has
+    """All installed models ran; every tripinfo holds every departure once; the edge table has
     every road edge for every model; the short edges, how lift, lwr and uxsim read SUMO's
     yielding and the meso lane-queue guard are in the notes and the manifest."""
     manifest = json.loads((city_run / "manifest.json").read_text())
@@ -66,7 +67,7 @@ def test_every_model_runs_on_a_real_city(city_run):
     for model in manifest["models"]:
         ids = re.findall(r'<tripinfo id="([^"]+)"', (city_run / model / "tripinfo.xml").read_text())
         assert len(ids) == len(set(ids)) and set(ids) == departures, model
-    table = pd.read_csv(city_run / "edges.csv", usecols=["model", "edge"])
+    table = Run.load(city_run).edge_store.read(manifest["models"], columns=["edge"])
     edges = table.groupby("model")["edge"].nunique()
     assert set(edges) == {table["edge"].nunique()} and table["edge"].nunique() > 500
     facts = manifest["model_facts"]

@@ -13,7 +13,7 @@ from lift_bench import measures, store
 from lift_bench.evaluate import Run
 from lift_bench.models import MODELS
 
-from .conftest import liftbench, short_run
+from .conftest import edge_table_bytes, liftbench, short_run
 
 SUMO_MODELS = ["micro", "meso", "meso-ltm"]
 ALL_MODELS = [*SUMO_MODELS, "lift", "lwr", *(["uxsim"] if "uxsim" in MODELS else [])]  # uxsim: the peers extra
@@ -73,7 +73,7 @@ def test_density_is_sampled_seconds_over_period_and_length(corridor_run, model):
 
 def test_same_seed_same_results(corridor_run, tmp_path):
     again = short_run("corridor", tmp_path)
-    assert (again / store.TABLE).read_bytes() == (corridor_run / store.TABLE).read_bytes()
+    assert edge_table_bytes(again) == edge_table_bytes(corridor_run) != b""
     for name in ("corridor.net.xml", "corridor.rou.xml", "departures.csv"):
         assert (again / "scenario" / name).read_bytes() == (corridor_run / "scenario" / name).read_bytes()
 
@@ -135,3 +135,34 @@ def test_without_a_target_the_newest_run_of_any_scenario_is_read(tmp_path):
         (folder / store.MANIFEST).write_text("{}")
         (tmp_path / scenario / store.LATEST).symlink_to(run_id)
     assert store.resolve_run(None, tmp_path) == (tmp_path / "corridor" / "20261214-090000.000-s42").resolve()
+
+
+@pytest.fixture(scope="module")
+def grid_run(tmp_path_factory) -> Path:
+    return short_run("grid", tmp_path_factory.mktemp("results"), horizon=600, xml=True)
+
+
+@pytest.mark.parametrize("which", ["corridor_run", "lanedrop_run", "grid_run"])
+def test_the_parquet_store_holds_the_measures_of_sumos_xml(which, request):
+    """Every model's edge measures in the run's Parquet table equal, within the XML's
+    rounding, the table the XML path builds (each model's SUMO-schema edgedata.xml, written
+    beside the Parquet by ``run --xml``, read as runs before the Parquet store were read)."""
+    from lift_bench import edgedata
+    from lift_bench.models import BASE_PERIOD, EDGEDATA, EDGEDATA_XML
+
+    run_dir = request.getfixturevalue(which)
+    run = Run.load(run_dir)
+    geometry = measures.edge_geometry(run.net)
+    horizon = run.manifest["horizon_s"]
+    for model in run.manifest["models"]:
+        stored = run.edge_store.read([model]).sort_values(["edge", "begin"]).reset_index(drop=True)
+        from_xml = measures.edge_series(edgedata.read(run_dir / model / EDGEDATA_XML), geometry, model, BASE_PERIOD,
+                                        horizon).sort_values(["edge", "begin"]).reset_index(drop=True)
+        parquet = measures.edge_series(edgedata.read(run_dir / model / EDGEDATA), geometry, model, BASE_PERIOD,
+                                       horizon).sort_values(["edge", "begin"]).reset_index(drop=True)
+        assert len(stored) == len(from_xml) > 0 and list(stored["edge"]) == list(from_xml["edge"]), model
+        for column in ("density", "flow", "speed", "sampled_seconds", "distance", "entered", "left"):
+            # the XML's 4 decimals of speed: 0.003 veh/h of flow on a nearly empty edge
+            assert stored[column].to_numpy() == pytest.approx(from_xml[column].to_numpy(), rel=1e-4, abs=1e-2), \
+                (model, column)
+            assert stored[column].to_numpy() == pytest.approx(parquet[column].to_numpy(), rel=1e-12), (model, column)

@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from lift_bench import staging, store, sweep
 
-from .conftest import ROOT, liftbench
+from .conftest import ROOT, edge_table_bytes, liftbench
 from .test_osm import crash_scenario
 
 SMALL = ["--models", "lift,meso", "--horizon", "600", "--no-progress"]
@@ -248,8 +248,8 @@ def test_two_resumes_started_together_one_runs_one_is_refused(tmp_path):
     assert proc.wait(timeout=300) == 0
     (other,) = [p for p in (through / "corridor" / store.SWEEPS).iterdir() if p.name != store.LATEST]
     for seed in (1, 2):
-        name = f"s{seed}-paper/{store.TABLE}"
-        assert (folder / name).read_bytes() == (other / name).read_bytes()
+        name = f"s{seed}-paper"
+        assert edge_table_bytes(folder / name) == edge_table_bytes(other / name) != b""
     import psutil
 
     left = [p for p in psutil.process_iter(["cmdline"]) if str(folder) in " ".join(p.info["cmdline"] or [])]

@@ -13,6 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from lift_bench.evaluate import Run
 from lift_bench.models.lift import Departure, Engine
 from lift_bench.models.lift.output import EdgeSums, per_edge
 from lift_bench.models.lwr import LwrEngine
@@ -123,7 +124,7 @@ def test_a_merged_link_is_split_onto_its_edges_conserving_its_measures(tmp_path)
 
 
 def test_a_run_on_a_net_with_a_short_edge_has_every_edge(tmp_path):
-    """Through ``liftbench run``: edges.csv has AB, BC and CD for every model, lift's and
+    """Through ``liftbench run``: the edge table has AB, BC and CD for every model, lift's and
     lwr's vehicle-seconds over the chain are the vehicles' free-flow time on it, and the
     manifest lists the merged chain."""
     net = short_net(tmp_path / "net")
@@ -134,7 +135,7 @@ def test_a_run_on_a_net_with_a_short_edge_has_every_edge(tmp_path):
                      "--no-progress")
     assert proc.returncode == 0, proc.stderr
     run = (tmp_path / "out" / "short" / "latest").resolve()
-    table = pd.read_csv(run / "edges.csv")
+    table = Run.load(run).table
     assert {(m, e) for m, e in zip(table["model"], table["edge"])} == {
         (m, e) for m in ("micro", "lift", "lwr") for e in ("AB", "BC", "CD")}
     manifest = json.loads((run / "manifest.json").read_text())

@@ -11,6 +11,7 @@ import pytest
 import sumolib
 
 from lift_bench.config import load_scenario
+from lift_bench.evaluate import Run
 from lift_bench.presets import load_preset
 from lift_bench.models.lift.unmodelled import notes
 from lift_bench.scenarios import build
@@ -196,7 +197,7 @@ def test_builtin_grid_runs_every_model_for_ten_minutes(tmp_path):
     assert departures > 300
     for model in ("micro", "meso", "meso-ltm", "lift", "lwr"):
         assert (run / model / "tripinfo.xml").read_text().count("<tripinfo ") == departures, model
-    edges = pd.read_csv(run / "edges.csv")
+    edges = Run.load(run).table
     assert edges["edge"].nunique() == 2 * 2 * 4 * 3 + 4 * 4 * 2  # 48 grid links, 32 entry and exit edges
 
 
@@ -274,7 +275,7 @@ def test_sidewalks_are_not_lanes_and_walking_areas_not_links(tmp_path):
     (tmp_path / "s.yaml").write_text("name: walk\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nhorizon: 600\n")
     proc = liftbench("run", str(tmp_path / "s.yaml"), "--out", str(tmp_path / "res"), "--no-progress")
     assert proc.returncode == 0, proc.stderr
-    edges = pd.read_csv(tmp_path / "res" / "walk" / "latest" / "edges.csv")
+    edges = Run.load(tmp_path / "res" / "walk" / "latest").table
     assert edges["edge"].nunique() == 24 and set(edges["lanes"]) == {1}
 
 

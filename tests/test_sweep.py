@@ -20,6 +20,8 @@ from lift_bench.config import load_scenario, with_overrides
 from lift_bench.errors import UserError
 from lift_bench.scenarios import build
 
+from .conftest import edge_table_bytes
+
 SMALL = ["--models", "lift,meso", "--horizon", "600", "--no-progress"]
 
 
@@ -52,7 +54,7 @@ def test_a_sweep_on_a_local_cluster_gives_the_runs_of_liftbench_run(tmp_path, ca
     assert not (out / "corridor" / store.LATEST).exists()  # a sweep leaves the runs' latest alone
     assert cli.main(["run", "corridor", "--seed", "2", "--out", str(tmp_path / "single"), *SMALL]) == 0
     single = tmp_path / "single" / "corridor" / store.LATEST
-    assert (folder / "s2-paper" / store.TABLE).read_bytes() == (single / store.TABLE).read_bytes()
+    assert edge_table_bytes(folder / "s2-paper") == edge_table_bytes(single) != b""
     assert store.read_manifest(folder / "s1-paper")["seed"] == 1
 
     capsys.readouterr()
@@ -151,8 +153,8 @@ def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_pa
     through = tmp_path / "through"
     assert cli.main(["sweep", "corridor", "--seeds", "1-6", "--workers", "2", "--out", str(through), *SMALL]) == 0
     for seed in range(1, 7):
-        name = f"s{seed}-paper/{store.TABLE}"
-        assert (folder / name).read_bytes() == (_sweep_folder(through) / name).read_bytes()
+        name = f"s{seed}-paper"
+        assert edge_table_bytes(folder / name) == edge_table_bytes(_sweep_folder(through) / name) != b""
 
 
 def test_a_failed_task_is_recorded_and_stops_nothing_else(tmp_path, capsys):

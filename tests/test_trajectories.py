@@ -7,6 +7,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 import yaml
 
@@ -57,13 +58,13 @@ def test_lift_trajectories_drive_the_distance_of_its_edge_data(recorded_run):
     paths = lift_paths(recorded_run / "lift" / "stays.csv", run.net, run.manifest["effective_length"], route, 900.0)
     drawn = _edge_distance(paths, route, 60.0)
     checked = 0
-    for interval in ET.parse(recorded_run / "lift" / "edgedata.xml").iter("interval"):
-        k = int(float(interval.get("begin")) // 60)
-        for edge in interval.iter("edge"):
-            if edge.get("id") in route.edges and float(edge.get("sampledSeconds")) > 0:
-                measured = float(edge.get("speed")) * float(edge.get("sampledSeconds"))
-                assert drawn.get((edge.get("id"), k), 0.0) == pytest.approx(measured, rel=2e-3, abs=1.0), (edge.get("id"), k)
-                checked += 1
+    rows = pq.read_table(recorded_run / "lift" / "edgedata.parquet").to_pandas()
+    for edge, begin, sampled, speed in zip(rows["edge_id"].astype(str), rows["interval_begin"],
+                                           rows["edge_sampledSeconds"], rows["edge_speed"]):
+        if edge in route.edges and sampled > 0:
+            k = int(begin // 60)
+            assert drawn.get((edge, k), 0.0) == pytest.approx(speed * sampled, rel=2e-3, abs=1.0), (edge, k)
+            checked += 1
     assert checked > 50
     assert all(np.all(np.diff(p[:, 0]) >= 0) and np.all(np.diff(p[:, 1]) >= -1e-9) for p in paths)
 

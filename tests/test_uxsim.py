@@ -9,6 +9,7 @@ import sys
 import xml.etree.ElementTree as ET
 
 import numpy as np
+import pyarrow.parquet as pq
 import pytest
 
 from lift_bench.models import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
@@ -31,11 +32,9 @@ def params(tau_f: float, core: str = "python") -> ModelParams:
 
 
 def edge_counts(folder, edge: str, begin: float, end: float, field: str) -> int:
-    total = 0
-    for interval in ET.parse(folder / EDGEDATA).iter("interval"):
-        if begin <= float(interval.get("begin")) and float(interval.get("end")) <= end:
-            total += sum(int(e.get(field)) for e in interval.iter("edge") if e.get("id") == edge)
-    return total
+    rows = pq.read_table(folder / EDGEDATA).to_pandas()
+    rows = rows[(rows["edge_id"] == edge) & (rows["interval_begin"] >= begin) & (rows["interval_end"] <= end)]
+    return int(rows[f"edge_{field}"].sum())
 
 
 @pytest.mark.parametrize("lanes,tau_f", [(1, L_EFF / 12.5 + TAU_J), (2, L_EFF / 12.5 + TAU_J), (1, 1.8)])
@@ -131,9 +130,8 @@ def test_uxsim_measures_agree_with_its_own_analyzer(corridor_uxsim, tmp_path):
     # at every step, where the link has no lead-in (the junction's internal lane, which is
     # not the edge's), less where it has one; a trip that ends on the link leaves UXsim's
     # count up to one step before its last logged step
-    edgedata = {e.get("id"): 0.0 for e in ET.parse(folder / EDGEDATA).iter("edge")}
-    for e in ET.parse(folder / EDGEDATA).iter("edge"):
-        edgedata[e.get("id")] += float(e.get("sampledSeconds"))
+    rows = pq.read_table(folder / EDGEDATA).to_pandas()
+    edgedata = rows.groupby(rows["edge_id"].astype(str))["edge_sampledSeconds"].sum().to_dict()
     checked = 0
     for link in world.LINKS:
         on_link = float(np.sum(np.asarray(link.cum_arrival) - np.asarray(link.cum_departure))) * world.DELTAT

@@ -1,7 +1,8 @@
 """The models, each behind one interface.
 
-``run(built, params, horizon, out, progress)`` simulates a built scenario until ``horizon``
-seconds and writes, into folder ``out``, SUMO-schema ``edgedata.xml`` at BASE_PERIOD and
+``run(built, params, horizon, out, progress, xml=False)`` simulates a built scenario until
+``horizon`` seconds and writes, into folder ``out``, ``edgedata.parquet`` (SUMO's edgeData
+columns, ``lift_bench.edgedata``; with ``xml`` SUMO's ``edgedata.xml`` too) at BASE_PERIOD and
 ``tripinfo.xml``, and, where the model has vehicles, ``stays.csv``: per vehicle and edge
 when it came onto the edge (crossed the stop line upstream, or departed) and when it left it
 (empty if still on it at the horizon); ``progress(t)`` is called with the simulated time as
@@ -16,7 +17,8 @@ import importlib
 import importlib.util
 
 BASE_PERIOD = 60.0
-EDGEDATA = "edgedata.xml"
+EDGEDATA = "edgedata.parquet"
+EDGEDATA_XML = "edgedata.xml"  # written beside it on request (``run --xml``)
 TRIPINFO = "tripinfo.xml"
 STAYS = "stays.csv"
 STAY_COLUMNS = ["vehicle", "edge", "in", "out"]
@@ -41,6 +43,14 @@ MODELS = tuple(m for m in _RUNNERS if m not in PEERS or importlib.util.find_spec
 # the runners that also record vehicle trajectories, where a model writes them as an output
 # of its own (LIFT's come from its stays, see ``views.trajectories``)
 _TRAJECTORY_RUNNERS = {"micro": "micro:run_with_trajectories"}
+
+
+def edgedata_file(folder) -> "Path":
+    """A model folder's edgeData: its Parquet, or an older run's XML."""
+    from pathlib import Path
+
+    parquet, xml = Path(folder) / EDGEDATA, Path(folder) / EDGEDATA_XML
+    return xml if xml.is_file() and not parquet.is_file() else parquet
 
 
 def runner(name: str, trajectories: bool = False):

@@ -14,7 +14,7 @@ from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from ..scenarios.common import BUILD_INFO, read_build_info
 from ..scenarios.routes import feature_notes
-from . import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, STAYS, TRIPINFO
 from .lift import Departure, Engine, Network, check_routes, read_network, unusable_greens
 from .lift.output import EdgeSums, Observers, StayLog, write_outputs
 from .lift.unmodelled import notes as unmodelled
@@ -102,8 +102,8 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     return network, engine.run(horizon, progress), mix.length, sums
 
 
-def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
+def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress, xml: bool = False) -> None:
     out.mkdir(parents=True, exist_ok=True)
     network, result, vehicle_length, sums = simulate(built, params.lift, horizon, progress, BASE_PERIOD,
                                                      out / STAYS)
-    write_outputs(out, result, network, sums, vehicle_length, EDGEDATA, TRIPINFO)
+    write_outputs(out, result, network, sums, vehicle_length, EDGEDATA, TRIPINFO, EDGEDATA_XML if xml else None)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
-from . import BASE_PERIOD, EDGEDATA, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, TRIPINFO
 from .lift import check_routes, unusable_greens
 from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
@@ -50,7 +50,7 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     return network, engine.run(progress), mix.length
 
 
-def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress) -> None:
+def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress, xml: bool = False) -> None:
     out.mkdir(parents=True, exist_ok=True)
     network, result, vehicle_length = simulate(built, params, horizon, progress)
-    write_outputs(out, result, network, BASE_PERIOD, vehicle_length, EDGEDATA, TRIPINFO)
+    write_outputs(out, result, network, BASE_PERIOD, vehicle_length, EDGEDATA, TRIPINFO, EDGEDATA_XML if xml else None)

@@ -59,11 +59,13 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     return [note], {"lane_queue_off_for": hazards}
 
 
-def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress) -> None:
+def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
+        xml: bool = False) -> None:
     p, _ = guarded(params.meso, built.net)
-    run_sumo(built, out, horizon, p.step, meso_options(p), progress)
+    run_sumo(built, out, horizon, p.step, meso_options(p), progress, xml=xml)
 
 
-def run_ltm(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress) -> None:
+def run_ltm(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
+            xml: bool = False) -> None:
     p, _ = guarded(params.meso, built.net)
-    run_sumo(built, out, horizon, p.step, [*meso_options(p), "--meso-ltm", "true"], progress)
+    run_sumo(built, out, horizon, p.step, [*meso_options(p), "--meso-ltm", "true"], progress, xml=xml)

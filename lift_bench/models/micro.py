@@ -37,14 +37,15 @@ def micro_setup(p: MicroParams):
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
-        trajectories: bool = False) -> None:
+        xml: bool = False, trajectories: bool = False) -> None:
     p = params.micro
     fcd = ["--fcd-output", str(out / FCD), "--fcd-output.attributes", "lane,pos", "--device.fcd.period", "1"]
-    run_sumo(built, out, horizon, p.step, micro_options(p) + (fcd if trajectories else []), progress, micro_setup(p))
+    run_sumo(built, out, horizon, p.step, micro_options(p) + (fcd if trajectories else []), progress, micro_setup(p),
+             xml=xml)
 
 
 def run_with_trajectories(built: BuiltScenario, params: ModelParams, horizon: float, out: Path,
-                          progress: Progress) -> None:
+                          progress: Progress, xml: bool = False) -> None:
     """``run``, also writing FCD: each vehicle's lane and position every second (large: a
     run writes it only when asked, for ``timespace --trajectories``)."""
-    run(built, params, horizon, out, progress, trajectories=True)
+    run(built, params, horizon, out, progress, xml, trajectories=True)

@@ -1,7 +1,8 @@
 """Run one SUMO simulation through libsumo and write the outputs every model writes.
 
-Outputs in the model's folder: ``edgedata.xml`` (SUMO ``edgeData`` at the base period, all
-edges in every interval), ``tripinfo.xml`` (unfinished trips included, and vehicles SUMO
+Outputs in the model's folder: ``edgedata.parquet`` (SUMO ``edgeData`` at the base period,
+all edges in every interval, compacted to the columns liftbench reads; with ``xml`` SUMO's
+``edgedata.xml`` too), ``tripinfo.xml`` (unfinished trips included, and vehicles SUMO
 never inserted, see ``tripinfo.complete``), ``vehroutes.xml`` (each vehicle's route with
 the time it left each edge), ``stays.csv`` derived from it, ``standstills.csv`` (the
 vehicles standing still at the horizon for longer than ``standstills.DEADLOCK``: with
@@ -22,7 +23,8 @@ from typing import Callable
 from ..scenarios import BuiltScenario
 from ..sumo_tools import binary
 from ..standstills import DEADLOCK, STANDSTILL_COLUMNS, STANDSTILLS
-from . import BASE_PERIOD, EDGEDATA, STAY_COLUMNS, STAYS, TRIPINFO, tripinfo
+from .. import edgedata
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, STAY_COLUMNS, STAYS, TRIPINFO, tripinfo
 
 VEHROUTES = "vehroutes.xml"
 
@@ -43,12 +45,15 @@ def console_to(path: Path):
         yield
 
 
-def edgedata_additional(folder: Path) -> Path:
+def edgedata_additional(folder: Path, xml: bool = False) -> Path:
+    """SUMO's edgeData definition: Parquet (SUMO picks the format from the name), and with
+    ``xml`` its XML of the same measures beside it."""
     path = folder / "edgedata.add.xml"
+    also = f'    <edgeData id="base_xml" period="{BASE_PERIOD:g}" file="{EDGEDATA_XML}" excludeEmpty="false"/>\n'
     path.write_text(
         '<?xml version="1.0" encoding="UTF-8"?>\n<additional>\n'
         f'    <edgeData id="base" period="{BASE_PERIOD:g}" file="{EDGEDATA}" excludeEmpty="false"/>\n'
-        "</additional>\n"
+        + (also if xml else "") + "</additional>\n"
     )
     return path
 
@@ -63,6 +68,7 @@ def run_sumo(
     setup: Callable[[object], None] | None = None,
     observe: Callable[[object, float], None] | None = None,
     additional: tuple[Path, ...] = (),
+    xml: bool = False,
 ) -> None:
     """Simulate ``built`` until ``horizon`` with extra SUMO ``options``.
 
@@ -75,12 +81,12 @@ def run_sumo(
     import libsumo
 
     out.mkdir(parents=True, exist_ok=True)
-    edgedata = edgedata_additional(out)
+    definition = edgedata_additional(out, xml)
     args = [
         binary("sumo"),
         "--net-file", str(built.net),
         "--route-files", str(built.routes),
-        "--additional-files", ",".join(str(p) for p in (edgedata, *additional)),
+        "--additional-files", ",".join(str(p) for p in (definition, *additional)),
         "--begin", "0",
         "--end", f"{horizon:g}",
         "--step-length", f"{step:g}",
@@ -112,6 +118,7 @@ def run_sumo(
         write_standstills(libsumo, out / STANDSTILLS, horizon)
     finally:
         libsumo.close()
+    edgedata.compact(out / EDGEDATA)
     tripinfo.complete(out / TRIPINFO, built.departures, horizon)
     write_stays(out / VEHROUTES, out / STAYS)
 

@@ -11,41 +11,33 @@ come from its edgeData, exact at every 60 s period end and fractions of vehicles
 
 from __future__ import annotations
 
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from .. import staging
+from .. import edgedata, staging
 from ..evaluate import edges_tag
 from ..errors import UserError
-from ..models import EDGEDATA, FLUIDS, STAYS
+from ..models import FLUIDS, STAYS, edgedata_file
 from ..plots import panel_grid, save, style
 
 FLOWS = {"upstream": ("departed", "entered"), "downstream": ("arrived", "left")}
 
 
-def counts(edgedata: Path, edges) -> pd.DataFrame:
+def counts(edgedata_file: Path, edges) -> pd.DataFrame:
     """Per edge and period end: the cumulative counts ``upstream`` (U) and ``downstream``
     (D), starting from 0 at the first period's begin."""
-    wanted, rows, first = set(edges), [], None
-    for _, interval in ET.iterparse(edgedata, events=("end",)):
-        if interval.tag != "interval":
-            continue
-        begin, end = float(interval.get("begin")), float(interval.get("end"))
-        first = begin if first is None else first
-        seen = {}
-        for edge in interval.iter("edge"):
-            if edge.get("id") in wanted:
-                seen[edge.get("id")] = {side: sum(float(edge.get(k, 0)) for k in keys) for side, keys in FLOWS.items()}
-        for edge_id in edges:  # an edge without vehicles in a period may be left out of it
-            rows.append((edge_id, end, *(seen.get(edge_id, {}).get(side, 0.0) for side in FLOWS)))
-        interval.clear()
-    flows = pd.DataFrame(rows, columns=["edge", "time", *FLOWS])
-    start = pd.DataFrame({"edge": list(edges), "time": first if first is not None else 0.0, "upstream": 0.0,
-                          "downstream": 0.0})
+    raw = edgedata.counts(edgedata_file, edges)
+    periods = sorted(set(zip(raw["begin"], raw["end"])))
+    first = periods[0][0] if periods else 0.0
+    grid = pd.MultiIndex.from_product([list(edges), [e for _, e in periods]], names=["edge", "time"]).to_frame(index=False)
+    raw = raw.assign(time=raw["end"], **{side: raw[list(keys)].sum(axis=1) for side, keys in FLOWS.items()})
+    flows = grid.merge(raw[["edge", "time", *FLOWS]], on=["edge", "time"], how="left").fillna(0.0)
+    start = pd.DataFrame({"edge": list(edges), "time": first, "upstream": 0.0, "downstream": 0.0})
     out = pd.concat([start, flows], ignore_index=True)
+    out["order"] = out["edge"].map({e: i for i, e in enumerate(edges)})
+    out = out.sort_values(["order", "time"], kind="stable").drop(columns="order").reset_index(drop=True)
     out[list(FLOWS)] = out.groupby("edge", sort=False)[list(FLOWS)].cumsum()
     return out
 
@@ -126,7 +118,7 @@ def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:
         if m not in FLUIDS and not (run.folder / m / STAYS).is_file():
             raise UserError(f"{run.folder / m / STAYS}: missing: the run folder is damaged (every model but "
                             f"{', '.join(FLUIDS)} writes it)")
-    curves = {m: counts(run.folder / m / EDGEDATA, selection.edges) if m in FLUIDS
+    curves = {m: counts(edgedata_file(run.folder / m), selection.edges) if m in FLUIDS
               else stay_counts(run.folder / m / STAYS, selection.edges, horizon) for m in models}
     final = run.folder / f"ncurves{edges_tag(edges)}"
     with staging.replacing(final) as out:

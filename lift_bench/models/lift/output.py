@@ -1,4 +1,4 @@
-"""Write a LIFT run as SUMO would: ``edgeData`` (meandata schema) and ``tripinfo`` XML."""
+"""Write a LIFT run as SUMO would: ``edgeData`` (SUMO's columns, ``edgedata``) and ``tripinfo`` XML."""
 
 from __future__ import annotations
 
@@ -6,10 +6,10 @@ import csv
 import math
 from array import array
 from pathlib import Path
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 
+from ...edgedata import COUNTS, Writer
 from .. import STAY_COLUMNS
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
@@ -213,9 +213,9 @@ class Observers:
 
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
-                  edgedata: str, tripinfo: str) -> None:
+                  edgedata: str, tripinfo: str, xml: str | None = None) -> None:
     write_edgedata(folder / edgedata, *per_edge(sums.tables, network), result.horizon, sums.period, vehicle_length,
-                   "lift")
+                   "lift", folder / xml if xml else None)
     write_tripinfo(folder / tripinfo, lift_trips(result, network, sums), result.horizon)
 
 
@@ -246,57 +246,62 @@ def per_edge(tables: dict, network: Network) -> tuple[dict, dict]:
 
 
 def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,
-                   model: str) -> None:
-    """SUMO ``meandata`` XML: every link (a LinkSpec) in every period, from per-link dicts
-    period index -> row (a sequence in the row order above). Written one period at a
-    time: the whole text of a large network would be the run's memory peak. Links x
-    periods elements make it cost more than the engine on a large network, so what does
-    not change with the period (the id, an empty link's element) is formatted once."""
+                   model: str, xml: Path | None = None) -> None:
+    """SUMO's edgeData columns (``edgedata.Writer``; with ``xml`` its XML too): every link
+    (a LinkSpec) in every period, from per-link dicts period index -> row (a sequence in the
+    row order above). The rows that exist are gathered once into arrays, so each period is
+    a few numpy operations over the links, not a Python pass over links x periods."""
+    ids = list(links)
+    specs = [links[lid] for lid in ids]
+    length = np.array([s.length for s in specs], dtype=float)
+    lanes = np.array([s.lanes for s in specs], dtype=float)
+    free = np.array([s.speed for s in specs], dtype=float)
     n = int(math.ceil(horizon / period - 1e-9))
-    per_link = [(f'        <edge id={quoteattr(lid)} ', spec, intervals[lid]) for lid, spec in links.items()]
-    empty = [opening + 'sampledSeconds="0.00" ' + _counts(EMPTY_ROW) + "/>" for opening, _, _ in per_link]
-    with open(path, "w") as fh:
-        fh.write('<?xml version="1.0" encoding="UTF-8"?>\n\n<meandata>\n')
+    keys, where, rows = array("q"), array("q"), []
+    for j, lid in enumerate(ids):
+        for k, row in intervals[lid].items():
+            if k < n:
+                keys.append(k)
+                where.append(j)
+                rows.append(row)
+    keys_, where_ = np.frombuffer(keys, dtype=np.int64), np.frombuffer(where, dtype=np.int64)
+    values = np.asarray(rows, dtype=float).reshape(-1, 7)
+    order = np.argsort(keys_, kind="stable")
+    keys_, where_, values = keys_[order], where_[order], values[order]
+    bounds = np.searchsorted(keys_, np.arange(n + 1))
+    writer = Writer(path, ids, model, xml)
+    try:
         for k in range(n):
             begin, end = k * period, min((k + 1) * period, horizon)
-            lines = [f'    <interval begin="{begin:.2f}" end="{end:.2f}" id="{model}">']
-            for (opening, spec, table), blank in zip(per_link, empty):
-                row = table.get(k)
-                lines.append(blank if row is None or row[0] <= 0 and not any(row[3:]) else
-                             opening + _edge_attributes(spec, row, end - begin, vehicle_length))
-            lines.append("    </interval>\n")
-            fh.write("\n".join(lines))
-        fh.write("</meandata>\n")
+            table = np.zeros((len(ids), 7))
+            table[where_[bounds[k]:bounds[k + 1]]] = values[bounds[k]:bounds[k + 1]]
+            writer.add(begin, end, _measures(table, end - begin, length, lanes, free, vehicle_length))
+    finally:
+        writer.close()
 
 
-EMPTY_ROW = (0.0, 0.0, 0.0, 0, 0, 0, 0)
-
-
-def _count(value) -> str:
-    return str(value) if isinstance(value, int) else f"{value:.3f}"
-
-
-def _counts(row) -> str:
-    return (f'departed="{_count(row[DEPARTED])}" arrived="{_count(row[ARRIVED])}" entered="{_count(row[ENTERED])}" '
-            f'left="{_count(row[LEFT])}" laneChangedFrom="0" laneChangedTo="0"')
-
-
-def _edge_attributes(spec, row, period, vehicle_length) -> str:
-    """One ``<edge>`` element's attributes and its end."""
-    sampled, dist, waiting = row[0], row[1], row[2]
-    if sampled <= 0:
-        return f'sampledSeconds="0.00" {_counts(row)}/>'
-    density = sampled / (period * spec.length) * 1000.0
-    speed = dist / sampled
-    occupancy = sampled * vehicle_length / (period * spec.length * spec.lanes) * 100.0
-    traveltime = spec.length / speed if speed > 0 else period
-    time_loss = sampled - dist / spec.speed
-    return (
-        f'sampledSeconds="{sampled:.4f}" traveltime="{traveltime:.4f}" '
-        f'density="{density:.4f}" laneDensity="{density / spec.lanes:.4f}" occupancy="{occupancy:.4f}" '
-        f'waitingTime="{waiting:.4f}" timeLoss="{time_loss:.4f}" speed="{speed:.4f}" '
-        f'speedRelative="{speed / spec.speed:.4f}" {_counts(row)}/>'
-    )
+def _measures(table: np.ndarray, period: float, length, lanes, free, vehicle_length: float) -> dict:
+    """SUMO's edgeData measures of one period from rows (sampled seconds, distance, standing
+    time, departed, arrived, entered, left); NaN where SUMO leaves them out (no vehicle)."""
+    sampled, dist, waiting = table[:, 0], table[:, 1], table[:, 2]
+    on = sampled > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        speed = np.where(on, dist / sampled, np.nan)
+        density = np.where(on, sampled / (period * length) * 1000.0, np.nan)
+        out = {
+            "sampledSeconds": np.where(on, sampled, 0.0),
+            "traveltime": np.where(speed > 0, length / speed, np.where(on, period, np.nan)),
+            "density": density,
+            "laneDensity": density / lanes,
+            "occupancy": np.where(on, sampled * vehicle_length / (period * length * lanes) * 100.0, np.nan),
+            "waitingTime": np.where(on, waiting, np.nan),
+            "timeLoss": np.where(on, sampled - dist / free, np.nan),
+            "speed": speed,
+            "speedRelative": speed / free,
+        }
+    for i, c in enumerate(COUNTS):
+        out[c] = table[:, 3 + i]
+    return out
 
 
 def route_length(network: Network, route) -> float:

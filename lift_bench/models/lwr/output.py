@@ -42,6 +42,7 @@ def lwr_trips(result: LwrResult, network: Network) -> list[Trip]:
 
 
 def write_outputs(folder, result: LwrResult, network: Network, period: float, vehicle_length: float,
-                  edgedata: str, tripinfo: str) -> None:
-    write_edgedata(folder / edgedata, *per_edge(result.tables, network), result.horizon, period, vehicle_length, "lwr")
+                  edgedata: str, tripinfo: str, xml: str | None = None) -> None:
+    write_edgedata(folder / edgedata, *per_edge(result.tables, network), result.horizon, period, vehicle_length, "lwr",
+                   folder / xml if xml else None)
     write_tripinfo(folder / tripinfo, lwr_trips(result, network), result.horizon)
