@@ -23,6 +23,7 @@ from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
 from .presets import UXSIM_CORES, ModelParams, load_preset
 from .errors import ModelRunError, UserError
 from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, describe, runner
+from .models import stays
 from .models.sumo_run import console_to
 from .progress import RunDisplay
 from .standstills import STANDSTILLS
@@ -199,13 +200,15 @@ def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: floa
             start = time.perf_counter()
             runner(model, trajectories)(built, params, horizon, out, workers.report, xml)
             wall = time.perf_counter() - start
+            measured = {"wall_time_s": round(wall, 3), "peak_rss_mib": round(_peak_rss_kib() / 1024, 1)}
+            stays.store(out)  # the store's work, not the model's: after its time and memory
     except UserError as exc:
         raise UserError(f"model {model}: {exc}") from None
     except Exception as exc:
         cause = sumo_error(out)
         raise ModelRunError(f"model {model} failed: {type(exc).__name__}: {exc}"
                             + (f"; SUMO: {cause}" if cause else "")) from None
-    return {"wall_time_s": round(wall, 3), "peak_rss_mib": round(_peak_rss_kib() / 1024, 1)}
+    return measured
 
 
 def _reset_peak_rss() -> None:

@@ -13,6 +13,7 @@ import yaml
 
 from lift_bench import cli
 from lift_bench.evaluate import Run
+from lift_bench.models import stays
 from lift_bench.views import timespace as ts
 from lift_bench.views.trajectories import fcd_paths, lift_paths
 
@@ -55,7 +56,7 @@ def test_lift_trajectories_drive_the_distance_of_its_edge_data(recorded_run):
     sampledSeconds of its edgeData: the paths are the trajectory its measures integrate."""
     run = Run.load(recorded_run)
     route = _route(run)
-    paths = lift_paths(recorded_run / "lift" / "stays.csv", run.net, run.manifest["effective_length"], route, 900.0)
+    paths = lift_paths(stays.path(recorded_run / "lift"), run.net, run.manifest["effective_length"], route, 900.0)
     drawn = _edge_distance(paths, route, 60.0)
     checked = 0
     rows = pq.read_table(recorded_run / "lift" / "edgedata.parquet").to_pandas()

@@ -10,6 +10,8 @@ import sumolib
 
 from lift_bench import cli
 from lift_bench.evaluate import Run
+from lift_bench.models.stays import path as stays_path
+from lift_bench.models.stays import read as read_stays
 from lift_bench.views import timespace as ts
 
 
@@ -85,7 +87,7 @@ def test_n_curves_are_the_counts_of_edgedata_and_tripinfo(corridor_run):
             assert final.loc[edge, "downstream"] == pytest.approx(outs.sum(), abs=1e-6), (model, edge)
             assert -1e-6 <= final.loc[edge, "upstream"] - ins.sum() <= 2, (model, edge)
             if model != "lwr":
-                stays = pd.read_csv(corridor_run / model / "stays.csv")
+                stays = read_stays(stays_path(corridor_run / model))
                 left = np.sort(stays.loc[stays["edge"] == edge, "out"].dropna())
                 assert list(np.searchsorted(left, ends, side="left")) == list(np.cumsum(outs)), (model, edge)
         trips = list(ET.parse(corridor_run / model / "tripinfo.xml").iter("tripinfo"))
@@ -93,6 +95,6 @@ def test_n_curves_are_the_counts_of_edgedata_and_tripinfo(corridor_run):
         arrived = sum(float(t.get("arrival")) >= 0 and routes[t.get("id")][-1] == "L6" for t in trips)
         assert final.loc["L0", "upstream"] == pytest.approx(inserted, abs=0.5 if model == "lwr" else 0), model
         assert final.loc["L6", "downstream"] == pytest.approx(arrived, abs=0.5 if model == "lwr" else 0), model
-    curve = nc.stay_counts(corridor_run / "lift" / "stays.csv", ["L4"], Run.load(corridor_run).manifest["horizon_s"])
+    curve = nc.stay_counts(stays_path(corridor_run / "lift"), ["L4"], Run.load(corridor_run).manifest["horizon_s"])
     queue, _ = nc.largest_queue(curve)
     assert queue == max(curve["upstream"] - curve["downstream"]) and queue >= 1

@@ -4,7 +4,7 @@ U(t) counts the vehicles that came onto the edge by t (crossed the stop line ups
 departed on it), D(t) those that went off it (crossed its stop line, or arrived). At any
 time the vertical gap U - D is the vehicles on the edge (and on the junction just upstream
 of it); the horizontal gap between U and D at one count is a vehicle's time on it (first in,
-first out). Counts come at vehicle resolution from each model's ``stays.csv`` (SUMO's
+first out). Counts come at vehicle resolution from each model's stays (``models.stays``; SUMO's
 exit times, LIFT's own records). The lwr model is a fluid and has no vehicles: its counts
 come from its edgeData, exact at every 60 s period end and fractions of vehicles.
 """
@@ -19,7 +19,7 @@ import pandas as pd
 from .. import edgedata, staging
 from ..evaluate import edges_tag
 from ..errors import UserError
-from ..models import FLUIDS, STAYS, edgedata_file
+from ..models import FLUIDS, edgedata_file, stays
 from ..plots import panel_grid, save, style
 
 FLOWS = {"upstream": ("departed", "entered"), "downstream": ("arrived", "left")}
@@ -42,10 +42,10 @@ def counts(edgedata_file: Path, edges) -> pd.DataFrame:
     return out
 
 
-def stay_counts(stays: Path, edges, horizon: float) -> pd.DataFrame:
+def stay_counts(file: Path, edges, horizon: float) -> pd.DataFrame:
     """U and D of each edge at every time a vehicle came onto or left it, from 0 at time 0
     to the horizon."""
-    table = pd.read_csv(stays, dtype={"vehicle": str, "edge": str})
+    table = stays.read(file, edges)
     frames = []
     for edge in edges:
         sub = table[table["edge"] == edge]
@@ -115,11 +115,11 @@ def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:
     selection = run.edges(edges, ref)
     horizon = run.manifest["horizon_s"]
     for m in models:
-        if m not in FLUIDS and not (run.folder / m / STAYS).is_file():
-            raise UserError(f"{run.folder / m / STAYS}: missing: the run folder is damaged (every model but "
+        if m not in FLUIDS and not stays.path(run.folder / m).is_file():
+            raise UserError(f"{stays.path(run.folder / m)}: missing: the run folder is damaged (every model but "
                             f"{', '.join(FLUIDS)} writes it)")
     curves = {m: counts(edgedata_file(run.folder / m), selection.edges) if m in FLUIDS
-              else stay_counts(run.folder / m / STAYS, selection.edges, horizon) for m in models}
+              else stay_counts(stays.path(run.folder / m), selection.edges, horizon) for m in models}
     final = run.folder / f"ncurves{edges_tag(edges)}"
     with staging.replacing(final) as out:
         table = pd.concat([c.assign(model=m) for m, c in curves.items()], ignore_index=True)

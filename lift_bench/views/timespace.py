@@ -159,7 +159,7 @@ def timespace(run, route_edges, models, ref: str | None, agg: float,
 def vehicle_paths(run, route: Route, models) -> tuple[dict, list[str]]:
     """The trajectories of the chosen models that have them: micro's FCD (if the run
     recorded it) and LIFT's stays."""
-    from ..models import FCD, STAYS
+    from ..models import FCD, stays
     from .trajectories import fcd_paths, lift_paths
 
     paths, notes = {}, []
@@ -169,6 +169,6 @@ def vehicle_paths(run, route: Route, models) -> tuple[dict, list[str]]:
         else:
             notes.append(f"micro: run {run.run_id} has no {FCD} (record it with: liftbench run ... --trajectories)")
     if "lift" in models:
-        paths["lift"] = lift_paths(run.folder / "lift" / STAYS, run.net, run.manifest["effective_length"], route,
+        paths["lift"] = lift_paths(stays.path(run.folder / "lift"), run.net, run.manifest["effective_length"], route,
                                    run.manifest["horizon_s"])
     return paths, notes

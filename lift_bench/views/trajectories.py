@@ -16,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..models.lift import read_network
+from ..models.stays import read as read_stays
 from .timespace import Route
 
 
@@ -72,14 +73,14 @@ def fcd_paths(fcd: Path, route: Route) -> list[np.ndarray]:
 
 def lift_paths(stays: Path, net: Path, effective_length: float, route: Route, horizon: float,
                step: float = 1.0) -> list[np.ndarray]:
-    """LIFT's paths from its ``stays.csv``. On a link a vehicle drives at free speed from its
-    arrival at the upstream end (its stop-line crossing upstream plus the junction's
+    """LIFT's paths from its stays (``models.stays``). On a link a vehicle drives at free
+    speed from its arrival at the upstream end (its stop-line crossing upstream plus the junction's
     internal lane, at free speed) until it reaches the queue, then stands at jam spacing
     behind the vehicles still ahead of it, moving up as each crosses the stop line; it is
     sampled every ``step`` s and at its arrival and exit. Across a junction it moves
     evenly from one stop line to the next link's upstream end."""
     network = read_network(net, effective_length, tau_j=1.0, yellow_green=0.0)  # geometry only
-    table = pd.read_csv(stays, dtype={"vehicle": str, "edge": str})
+    table = read_stays(stays)
     table["out"] = table["out"].fillna(np.inf)
     table = table.sort_values(["vehicle", "in"], kind="stable")
     previous = table.groupby("vehicle", sort=False)["edge"].shift()
