@@ -175,11 +175,17 @@ def harders(flow, critical_gap: float, follow_up: float):
 
 def fit_gaps(flows, capacities) -> tuple[float, float]:
     """(critical gap, follow-up) of the Harders curve nearest the measured capacities (least
-    squares of relative errors, ``_relative``)."""
+    squares of relative errors, ``_relative``). The follow-up is what a free road leaves:
+    3600 / the capacity at zero major flow, where one was measured; then the critical gap
+    alone is fitted."""
     from scipy.optimize import least_squares
 
     q, c = np.asarray(flows, float), np.asarray(capacities, float)
     scale = _relative(c)
+    if (q == 0).any() and c[q == 0].mean() > 0:
+        follow = 3600.0 / float(c[q == 0].mean())
+        fit = least_squares(lambda p: (harders(q, p[0], follow) - c) / scale, x0=[6.0], bounds=([0.5], [30.0]))
+        return float(fit.x[0]), follow
     fit = least_squares(lambda p: (harders(q, *p) - c) / scale, x0=[6.0, 2.5], bounds=([0.5, 0.5], [30.0, 10.0]))
     return float(fit.x[0]), float(fit.x[1])
 
@@ -210,22 +216,33 @@ def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float,
     crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
     squares of relative errors over ``runs``, each (major crossing times, minor crossings)): LIFT's major
     streams are spaced by the road as micro's are, so fitting its own rule to them, not a
-    Poisson formula, is what makes its capacity micro's. A coarse grid, then a fine one."""
+    Poisson formula, is what makes its capacity micro's. The follow-up is the free road's
+    (the window over the crossings of the runs without a major vehicle), where there are
+    such runs; then the critical gap alone is fitted. A coarse grid, then a fine one."""
     observed = np.asarray([count for _, count in runs], dtype=float)
     scale = _relative(observed)[:, None]
+    free = [count for majors, count in runs if len(majors) == 0 and count > 0]
+    if free:
+        t_f = lanes * (end - start) / float(np.mean(free))
+        t_c, _ = _best_lag(runs, observed, scale, start, end, lanes, np.arange(1.0, 15.0001, 0.1), [t_f])
+        return _best_lag(runs, observed, scale, start, end, lanes, np.arange(max(0.5, t_c - 0.1), t_c + 0.1001, 0.01),
+                         [t_f])
+    t_c, t_f = _best_lag(runs, observed, scale, start, end, lanes, np.arange(1.0, 15.0001, 0.1),
+                         np.arange(1.0, 5.0001, 0.1))
+    return _best_lag(runs, observed, scale, start, end, lanes, np.arange(max(0.5, t_c - 0.1), t_c + 0.1001, 0.01),
+                     np.arange(max(0.5, t_f - 0.1), t_f + 0.1001, 0.01))
 
-    def best(critical, follow):
-        score, at = math.inf, (math.nan, math.nan)
-        for t_f in follow:
-            counts = np.stack([lag_rule_counts(majors, start, end, critical, t_f / lanes) for majors, _ in runs])
-            error = (((counts - observed[:, None]) / scale) ** 2).sum(axis=0)
-            k = int(np.argmin(error))
-            if error[k] < score:
-                score, at = float(error[k]), (float(critical[k]), float(t_f))
-        return at
 
-    t_c, t_f = best(np.arange(1.0, 15.0001, 0.1), np.arange(1.0, 5.0001, 0.1))
-    return best(np.arange(max(0.5, t_c - 0.1), t_c + 0.1001, 0.01), np.arange(max(0.5, t_f - 0.1), t_f + 0.1001, 0.01))
+def _best_lag(runs, observed, scale, start, end, lanes, critical, follow) -> tuple[float, float]:
+    """The (critical gap, follow-up) of the grid whose lag-rule counts are nearest."""
+    score, at = math.inf, (math.nan, math.nan)
+    for t_f in follow:
+        counts = np.stack([lag_rule_counts(majors, start, end, critical, t_f / lanes) for majors, _ in runs])
+        error = (((counts - observed[:, None]) / scale) ** 2).sum(axis=0)
+        k = int(np.argmin(error))
+        if error[k] < score:
+            score, at = float(error[k]), (float(critical[k]), float(t_f))
+    return at
 
 
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
