@@ -204,14 +204,9 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
     if ref not in models:
         raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
     selection = run.edges(edges, ref, top)
-    every_edge = run.aggregated(models, run.all_edges, agg)
-    window = run.until_gridlock(agg) if until_gridlock else None
-    if window is not None:
-        every_edge = every_edge[every_edge["end"] <= window + 1e-9]
+    every_edge, window, per_edge, network = network_table(run, agg, ref, models, threshold, until_gridlock)
     aggregated = every_edge[every_edge["edge"].isin(selection.edges)]
-    per_edge = analysis.density_metrics(every_edge, ref, threshold)
     metrics = per_edge[per_edge["edge"].isin(selection.edges)].reset_index(drop=True)
-    network = analysis.network_metrics(every_edge, per_edge, ref)
     travel = analysis.route_travel_times(read_trips(run, models))
     final = run.folder / (output_name("compare", agg, ref, run.reference, edges, threshold)
                           + ("-until-gridlock" if until_gridlock else ""))
@@ -235,6 +230,17 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
         heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
     return CompareResult(final, metrics, network, travel, selection, _moved(figures, out, final),
                          _moved(heatmaps, out, final), failed)
+
+
+def network_table(run: Run, agg: float, ref: str, models, threshold: float, until_gridlock: bool = False):
+    """(every edge's series aggregated to ``agg``, the window before the first deadlock or
+    None, every edge's density metrics, the network table) of ``compare``."""
+    every_edge = run.aggregated(models, run.all_edges, agg)
+    window = run.until_gridlock(agg) if until_gridlock else None
+    if window is not None:
+        every_edge = every_edge[every_edge["end"] <= window + 1e-9]
+    per_edge = analysis.density_metrics(every_edge, ref, threshold)
+    return every_edge, window, per_edge, analysis.network_metrics(every_edge, per_edge, ref)
 
 
 def output_name(kind: str, agg: float, ref: str, default_ref: str, edges, threshold: float | None = None) -> str:

@@ -35,11 +35,13 @@ def panel_grid(n: int):
     return math.ceil(n / cols), cols
 
 
-def save(fig, stem: Path, formats=("png", "svg")) -> list[Path]:
+def save(fig, stem: Path, formats=("png", "svg"), tight: bool = True) -> list[Path]:
+    """``fig`` in each format; ``tight`` crops to what is drawn (one more layout pass per
+    format: leave it off for a figure whose layout already keeps everything inside)."""
     paths = []
     for ext in formats:
         path = stem.with_suffix(f".{ext}")
-        fig.savefig(path, dpi=150 if ext == "png" else None, bbox_inches="tight")
+        fig.savefig(path, dpi=150 if ext == "png" else None, bbox_inches="tight" if tight else None)
         paths.append(path)
     plt.close(fig)
     return paths
@@ -131,7 +133,7 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
         ax.plot(k, fd.flow(k) + 0.05 * fd.capacity, color="grey", ls=":", lw=1.0, label="FD + 5 % of capacity")
         for i, model in enumerate(models):
             s = states[(states["edge"] == edge) & (states["model"] == model)]
-            ax.scatter(s["density"], s["flow"], s=14, alpha=0.65, label=model, **style(model, i))
+            ax.scatter(s["density"], s["flow"], s=14, alpha=0.65, label=model, rasterized=True, **style(model, i))
         ax.set_title(f"{edge} ({fd.lanes} lane{'s' if fd.lanes > 1 else ''})", loc="left", fontsize=10, fontweight="bold")
         ax.set_xlabel("density (veh/km)")
         ax.set_ylabel("flow (veh/h)")
@@ -142,8 +144,8 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
     fig.tight_layout(rect=(0, 0, 1, 1 - 0.7 / fig.get_figheight()))
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False,
                bbox_to_anchor=(0.5, 1 - 0.25 / fig.get_figheight()))
-    fig.suptitle(title, y=1.0, fontsize=11)
-    return save(fig, stem)
+    fig.suptitle(title, y=1 - 0.04 / fig.get_figheight(), va="top", fontsize=11)
+    return save(fig, stem, tight=False)  # tight_layout left room for the legend and the title
 
 
 def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title: str, stem: Path):

@@ -18,7 +18,7 @@ from pathlib import Path
 import yaml
 
 from . import analysis, measures, standstills, staging, store
-from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table
+from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table, network_table
 from .config import OSM_SUFFIXES, SCENARIO_SUFFIXES
 from .models import BASE_PERIOD
 from .runner import execute, make_request
@@ -192,9 +192,9 @@ def _gridlock_section(run: Run, agg: float, ref: str, threshold: float, rel) -> 
         table = [f"The first deadlock began at {onset:g} s, within the first {agg:g}-s period: there is no time "
                  "before it to compare.", ""]
     else:
-        before = compare(run, agg, ref, None, threshold, until_gridlock=True)
+        network = network_table(run, agg, ref, run.models(None), threshold, until_gridlock=True)[3]
         table = [f"The whole network over 0-{run.until_gridlock(agg):g} s, before the first deadlock "
-                 "(`compare --until-gridlock`):", "", markdown_table(before.network)]
+                 "(`compare --until-gridlock`):", "", markdown_table(network)]
     return [
         "### Deadlocks",
         "",
