@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from . import analysis, measures, standstills, staging, store
+from . import analysis, measures, standstills, staging, store, workers
 from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table, network_table
 from .config import OSM_SUFFIXES, SCENARIO_SUFFIXES
 from .models import BASE_PERIOD
@@ -75,8 +75,8 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
     models = run.manifest["models"]
     ref = ref or run.reference
     has_ref = ref in models
-    cmp = compare(run, agg, ref, None, threshold) if has_ref else None
-    fdr = fd(run, fd_agg, None, None)
+    views = _draw_views(run, agg, fd_agg, ref if has_ref else None, threshold)
+    cmp, fdr = views.get("compare"), views["fd"]
     m = run.manifest
     page = run.folder / "report.md"
     rel = lambda path: Path(os.path.relpath(path, page.parent)).as_posix()  # noqa: E731
@@ -138,8 +138,8 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
         ]
     else:
         lines += [f"(No `{ref}` run in this folder: the comparison against it is left out.)", ""]
-    space_folder, space_figures, _ = timespace(run, None, None, ref if has_ref else None, agg)
-    count_folder, count_figures = ncurves(run, None, None, ref if has_ref else None)
+    space_folder, space_figures, _ = views["timespace"]
+    count_folder, count_figures = views["ncurves"]
     lines += [
         f"## Where and when the queues are: time-space diagram ({agg / 60:g}-minute density)",
         "",
@@ -179,6 +179,18 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
     if home.name == m["scenario"]:
         write_index(home.parent, m["scenario"])
     return page
+
+
+def _draw_views(run: Run, agg: float, fd_agg: float, ref: str | None, threshold: float) -> dict:
+    """The report's figures and tables, each view in a worker process of its own, as many at
+    once as there are cores (they read the run and write their own folders; drawing is most
+    of a report's time): fd, timespace, ncurves and, with a reference, compare."""
+    views = {"fd": (fd, (run, fd_agg, None, None)),
+             "timespace": (timespace, (run, None, None, ref, agg)),
+             "ncurves": (ncurves, (run, None, None, ref))}
+    if ref is not None:
+        views = {"compare": (compare, (run, agg, ref, None, threshold)), **views}
+    return workers.run_tasks(dict(sorted(views.items(), key=lambda kv: kv[0] != "fd")))
 
 
 def _gridlock_section(run: Run, agg: float, ref: str, threshold: float, rel) -> list[str]:
