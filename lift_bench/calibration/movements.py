@@ -348,7 +348,7 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"per {table.yellow:g} s yellow at the end of a saturated test green, "
                        f"{s.yellow_crossings.mean * ref.saturation_headway:.2f} s of it at the saturation headway, "
                        f"but a network's discharges mostly end behind queues, and on the built-in grid counting "
-                       f"it made lift's VHT 17 % short of micro's, against 5.5 % over without it); gaps fitted to LIFT's lag rule on micro's major streams, lwr's to "
+                       f"it made lift's VHT 17 % short of micro's, against 5.9 % over without it); gaps fitted to LIFT's lag rule on micro's major streams, lwr's to "
                        f"Harders' formula")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
