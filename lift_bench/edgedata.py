@@ -26,7 +26,8 @@ COUNTS = ["departed", "arrived", "entered", "left"]
 MEASURES = ["sampledSeconds", "traveltime", "density", "laneDensity", "occupancy", "waitingTime", "timeLoss",
             "speed", "speedRelative"]
 # what a model folder's Parquet keeps: what the edge table and the N-curves are built from
-# (every other measure of SUMO's follows from these and the edge's length and lanes)
+# (density, flow and speed follow from these and the edge's length; SUMO's other measures,
+# waiting time, time loss, lane changes, ..., are in its XML with ``run --xml``)
 KEPT = ["sampledSeconds", "speed", *COUNTS]
 TIMES = ["interval_begin", "interval_end", "interval_id", "edge_id"]
 
