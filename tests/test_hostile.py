@@ -276,15 +276,21 @@ def test_sigkill_leaves_no_process_and_the_next_run_cleans_up(tmp_path):
     assert (tmp_path / "corridor" / "latest" / store.MANIFEST).is_file()
 
 
-def _worker_of(workers, model: str) -> int:
-    """The worker running ``model``: the one whose output goes to ``<model>/console.log``."""
-    for pid in workers:
-        try:
-            if os.readlink(f"/proc/{pid}/fd/1").endswith(f"/{model}/console.log"):
-                return pid
-        except OSError:
-            continue
-    raise AssertionError(f"no worker runs {model}")
+def _worker_of(workers, model: str, within: float = 30.0) -> int:
+    """The worker running ``model``: the one whose output goes to ``<model>/console.log``
+    (a worker sends it there once it has started its model: on a busy machine, a while after
+    the process exists)."""
+    deadline = time.monotonic() + within
+    while True:
+        for pid in workers:
+            try:
+                if os.readlink(f"/proc/{pid}/fd/1").endswith(f"/{model}/console.log"):
+                    return pid
+            except OSError:
+                continue
+        if time.monotonic() > deadline:
+            raise AssertionError(f"no worker runs {model}")
+        time.sleep(0.1)
 
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="finds worker processes through /proc")

@@ -12,7 +12,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from lift_bench.models import BASE_PERIOD, EDGEDATA, STAYS, TRIPINFO
+from lift_bench.models import BASE_PERIOD, EDGEDATA, STAYS, STAYS_PARQUET, TRIPINFO
 from lift_bench.models.lift import Departure
 from lift_bench.presets import LiftParams, MesoParams, MicroParams, ModelParams, UxsimParams
 
@@ -146,7 +146,7 @@ def test_uxsim_measures_agree_with_its_own_analyzer(corridor_uxsim, tmp_path):
     world.analyzer.basic_analysis()
     trips = list(ET.parse(folder / TRIPINFO).iter("tripinfo"))
     assert sum(float(t.get("arrival")) >= 0 for t in trips) == world.analyzer.trip_completed
-    assert (folder / STAYS).stat().st_size > 0
+    assert (folder / STAYS_PARQUET).stat().st_size > 0
 
 
 def test_uxsim_runs_beside_the_other_models(corridor_uxsim):
