@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,13 +18,12 @@ from ..config import CorridorLayout, load_scenario
 from ..presets import ModelParams, load_preset
 from .. import workers
 from ..errors import UserError
-from ..sumo_tools import sumo_version
 from .derive import Measured, derive, measure
 from .experiments import Experiment, experiment_for, meso_served_per_green, run_experiment
 from .network import KINDS as NETWORK_KINDS
 from .network import NetworkCalibration, calibrate_network
 from .network import summary_rows as network_rows
-from .preset_file import write_preset
+from .preset_file import provenance_header, write_preset
 
 
 @dataclass(frozen=True)
@@ -92,12 +90,7 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
             meso_served = workers.in_fresh_process(meso_served_per_green, sc, probe, exp, Path(tmp), sc.seed)
     params, reasons = derive(measured, base, l_eff, sc.speed, green, yellow, meso_served)
     provenance = {
-        "command": command,
-        "scenario": sc.source,
-        "sumo": sumo_version(),
-        "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),
-        "seeds": seed_list,
-        "micro": dataclasses.asdict(micro),
+        **provenance_header(command, sc.source, seed_list, micro),
         "experiment": {"approach_m": exp.approach, "speed_m_s": exp.speed, "cycle_s": exp.cycle,
                        "phases": [[d, s] for d, s in exp.phases], "cycles": exp.cycles,
                        "warmup_cycles": exp.warmup_cycles, "insert_every_s": exp.insert_every,

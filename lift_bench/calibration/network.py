@@ -8,7 +8,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import tempfile
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,10 +16,9 @@ from ..config import Scenario
 from ..errors import UserError
 from ..presets import ModelParams
 from ..scenarios import build
-from ..sumo_tools import sumo_version
 from .junctions import Vehicle
 from .movements import FLOWS, Table, derive_network, measure_table, model_capacities, movement_types, network_signal
-from .preset_file import write_preset
+from .preset_file import provenance_header, write_preset
 
 KINDS = ("grid", "sumo", "osm")
 TABLE = "movements.csv"
@@ -56,12 +54,7 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
         params, reasons = derive_network(table, base, vehicle)
         model_capacities(table, params, tests, seeds, warmup, measured)
     provenance = {
-        "command": command,
-        "scenario": sc.source,
-        "sumo": sumo_version(),
-        "date_utc": time.strftime("%Y-%m-%d", time.gmtime()),
-        "seeds": seeds,
-        "micro": dataclasses.asdict(base.micro),
+        **provenance_header(command, sc.source, seeds, base.micro),
         "vehicle": dataclasses.asdict(vehicle),
         "gap_acceptance": {"major_flows_veh_h": list(flows), "warmup_s": warmup, "measured_s": measured},
         "movements": [row.record() for row in table.rows],

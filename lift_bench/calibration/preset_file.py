@@ -3,12 +3,21 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 from pathlib import Path
 
 import yaml
 
 from .. import staging
-from ..presets import ModelParams
+from ..presets import MicroParams, ModelParams
+from ..sumo_tools import sumo_version
+
+
+def provenance_header(command: str, source: str, seeds, micro: MicroParams) -> dict:
+    """What every calibrated preset's provenance begins with: how it was made."""
+    return {"command": command, "scenario": source, "sumo": sumo_version(),
+            "date_utc": time.strftime("%Y-%m-%d", time.gmtime()), "seeds": seeds,
+            "micro": dataclasses.asdict(micro)}
 
 
 def write_preset(path: Path, scenario: str, params: ModelParams, provenance: dict) -> None:
