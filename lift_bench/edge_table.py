@@ -94,7 +94,7 @@ class EdgeTable:
             if self._csv is not None:
                 self._edges = list(dict.fromkeys(self._csv["edge"]))
             else:
-                column = self._read(self.models[0], None, ["edge", "begin"])
+                column = self._read(self.models[0], None, ["edge"])
                 self._edges = list(dict.fromkeys(column["edge"]))
         return self._edges
 
