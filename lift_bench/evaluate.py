@@ -3,7 +3,7 @@ figures, write them.
 
 Outputs go into the run folder, named by their options (``output_name``):
 ``compare-<agg>s-t<threshold>/`` (density.png/.svg, metrics.csv/.md, travel_times.csv) and
-``fd-<agg>s/`` (fd-<model>.png/.svg, fd-overlay.png/.svg, fd_metrics.csv/.md). For a sweep
+``fd-<agg>s/`` (fd-<model>.png, fd-overlay.png/.svg: the overlay is the vector figure, fd_metrics.csv/.md). For a sweep
 folder, ``compare-.../`` holds the density bands over
 seeds, every seed's metrics, their means with confidence intervals and the pairwise model
 comparison (``seed_stats``); ``fd-.../`` pools the traffic states of every seed.
@@ -365,7 +365,7 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
         figures = []
         for model in models:
             title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset}{seeds})"
-            figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}")
+            figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}", formats=("png",))
         reference = f", reference {ref}" if ref in models else ""
         title = (f"{scenario}: {agg:g}-s traffic states of every model against the FD "
                  f"(preset {preset}{reference}{seeds}){failed_note(run)}")

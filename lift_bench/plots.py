@@ -118,12 +118,23 @@ def _finish_density(fig, axes, extra, title: str, stem: Path):
     return save(fig, stem)
 
 
-def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path):
-    """Per edge one panel (three or four in a row): the FD envelope and each model's (k, q) states."""
+def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path,
+               formats=("png", "svg")):
+    """Per edge one panel (three or four in a row): the FD envelope and each model's (k, q) states.
+
+    The panels are laid out by fixed margins (inches), not ``tight_layout``: every panel has
+    the same labels, and the layout pass was a fifth of the figure's time (fd draws one
+    figure per model)."""
     n = len(edges)
     cols = n if n <= 4 else (3 if n % 3 == 0 and n <= 9 else 4)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.6 * rows + 0.6), squeeze=False)
+    width, height = 4.2 * cols, 3.6 * rows + 0.6
+    fig, axes = plt.subplots(rows, cols, figsize=(width, height), squeeze=False)
+    left, right, bottom, top, gap_x, gap_y = 0.75, 0.2, 0.55, 0.95, 0.85, 0.85  # inches
+    panel_w = (width - left - right - gap_x * (cols - 1)) / cols
+    panel_h = (height - bottom - top - gap_y * (rows - 1)) / rows
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
+                        wspace=gap_x / panel_w, hspace=gap_y / panel_h)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     for ax, edge in zip(axes.flat, edges):
@@ -141,11 +152,10 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
         ax.set_ylim(0, max(fd.capacity * 1.35, states["flow"].max() * 1.05 if len(states) else 0))
         ax.grid(alpha=0.3)
     handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.tight_layout(rect=(0, 0, 1, 1 - 0.7 / fig.get_figheight()))
     fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False,
-               bbox_to_anchor=(0.5, 1 - 0.25 / fig.get_figheight()))
-    fig.suptitle(title, y=1 - 0.04 / fig.get_figheight(), va="top", fontsize=11)
-    return save(fig, stem, tight=False)  # tight_layout left room for the legend and the title
+               bbox_to_anchor=(0.5, 1 - 0.3 / height))
+    fig.suptitle(title, y=1 - 0.06 / height, va="top", fontsize=11)
+    return save(fig, stem, formats, tight=False)
 
 
 def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title: str, stem: Path):

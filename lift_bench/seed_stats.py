@@ -15,7 +15,6 @@ import math
 
 import numpy as np
 import pandas as pd
-from scipy import stats
 
 NETWORK = "(network)"  # the row over every edge and interval of the run
 PAIRWISE_COLUMNS = ["edge", "a", "b", "seeds", "a_better_share", "mean_a_minus_b", "p_wilcoxon"]
@@ -38,6 +37,8 @@ def network_errors(agg: pd.DataFrame, ref: str) -> pd.DataFrame:
 def summary(per_seed: pd.DataFrame, metrics=SUMMARY_METRICS) -> pd.DataFrame:
     """Per (series, edge, metric): seeds, mean, standard deviation and the 95 % confidence
     interval of the mean."""
+    from scipy import stats  # here, not at the top: its import is a second of every command that reads a run
+
     rows = []
     for (series, edge), block in per_seed.groupby(["series", "edge"], sort=False):
         for metric in metrics:
@@ -55,6 +56,8 @@ def pairwise(per_seed: pd.DataFrame, series: list[str], metric: str = "rmse") ->
     """Per edge and pair of series (A, B): on how many of the seeds both have, A's
     ``metric`` is lower; the mean of A - B; the two-sided Wilcoxon signed-rank p-value of
     the paired differences (exact for small samples; nan when every difference is 0)."""
+    from scipy import stats  # see summary
+
     rows = []
     for edge, block in per_seed.groupby("edge", sort=False):
         wide = block.pivot_table(index="seed", columns="series", values=metric)

@@ -58,3 +58,13 @@ def corridor_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def lanedrop_run(tmp_path_factory) -> Path:
     return short_run("lanedrop", tmp_path_factory.mktemp("results"), xml=True)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist (``--dist loadgroup``), the tests that share a module-scoped fixture
+    (a model run, a built network) go to one worker, so that it is built once; every other
+    test goes wherever a worker is free."""
+    for item in items:
+        defs = getattr(item, "_fixtureinfo", None)
+        if defs is not None and any(d[-1].scope == "module" for d in defs.name2fixturedefs.values()):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

@@ -163,7 +163,7 @@ def test_fd_end_to_end(lanedrop_run):
     proc = liftbench("fd", str(lanedrop_run), "--agg", "60", "--edges", "E1,E2")
     assert proc.returncode == 0, proc.stderr
     out = lanedrop_run / "fd-60s-edges-19073c74"  # the edges chosen are part of the name
-    for name in ("fd-overlay.png", "fd-lift.png", "fd-micro.svg", "fd_metrics.csv"):
+    for name in ("fd-overlay.png", "fd-lift.png", "fd-micro.png", "fd-overlay.svg", "fd_metrics.csv"):
         assert (out / name).stat().st_size > 0, name
     metrics = pd.read_csv(out / "fd_metrics.csv")
     assert len(metrics) == len(MODELS) * 2
