@@ -3,8 +3,8 @@
 ``run(built, params, horizon, out, progress, xml=False)`` simulates a built scenario until
 ``horizon`` seconds and writes, into folder ``out``, ``edgedata.parquet`` (SUMO's edgeData
 columns, ``lift_bench.edgedata``; with ``xml`` SUMO's ``edgedata.xml`` too) at BASE_PERIOD and
-``tripinfo.xml``, and, where the model has vehicles, ``stays.csv`` (``stays.parquet`` once
-the run stored it, ``stays``): per vehicle and edge
+``tripinfo.xml``, and, where the model has vehicles, ``stays.parquet`` (or ``stays.csv``, which
+the run stores as Parquet after the model, ``stays``): per vehicle and edge
 when it came onto the edge (crossed the stop line upstream, or departed) and when it left it
 (empty if still on it at the horizon); ``progress(t)`` is called with the simulated time as
 it advances. A
@@ -21,7 +21,7 @@ BASE_PERIOD = 60.0
 EDGEDATA = "edgedata.parquet"
 EDGEDATA_XML = "edgedata.xml"  # written beside it on request (``run --xml``)
 TRIPINFO = "tripinfo.xml"
-STAYS = "stays.csv"  # as a model writes them; ``stays.store`` makes them:
+STAYS = "stays.csv"  # as SUMO's and uxsim's runs write them (LIFT writes the Parquet itself); ``stays.store`` makes them:
 STAYS_PARQUET = "stays.parquet"
 STAY_COLUMNS = ["vehicle", "edge", "in", "out"]
 FLUIDS = ("lwr",)  # models of fluid vehicles: no stays

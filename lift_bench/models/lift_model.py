@@ -14,9 +14,9 @@ from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from ..scenarios.common import BUILD_INFO, read_build_info
 from ..scenarios.routes import feature_notes
-from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, STAYS, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, STAYS_PARQUET, TRIPINFO
 from .lift import Departure, Engine, Network, check_routes, read_network, unusable_greens
-from .lift.output import EdgeSums, Observers, StayLog, write_outputs
+from .lift.output import EdgeSums, StayLog, write_outputs
 from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
 
@@ -92,11 +92,11 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     mix = built.vehicle_mix
     network = network_of(built, p)
     departures = read_departures(built.departures, network)
-    sums = EdgeSums(network, period, horizon, departures) if period else None
-    observer = Observers(sums, StayLog(stays, departures, network, horizon)) if sums is not None and stays is not None else sums
+    log = StayLog(stays, departures, network, horizon) if period and stays is not None else None
+    sums = EdgeSums(network, period, horizon, departures, log) if period else None
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
-                    observer=observer, movement_speeds=p.movement_speeds,
+                    observer=sums, movement_speeds=p.movement_speeds,
                     gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
                     accel=mix.accel if p.speed_changes else None)
     return network, engine.run(horizon, progress), mix.length, sums
@@ -105,5 +105,5 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress, xml: bool = False) -> None:
     out.mkdir(parents=True, exist_ok=True)
     network, result, vehicle_length, sums = simulate(built, params.lift, horizon, progress, BASE_PERIOD,
-                                                     out / STAYS)
+                                                     out / STAYS_PARQUET)
     write_outputs(out, result, network, sums, vehicle_length, EDGEDATA, TRIPINFO, EDGEDATA_XML if xml else None)

@@ -1,10 +1,11 @@
 """Each model's stays (per vehicle and edge: when it came onto the edge and when it left,
 empty if still on it at the horizon), stored as Parquet.
 
-The models write ``stays.csv`` as they go (a row per stay, streamed: SUMO's from its
-vehroutes, LIFT's and uxsim's from their own records); ``store`` turns it into
-``stays.parquet`` once the model has finished (vehicle and edge ids dictionary-encoded,
-zstd), and ``read`` reads either, so runs made before keep reading.
+SUMO's models and uxsim write ``stays.csv`` as they go (a row per stay, streamed: SUMO's
+from its vehroutes, uxsim's from its own records); ``store`` turns it into ``stays.parquet``
+once the model has finished (vehicle and edge ids dictionary-encoded, zstd). LIFT writes
+``stays.parquet`` itself (``lift.output.StayLog``). ``read`` reads either, so runs made
+before keep reading.
 """
 
 from __future__ import annotations

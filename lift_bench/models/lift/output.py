@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import math
 from array import array
 from pathlib import Path
@@ -10,7 +9,6 @@ from pathlib import Path
 import numpy as np
 
 from ...edgedata import COUNTS, Writer
-from .. import STAY_COLUMNS
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
@@ -42,8 +40,9 @@ class EdgeSums:
     HELD_PER_LINK = 64
     CHUNK = 4096  # stays per numpy pass: its arrays (segments, pieces) are the memory peak
 
-    def __init__(self, network: Network, period: float, horizon: float, departures):
+    def __init__(self, network: Network, period: float, horizon: float, departures, stays: "StayLog | None" = None):
         self.period, self.horizon = period, horizon
+        self.stays = stays  # given each batch of stays before they are added (``stays.parquet``)
         self.links = list(network.links)
         self.tables: dict[str, dict[int, list]] = {lid: {} for lid in self.links}
         self.per_vehicle = np.zeros((len(departures), 2))  # stationary time, time loss
@@ -63,9 +62,9 @@ class EdgeSums:
 
     def exited(self, lid: str, visit) -> None:
         pending = self._pending
-        pending.append(self._index[lid], visit.vehicle, visit.leg, visit.arrive, visit.exit)
+        pending.append(self._index[lid], visit.vehicle, visit.leg, visit.entry, visit.arrive, visit.exit)
         if len(pending.link) >= self.held:
-            self._add(pending)
+            self._flush(pending)
             self._pending = _Stays()
 
     def close(self, on_links: dict) -> None:
@@ -75,7 +74,14 @@ class EdgeSums:
         for lid, visits in on_links.items():
             i = self._index[lid]
             for v in visits:
-                stays.append(i, v.vehicle, v.leg, v.arrive, math.inf)
+                stays.append(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf)
+        self._flush(stays)
+        if self.stays is not None:
+            self.stays.close()
+
+    def _flush(self, stays: "_Stays") -> None:
+        if self.stays is not None:
+            self.stays.write(stays)
         self._add(stays)
 
     def _add(self, stays: "_Stays") -> None:
@@ -122,60 +128,76 @@ class EdgeSums:
 
 
 class _Stays:
-    """Stays held for ``EdgeSums``, as five typed arrays (8 bytes a field, no object each)."""
+    """Stays held for ``EdgeSums`` (and its ``StayLog``), as typed arrays (8 bytes a field, no
+    object each): link index, vehicle index, leg, came onto the link (stop-line crossing
+    upstream, or admission), reached its upstream end, left (inf: still on it at the horizon)."""
 
-    __slots__ = ("link", "vehicle", "leg", "arrive", "exit")
+    __slots__ = ("link", "vehicle", "leg", "entry", "arrive", "exit")
 
     def __init__(self):
         self.link, self.vehicle, self.leg = array("q"), array("q"), array("q")
-        self.arrive, self.exit = array("d"), array("d")
+        self.entry, self.arrive, self.exit = array("d"), array("d"), array("d")
 
-    def append(self, link: int, vehicle: int, leg: int, arrive: float, exit_: float) -> None:
+    def append(self, link: int, vehicle: int, leg: int, entry: float, arrive: float, exit_: float) -> None:
         self.link.append(link)
         self.vehicle.append(vehicle)
         self.leg.append(leg)
+        self.entry.append(entry)
         self.arrive.append(arrive)
         self.exit.append(exit_)
 
 
 class StayLog:
-    """``stays.csv`` written as the engine runs (an observer, like ``EdgeSums``): a stay
-    when its vehicle leaves the link, those still on a link at the horizon at the end. A
-    vehicle comes onto a link when it crosses the stop line upstream (or is admitted),
-    as in SUMO's exit times; a merged chain's link is a stay per edge (``edge_stays``)."""
+    """``stays.parquet``, written as the engine runs from ``EdgeSums``' batches of stays (a
+    stay when its vehicle left the link, those still on a link at the horizon at the end).
+    A vehicle comes onto a link when it crosses the stop line upstream (or is admitted), as
+    in SUMO's exit times; a merged chain's link is a stay per edge (``edge_stays``).
 
-    FLUSH = 8192
+    A batch is one Parquet row group, the ids taken from the id lists in C (``take``):
+    formatting a CSV row per stay in Python, and converting the CSV after the run, cost
+    LIFT as much as its engine on a city network. The times are the engine's, unrounded."""
 
     def __init__(self, path: Path, departures, network: Network, horizon: float):
+        import pyarrow as pa
+
+        self._pa, self._path, self._writer = pa, path, None
         self._horizon = horizon
-        self._file = open(path, "w", newline="")
-        self._writer = csv.writer(self._file, lineterminator="\n")
-        self._writer.writerow(STAY_COLUMNS)
-        self._ids = [d.id for d in departures]
-        self._chains = {lid: spec for lid, spec in network.links.items() if len(spec.edges) > 1}
-        self._rows: list = []
+        self._ids = pa.array([d.id for d in departures], pa.string())
+        links = list(network.links)  # EdgeSums' link order
+        self._edges = pa.array([network.links[lid].edges[0].id for lid in links], pa.string())
+        self._chains = {i: network.links[lid] for i, lid in enumerate(links) if len(network.links[lid].edges) > 1}
 
-    def exited(self, lid: str, visit) -> None:
-        self._add(lid, visit, visit.exit)
-        if len(self._rows) >= self.FLUSH:
-            self._writer.writerows(self._rows)
-            self._rows.clear()
+    def write(self, held: "_Stays") -> None:
+        """One batch as one row group, in the order its stays came (a chain's stays split
+        onto its edges, in place: only those go through Python)."""
+        pa = self._pa
+        link, vehicle = np.frombuffer(held.link, np.int64), np.frombuffer(held.vehicle, np.int64)
+        came, left = np.frombuffer(held.entry, np.float64), np.frombuffer(held.exit, np.float64)
+        left = np.where(np.isinf(left), np.nan, left)  # still on the link at the horizon
+        edge = self._edges.take(pa.array(link))
+        chained = np.isin(link, list(self._chains)) if self._chains else np.zeros(len(link), bool)
+        if chained.any():
+            pieces = [(k, piece) for k in np.flatnonzero(chained).tolist() for piece in edge_stays(
+                self._chains[int(link[k])], float(came[k]), held.arrive[k],
+                None if math.isnan(left[k]) else float(left[k]), self._horizon)]
+            keep = np.flatnonzero(~chained)
+            order = np.argsort(np.concatenate((keep, [k for k, _ in pieces])), kind="stable")
+            vehicle = np.concatenate((vehicle[keep], [vehicle[k] for k, _ in pieces]))[order]
+            came = np.concatenate((came[keep], [c for _, (_, c, _) in pieces]))[order]
+            left = np.concatenate((left[keep], [math.nan if l is None else l for _, (_, _, l) in pieces]))[order]
+            edge = pa.concat_arrays([edge.filter(pa.array(~chained)),
+                                     pa.array([e for _, (e, _, _) in pieces], pa.string())]).take(pa.array(order))
+        table = pa.table({"vehicle": self._ids.take(pa.array(vehicle)), "edge": edge,
+                          "in": pa.array(came), "out": pa.array(left)})
+        if self._writer is None:
+            import pyarrow.parquet as pq
 
-    def _add(self, lid: str, visit, exit_: float | None) -> None:
-        """The stay's rows; ``exit_`` None: still on the link at the horizon."""
-        vehicle = self._ids[visit.vehicle]
-        chain = self._chains.get(lid)
-        stays = [(lid, visit.entry, exit_)] if chain is None else \
-            edge_stays(chain, visit.entry, visit.arrive, exit_, self._horizon)
-        self._rows += [(vehicle, edge, f"{came:.3f}", "" if left is None else f"{left:.3f}")
-                       for edge, came, left in stays]
+            self._writer = pq.ParquetWriter(self._path, table.schema, compression="zstd")
+        self._writer.write_table(table)
 
-    def close(self, on_links: dict) -> None:
-        for lid, visits in on_links.items():
-            for v in visits:
-                self._add(lid, v, None)
-        self._writer.writerows(self._rows)
-        self._file.close()
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
 
 
 def edge_stays(spec, came: float, arrive: float, exit_: float | None, horizon: float) -> list[tuple]:
@@ -195,21 +217,6 @@ def edge_stays(spec, came: float, arrive: float, exit_: float | None, horizon: f
         came = cross
     out.append((spec.edges[-1].id, came, exit_))
     return out
-
-
-class Observers:
-    """Several observers of one engine, called in turn."""
-
-    def __init__(self, *observers):
-        self.observers = observers
-
-    def exited(self, lid: str, visit) -> None:
-        for observer in self.observers:
-            observer.exited(lid, visit)
-
-    def close(self, on_links: dict) -> None:
-        for observer in self.observers:
-            observer.close(on_links)
 
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
