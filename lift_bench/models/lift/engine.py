@@ -270,6 +270,10 @@ class Engine:
         first link). Events of one step run exits first, each group by earliest supply."""
         if self.peek() == INF:
             raise IndexError("no events left")
+        self._pop()
+
+    def _pop(self) -> None:
+        """Process the heap's first entry, a current one (``peek`` discarded the others)."""
         time, priority, supply, _, _, link, _ = heapq.heappop(self._heap)
         self.now = time
         if priority == EXIT:
@@ -290,7 +294,7 @@ class Engine:
             budget -= 1
             if budget < 0:
                 raise RuntimeError(f"LIFT engine: more events than vehicle moves by t = {self.now:g} s (a bug)")
-            self.step()
+            self._pop()  # ``peek`` found it current
         if progress is not None:
             progress(until)
         if self.observer is not None:

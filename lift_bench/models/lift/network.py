@@ -1,4 +1,4 @@
-"""The LIFT view of a SUMO network, read from a built ``.net.xml`` with sumolib.
+"""The LIFT view of a SUMO network, read from a built ``.net.xml`` (``net_xml``, sumolib's names).
 
 A link is a normal SUMO edge; a movement is a pair of links joined at a junction, with the
 length and speed of its internal lane(s) and, if signalized, the fixed-time signal of its
@@ -12,10 +12,9 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import sumolib
-
 from ...errors import UserError
 from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
+from .net_xml import read_net
 from .priority import DIRECTIONS, MINOR, STOP, Yield, link_indexes, prohibitors
 from .signals import Signal
 
@@ -129,7 +128,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
     one vehicle per lane (``capacity_storage``); only links of a few metres reach it. With
     ``kinematics`` (the vehicles' acceleration and deceleration), each movement's ``delay``
     (``speed_change_delay``)."""
-    net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
+    net = read_net(net_file)
     normal = sorted(road_edges(net), key=lambda e: e.getID())
     roads = {e.getID(): e for e in normal}
     outgoing = {e.getID(): road_movements(e) for e in normal}

@@ -12,7 +12,7 @@ from ...edgedata import COUNTS, Writer
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
-from .trajectory import add_stays, add_to_rows
+from .trajectory import RowSums, add_stays
 
 # A per-period row of a link's table is a list: sampled seconds, distance, stationary time
 # (``trajectory``'s first three fields), then the counts.
@@ -44,12 +44,12 @@ class EdgeSums:
         self.period, self.horizon = period, horizon
         self.stays = stays  # given each batch of stays before they are added (``stays.parquet``)
         self.links = list(network.links)
-        self.tables: dict[str, dict[int, list]] = {lid: {} for lid in self.links}
+        self.tables: dict[str, dict[int, list]] = {}  # per link: period index -> row, once closed
+        self._rows = RowSums(int(math.ceil(horizon / period)) + 2)
         self.per_vehicle = np.zeros((len(departures), 2))  # stationary time, time loss
         self.reached = np.zeros(len(departures), dtype=np.int64)  # links of its route the vehicle got onto
         self.held = max(self.HELD, self.HELD_PER_LINK * len(self.links))
         self._index = {lid: i for i, lid in enumerate(self.links)}
-        self._tables = [self.tables[lid] for lid in self.links]
         specs = [network.links[lid] for lid in self.links]
         self._speed = np.array([spec.speed for spec in specs])
         self._length = np.array([spec.length for spec in specs])
@@ -76,6 +76,7 @@ class EdgeSums:
             for v in visits:
                 stays.append(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf)
         self._flush(stays)
+        self.tables = self._rows.tables(self.links)
         if self.stays is not None:
             self.stays.close()
 
@@ -113,7 +114,7 @@ class EdgeSums:
         standing, distance = np.empty(len(link)), np.empty(len(link))
         for a in range(0, len(link), self.CHUNK):  # a stay's sums need only its own fields and ``exits``
             b = a + self.CHUNK
-            standing[a:b], distance[a:b] = add_stays(self._tables, exits, link[a:b], first_ahead[a:b], own[a:b],
+            standing[a:b], distance[a:b] = add_stays(self._rows, exits, link[a:b], first_ahead[a:b], own[a:b],
                                                      arrive[a:b], end[a:b], speed[a:b], length[a:b], spacing[a:b],
                                                      period)
         counted = arrive < horizon
@@ -124,7 +125,8 @@ class EdgeSums:
         final = leg == self._last_leg[vehicle]
         for mask, times, field in ((counted & first, arrive, DEPARTED), (counted & ~first, arrive, ENTERED),
                                    (left & final, exit_, ARRIVED), (left & ~final, exit_, LEFT)):
-            add_to_rows(self._tables, link[mask], np.floor_divide(times[mask], period).astype(np.int64), (field, None))
+            self._rows.add(link[mask], np.floor_divide(times[mask], period).astype(np.int64), (field, None))
+        self._rows.compact()
 
 
 class _Stays:

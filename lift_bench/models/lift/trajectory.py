@@ -21,21 +21,57 @@ from __future__ import annotations
 
 import numpy as np
 
-# the first fields of a per-period row (a list, see ``output``)
+# the first fields of a per-period row (see ``output``), of ROW_FIELDS
 SAMPLED, DISTANCE, WAITING = range(3)
+ROW_FIELDS = 7
 
 
-def empty_row(table: dict, k: int) -> list:
-    """Add period ``k``'s row to a link's table, all zeros, and return it."""
-    table[k] = entry = [0.0, 0.0, 0.0, 0, 0, 0, 0]
-    return entry
+class RowSums:
+    """Per (link, period) sums of a row's ``ROW_FIELDS`` fields, added a batch of arrays at a
+    time (``add``), summed in numpy (``compact``), and turned into per-link tables once at
+    the end (``tables``): one Python pass per (link, period) key in all, where adding each
+    batch into the tables took one per batch and field (a fifth of LIFT's time on a city)."""
+
+    def __init__(self, periods: int):
+        self.width = periods  # key = link index * width + period index
+        self._keys, self._values = np.empty(0, np.int64), np.empty((0, ROW_FIELDS))
+        self._batch: list = []  # (keys, field, values: None counts one per key)
+
+    def add(self, link: np.ndarray, periods: np.ndarray, *fields) -> None:
+        """Add, per (link, period), each (field, values) of ``fields``; values None count."""
+        if len(periods):
+            keys = link.astype(np.int64) * self.width + periods
+            self._batch += [(keys, f, values) for f, values in fields]
+
+    def compact(self) -> None:
+        """Sum the batches added since into the kept sums."""
+        if not self._batch:
+            return
+        keys, inverse = np.unique(np.concatenate([self._keys, *(k for k, _, _ in self._batch)]), return_inverse=True)
+        values = np.zeros((len(keys), ROW_FIELDS))
+        values[inverse[:len(self._keys)]] = self._values
+        at = len(self._keys)
+        for batch_keys, f, weights in self._batch:
+            values[:, f] += np.bincount(inverse[at:at + len(batch_keys)], weights, minlength=len(keys))
+            at += len(batch_keys)
+        self._keys, self._values, self._batch = keys, values, []
+
+    def tables(self, links: list[str]) -> dict[str, dict[int, list]]:
+        """Per link id (``links`` in index order): period index -> row, for the keys with any sum."""
+        self.compact()
+        tables: dict[str, dict[int, list]] = {lid: {} for lid in links}
+        per_link = [tables[lid] for lid in links]
+        width = self.width
+        for key, row in zip(self._keys.tolist(), self._values.tolist()):
+            per_link[key // width][key % width] = row
+        return tables
 
 
-def add_stays(tables: list, exits: np.ndarray, link: np.ndarray, first_ahead: np.ndarray, own: np.ndarray,
+def add_stays(rows: RowSums, exits: np.ndarray, link: np.ndarray, first_ahead: np.ndarray, own: np.ndarray,
               arrive: np.ndarray, end: np.ndarray, speed: np.ndarray, length: np.ndarray, spacing: np.ndarray,
               period: float):
-    """Add a batch of stays, of any links, to ``tables`` (per link index: period index ->
-    row); return each stay's stationary time and distance.
+    """Add a batch of stays, of any links, to ``rows``; return each stay's stationary time
+    and distance.
 
     ``exits`` holds, link after link, the exit times a stay of the batch may find ahead of
     it: those of earlier stays of its link, then the batch's own (inf for a vehicle still on
@@ -81,22 +117,5 @@ def add_stays(tables: list, exits: np.ndarray, link: np.ndarray, first_ahead: np
         x_lo[1:] = np.where(piece_stay[1:] == piece_stay[:-1], x_hi[:-1], 0.0)
     moved = np.maximum(x_hi - x_lo, 0.0)
     standing = np.maximum(hi - np.maximum(lo, stand_from[piece]), 0.0)
-    add_to_rows(tables, link[piece_stay], periods, (SAMPLED, hi - lo), (DISTANCE, moved), (WAITING, standing))
+    rows.add(link[piece_stay], periods, (SAMPLED, hi - lo), (DISTANCE, moved), (WAITING, standing))
     return np.bincount(piece_stay, standing, minlength=n), np.bincount(piece_stay, moved, minlength=n)
-
-
-def add_to_rows(tables: list, link: np.ndarray, periods: np.ndarray, *fields) -> None:
-    """Add, per (link, period), the sums of each (field, values) of ``fields`` to that
-    period's row of that link's table; values None count the entries (an integer)."""
-    if not len(periods):
-        return
-    width = int(periods.max()) + 1
-    keys, index = np.unique(link.astype(np.int64) * width + periods, return_inverse=True)
-    sums = [(f, (np.bincount(index, minlength=len(keys)) if values is None else
-                 np.bincount(index, values, minlength=len(keys))).tolist()) for f, values in fields]
-    for j, key in enumerate(keys.tolist()):
-        table = tables[key // width]
-        k = key % width
-        entry = table.get(k) or empty_row(table, k)
-        for f, values in sums:
-            entry[f] += values[j]
