@@ -152,11 +152,13 @@ def write_sweep(benches: list[Bench], folder: Path) -> Path:
     from . import plots
 
     rows = [r for b in benches for r in b.rows()]
+    slopes = exponents(benches)
     with staging.replacing(folder) as tmp:
         _write_csv(tmp / "bench.csv", BENCH_COLUMNS, rows)
         _write_csv(tmp / "ratios.csv", ["size", "vehicle_link_events", "lift_over_meso_ltm"], ratios(benches))
-        _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], exponents(benches))
-        plots.bench_scaling(rows, f"{benches[0].scenario}: wall time against vehicle-link events", tmp / "bench")
+        _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], slopes)
+        plots.bench_scaling(rows, {r["model"]: r["cost_exponent"] for r in slopes},
+                            f"{benches[0].scenario}: wall time against vehicle-link events", tmp / "bench")
     return folder
 
 

@@ -250,17 +250,15 @@ def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Pat
     return save(fig, stem, formats=("png",))
 
 
-def bench_scaling(rows: list[dict], title: str, stem: Path) -> list[Path]:
-    """Wall time against vehicle-link events, log-log, one line per model, its fitted cost
-    exponent in the legend (1: linear in the work)."""
-    from .bench import cost_exponent
-
+def bench_scaling(rows: list[dict], exponents: dict[str, float], title: str, stem: Path) -> list[Path]:
+    """Wall time against vehicle-link events, log-log, one line per model, its cost exponent
+    (``bench.exponents``) in the legend (1: linear in the work)."""
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     models = list(dict.fromkeys(r["model"] for r in rows))
     for i, model in enumerate(models):
         mine = sorted((r["vehicle_link_events"], r["wall_s"], r["size"]) for r in rows if r["model"] == model)
         events, walls = [m[0] for m in mine], [m[1] for m in mine]
-        slope = cost_exponent(events, walls)
+        slope = exponents.get(model, float("nan"))
         label = f"{model} (exponent {slope:.2f})" if slope == slope else model
         ax.plot(events, walls, marker="o", label=label, **style(model, i))
         if i == 0:

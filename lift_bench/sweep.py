@@ -457,7 +457,9 @@ def _client(scheduler: str | None, n_workers: int | None, scratch: Path | None =
             return
         n = n_workers or os.cpu_count() or 1
         options = {} if scratch is None else {"local_directory": str(scratch)}
-        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=None,
+        # the scheduler's HTTP server on a free port: with None it still takes 8787, and a second
+        # sweep on the machine printed Dask's "Port 8787 is already in use" warning
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
                           silence_logs=logging.CRITICAL, preload=[__name__], **options) as cluster:
             with Client(cluster) as client:
                 client.run(_end_with, os.getpid())

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -58,6 +59,14 @@ def corridor_run(tmp_path_factory) -> Path:
 @pytest.fixture(scope="session")
 def lanedrop_run(tmp_path_factory) -> Path:
     return short_run("lanedrop", tmp_path_factory.mktemp("results"), xml=True)
+
+
+def pytest_configure(config):
+    """A pytest-xdist worker ignores SIGINT, and an ignored signal stays ignored in every
+    process it starts: the liftbench runs that tests interrupt would never see their Ctrl-C.
+    Give them a terminal's default."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_collection_modifyitems(config, items):

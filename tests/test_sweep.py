@@ -75,6 +75,14 @@ def test_a_sweep_on_a_local_cluster_gives_the_runs_of_liftbench_run(tmp_path, ca
     assert (folder / "fd-60s-ref-meso" / "fd-overlay.png").is_file() and set(states["model"]) == {"meso", "lift"}
 
 
+def _written(path: Path) -> bool:
+    """Whether Dask has written its scheduler file whole (it appears before its content)."""
+    try:
+        return "address" in json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+
+
 def test_a_sweep_through_a_dask_scheduler_and_worker_on_loopback(tmp_path):
     """``--scheduler``: the same code against a ``dask scheduler`` and a ``dask worker``
     (its worker processes daemonic, as on a cluster) that the test starts and stops."""
@@ -87,7 +95,7 @@ def test_a_sweep_through_a_dask_scheduler_and_worker_on_loopback(tmp_path):
                                "--scheduler-file", str(scheduler_file)], **quiet)]
     try:
         deadline = time.monotonic() + 60
-        while not scheduler_file.is_file() and time.monotonic() < deadline:
+        while not _written(scheduler_file) and time.monotonic() < deadline:
             time.sleep(0.1)
         address = json.loads(scheduler_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:")

@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 from collections import Counter
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -23,18 +22,10 @@ from .. import measures, staging
 from ..errors import UserError
 from ..plots import save
 from ..sumo_tools import internal_path, road_movements
+from .route import Route
 
 
 MAX_PATHS = 400
-
-
-@dataclass(frozen=True)
-class Route:
-    """Edges along a route and where each starts and ends (m from the route's start)."""
-
-    edges: tuple[str, ...]
-    starts: tuple[float, ...]
-    ends: tuple[float, ...]
 
 
 def main_route(departures: Path) -> tuple[str, ...]:

@@ -17,7 +17,7 @@ import pandas as pd
 
 from ..models.lift import read_network
 from ..models.stays import read as read_stays
-from .timespace import Route
+from .route import Route
 
 
 def fcd_paths(fcd: Path, route: Route) -> list[np.ndarray]:
