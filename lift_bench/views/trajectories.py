@@ -13,7 +13,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import numpy as np
-import pandas as pd
 
 from ..models.lift import read_network
 from ..models.stays import read as read_stays
