@@ -30,9 +30,6 @@ class Lane:
         self._edge, self._index, self._speed, self._length = edge, index, speed, length
         self._allowed, self._outgoing = allowed, []
 
-    def getID(self) -> str:
-        return f"{self._edge._id}_{self._index}"
-
     def getEdge(self) -> "Edge":
         return self._edge
 
@@ -53,10 +50,10 @@ class Lane:
 
 
 class Edge:
-    __slots__ = ("_id", "_function", "_from", "_to", "_lanes", "_outgoing")
+    __slots__ = ("_id", "_function", "_to", "_lanes", "_outgoing")
 
-    def __init__(self, id_: str, function: str, from_node, to_node):
-        self._id, self._function, self._from, self._to = id_, function, from_node, to_node
+    def __init__(self, id_: str, function: str, to_node):
+        self._id, self._function, self._to = id_, function, to_node
         self._lanes, self._outgoing = [], {}
 
     def getID(self) -> str:
@@ -64,9 +61,6 @@ class Edge:
 
     def getFunction(self) -> str:
         return self._function
-
-    def getFromNode(self):
-        return self._from
 
     def getToNode(self):
         return self._to
@@ -181,9 +175,6 @@ class Net:
     def getEdges(self, withInternal: bool = True) -> list:  # noqa: N803 (sumolib's name)
         return [e for e in self._edges.values() if withInternal or e._function == ""]
 
-    def getEdge(self, id_: str) -> Edge:
-        return self._edges[id_]
-
     def getLane(self, id_: str) -> Lane:
         edge, _, index = id_.rpartition("_")
         return self._edges[edge]._lanes[int(index)]
@@ -216,11 +207,9 @@ def read_net(path: Path) -> Net:
             attrs = element.attrib
             function, id_ = attrs.get("function", ""), attrs["id"]
             if function in EDGE_FUNCTIONS:
-                if function:  # sumolib: an internal edge's nodes are its junction
-                    from_id = to_id = id_[1:id_.rfind("_")]
-                else:
-                    from_id, to_id = attrs["from"], attrs["to"]
-                edge = net._edges[id_] = Edge(id_, function, net._node(from_id), net._node(to_id))
+                # sumolib: an internal edge's node is its junction
+                to_id = id_[1:id_.rfind("_")] if function else attrs["to"]
+                edge = net._edges[id_] = Edge(id_, function, net._node(to_id))
                 edge._to._incoming.append(edge)
                 for index, lane in enumerate(element.iter("lane")):
                     la = lane.attrib
