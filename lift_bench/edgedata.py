@@ -85,6 +85,13 @@ def _rows(path: Path, attributes: list[str], edges: set | None = None) -> pd.Dat
     return pd.DataFrame(rows, columns=columns)
 
 
+# Parquet options of an edgeData file: dictionaries and statistics only where they serve (the
+# ids; the intervals and edges a reader filters on). Over the float measures, which hardly
+# repeat, they cost half the write (0.30 s against 0.14 s for 4 hours of Monaco) for nothing.
+WRITE_OPTIONS = dict(compression="zstd", use_dictionary=["interval_id", "edge_id"],
+                     write_statistics=["interval_begin", "interval_end", "edge_id"])
+
+
 class Writer:
     """Per-period rows of every edge into ``path`` (Parquet, SUMO's columns), one row group
     per batch of periods, so that memory holds a batch, not the run; with ``xml``, SUMO's
@@ -104,7 +111,7 @@ class Writer:
         self.schema = pa.schema(fields)
         self._ids = pa.DictionaryArray.from_arrays(pa.array(np.arange(len(edges), dtype=np.int32)),
                                                    pa.array(edges, type=pa.string()))
-        self._writer = pq.ParquetWriter(str(path), self.schema, compression="zstd")
+        self._writer = pq.ParquetWriter(str(path), self.schema, **WRITE_OPTIONS)
         self._batch: list = []
         self._xml = None
         if xml is not None:
@@ -132,7 +139,7 @@ class Writer:
         n, periods = len(self.edges), len(self._batch)
         arrays = [pa.array(np.repeat([b for b, _, _ in self._batch], n)),
                   pa.array(np.repeat([e for _, e, _ in self._batch], n)),
-                  pa.array([self.model] * (n * periods), type=pa.string()),
+                  pa.repeat(pa.scalar(self.model, pa.string()), n * periods),
                   pa.chunked_array([self._ids] * periods).combine_chunks()]
         arrays += [pa.array(np.concatenate([cols[c] for _, _, cols in self._batch]), type=pa.float64())
                    for c in KEPT]
@@ -171,7 +178,7 @@ def compact(path: Path) -> None:
     arrays += [pc.cast(table[f"edge_{c}"], pa.float64()) for c in KEPT]
     out = pa.Table.from_arrays(arrays, names=table.column_names)
     tmp = Path(path).with_suffix(".compact.parquet")
-    pq.write_table(out, tmp, compression="zstd")
+    pq.write_table(out, tmp, **WRITE_OPTIONS)
     tmp.replace(path)
 
 

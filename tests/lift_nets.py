@@ -151,3 +151,11 @@ def cross_net(folder: Path, cycle_states, length: float = 300.0, speed: float = 
     write_xml(folder / "x.tll.xml", "tlLogics", tll)
     return netconvert(folder, "x", {"node-files": "x.nod.xml", "edge-files": "x.edg.xml",
                                     "connection-files": "x.con.xml", "tllogic-files": "x.tll.xml"})
+
+
+def tables_of(rows, ids) -> dict[str, dict[int, list]]:
+    """Columnar rows (``lift.trajectory.LinkRows``) as per-id tables: id -> period -> row."""
+    tables: dict[str, dict[int, list]] = {i: {} for i in ids}
+    for link, period, values in zip(rows.link.tolist(), rows.period.tolist(), rows.values.tolist()):
+        tables[ids[link]][period] = values
+    return tables

@@ -89,7 +89,8 @@ def test_edge_sums_built_while_running_equal_those_built_from_kept_visits(corrid
             if visit.exit is not None:
                 after.exited(lid, visit)
         after.close({lid: [v for v in visits if v.exit is None]})
-    assert after.tables == sums.tables and after.reached.tolist() == sums.reached.tolist()
+    assert all(np.array_equal(a, b) for a, b in zip(after.rows, sums.rows))
+    assert after.reached.tolist() == sums.reached.tolist()
     # a vehicle's sums over its links are added in another order: equal up to rounding
     assert [x for pair in after.per_vehicle for x in pair] == pytest.approx(
         [x for pair in sums.per_vehicle for x in pair], abs=1e-9)
@@ -120,6 +121,7 @@ def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, 
     ``held`` at a time, ``chunk`` per numpy pass."""
     from lift_bench.models.lift.output import EdgeSums
 
+    from .lift_nets import tables_of
     from .trajectory_reference import reference_sums
 
     built = request.getfixturevalue(scenario)
@@ -136,8 +138,9 @@ def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, 
     if scenario == "busy_grid":
         assert any(v.arrive > built.horizon for visits in on_links.values() for v in visits)
     tables, per_vehicle = reference_sums(network, kept.visits, built.horizon, BASE_PERIOD, on_links)
+    got_tables = tables_of(sums.rows, sums.links)
     for lid, table in tables.items():
-        got = sums.tables[lid]
+        got = got_tables[lid]
         assert sorted(k for k, row in got.items() if row[0] > 0) == sorted(table)
         for k, row in table.items():
             assert got[k][:3] == pytest.approx(row, rel=1e-9, abs=1e-9), (lid, k)

@@ -20,7 +20,7 @@ from lift_bench.models.lwr import LwrEngine
 from lift_bench.scenarios.common import element, netconvert, write_xml
 
 from .conftest import liftbench
-from .lift_nets import L_EFF, chain_net, lift_network
+from .lift_nets import L_EFF, chain_net, lift_network, tables_of
 
 WINDOW = (300.0, 900.0)  # steady, after the queue upstream has formed
 TAU_J = 1.0
@@ -112,9 +112,10 @@ def test_a_merged_link_is_split_onto_its_edges_conserving_its_measures(tmp_path)
     deps = [Departure(f"v{k}", 1.5 * k, route) for k in range(400)]
     sums = EdgeSums(network, 60.0, 900.0, deps)
     Engine(network, deps, 1.67, 1.0, 0.25, observer=sums).run(900.0)
-    tables, parts = per_edge(sums.tables, network)
+    parts, rows = per_edge(sums.rows, network)
     assert list(parts) == ["AB", "BC", "CD"]
-    for k, row in sums.tables["AB"].items():
+    tables = tables_of(rows, list(parts))
+    for k, row in tables_of(sums.rows, sums.links)["AB"].items():
         ab, bc = tables["AB"][k], tables["BC"][k]
         for field in range(3):
             assert ab[field] + bc[field] == pytest.approx(row[field], rel=1e-12)

@@ -45,7 +45,7 @@ from ..errors import UserError
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, MODELS, PEER_EXTRA, STAYS, TRIPINFO
-from .lift.output import per_edge, write_edgedata
+from .lift.output import link_rows, per_edge, write_edgedata
 from .lift.unmodelled import short_edge_facts, short_edge_notes
 from .lift_model import network_of, read_departures, vehicle_notes
 from .tripinfo import write_tripinfo
@@ -168,8 +168,8 @@ def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, pr
     out.mkdir(parents=True, exist_ok=True)
     _, network, layout, departures, logs = simulate(built, params, horizon, progress)
     tables, per_vehicle = edge_sums(logs, network, layout, params.lift.tau_j, horizon, BASE_PERIOD)
-    write_edgedata(out / EDGEDATA, *per_edge(tables, network), horizon, BASE_PERIOD, built.vehicle_mix.length, "uxsim",
-                   out / EDGEDATA_XML if xml else None)
+    write_edgedata(out / EDGEDATA, *per_edge(link_rows(tables, network), network), horizon, BASE_PERIOD,
+                   built.vehicle_mix.length, "uxsim", out / EDGEDATA_XML if xml else None)
     write_stays(out / STAYS, logs, departures, horizon, network, layout)
     write_tripinfo(out / TRIPINFO, trips(logs, departures, network, per_vehicle), horizon)
 

@@ -212,9 +212,7 @@ class Engine:
         routes, moves = {}, {}
         for dep in self.departures:
             if dep.route not in routes:
-                self._check_route(dep)
-                routes[dep.route] = (tuple(self.links[lid] for lid in dep.route) + (None,),
-                                     tuple(self._movement(ab, moves) for ab in zip(dep.route, dep.route[1:])) + (None,))
+                routes[dep.route] = self._route(dep, moves)
         self._route_end_signals = {lid: signal.fitted(reaction, dt) for lid, signal in network.route_end_signals.items()}
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
@@ -563,10 +561,23 @@ class Engine:
     def _ordered(links):
         return sorted(links, key=lambda link: link.spec.order)
 
-    def _check_route(self, dep: Departure) -> None:
+    def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple]:
+        """(the links of ``dep``'s route, the _Turns it takes off each), each ending in None;
+        an edge or a turn the network lacks is the user's error. (On a city every random trip
+        has a route of its own: this runs once per vehicle, so it is one pass.)"""
+        links, movements = self.links, self.network.movements
+        route_links = []
         for lid in dep.route:
-            if lid not in self.links:
+            link = links.get(lid)
+            if link is None:
                 raise UserError(f"vehicle {dep.id}: route edge {lid!r} is not in the network")
-        for a, b in zip(dep.route, dep.route[1:]):
-            if (a, b) not in self.network.movements:
-                raise UserError(f"vehicle {dep.id}: no connection from {a} to {b}")
+            route_links.append(link)
+        turns = []
+        for key in zip(dep.route, dep.route[1:]):
+            turn = moves.get(key)
+            if turn is None:
+                if key not in movements:
+                    raise UserError(f"vehicle {dep.id}: no connection from {key[0]} to {key[1]}")
+                turn = self._movement(key, moves)
+            turns.append(turn)
+        return tuple(route_links) + (None,), tuple(turns) + (None,)

@@ -12,7 +12,7 @@ from ...edgedata import COUNTS, Writer
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LiftResult
 from .network import Network
-from .trajectory import RowSums, add_stays
+from .trajectory import ROW_FIELDS, LinkRows, RowSums, add_stays
 
 # A per-period row of a link's table is a list: sampled seconds, distance, stationary time
 # (``trajectory``'s first three fields), then the counts.
@@ -44,7 +44,7 @@ class EdgeSums:
         self.period, self.horizon = period, horizon
         self.stays = stays  # given each batch of stays before they are added (``stays.parquet``)
         self.links = list(network.links)
-        self.tables: dict[str, dict[int, list]] = {}  # per link: period index -> row, once closed
+        self.rows: LinkRows | None = None  # per (link of ``links``, period) with any sum, once closed
         self._rows = RowSums(int(math.ceil(horizon / period)) + 2)
         self.per_vehicle = np.zeros((len(departures), 2))  # stationary time, time loss
         self.reached = np.zeros(len(departures), dtype=np.int64)  # links of its route the vehicle got onto
@@ -76,7 +76,7 @@ class EdgeSums:
             for v in visits:
                 stays.append(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf)
         self._flush(stays)
-        self.tables = self._rows.tables(self.links)
+        self.rows = self._rows.rows()
         if self.stays is not None:
             self.stays.close()
 
@@ -223,67 +223,81 @@ def edge_stays(spec, came: float, arrive: float, exit_: float | None, horizon: f
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
                   edgedata: str, tripinfo: str, xml: str | None = None) -> None:
-    write_edgedata(folder / edgedata, *per_edge(sums.tables, network), result.horizon, sums.period, vehicle_length,
+    write_edgedata(folder / edgedata, *per_edge(sums.rows, network), result.horizon, sums.period, vehicle_length,
                    "lift", folder / xml if xml else None)
     write_tripinfo(folder / tripinfo, lift_trips(result, network, sums), result.horizon)
 
 
-def per_edge(tables: dict, network: Network) -> tuple[dict, dict]:
-    """Per SUMO edge: its table (period index -> row) and its ``EdgePart``, from per-link
-    tables. A merged chain's link is split by length, as if evenly dense: each edge takes
-    its share of the time spent, the distance and the standing time, so that the edges add
-    up to the link; its first edge counts the departures and entries, its last the
-    arrivals and exits, and every boundary inside the link passes the link's exits (the
-    vehicles leaving the link went through all of it)."""
-    out, parts = {}, {}
-    for lid, spec in network.links.items():
+def link_rows(tables: dict, network: Network) -> LinkRows:
+    """Per-link tables (link id -> period index -> row, lwr's and uxsim's) as columns, the
+    links in ``network.links``' order."""
+    link, period, values = [], [], []
+    for j, lid in enumerate(network.links):
         table = tables[lid]
-        if len(spec.edges) == 1:
-            out[spec.edges[0].id], parts[spec.edges[0].id] = table, spec.edges[0]
-            continue
+        link += [j] * len(table)
+        period += table
+        values += table.values()
+    return LinkRows(np.array(link, np.int64), np.array(period, np.int64),
+                    np.array(values, float).reshape(-1, ROW_FIELDS))
+
+
+def per_edge(rows: LinkRows, network: Network) -> tuple[dict, LinkRows]:
+    """Per SUMO edge: its ``EdgePart`` (in order: a link's edges in its place) and its rows,
+    from per-link rows (links in ``network.links``' order). A merged chain's link is split
+    by length, as if evenly dense: each edge takes its share of the time spent, the
+    distance and the standing time, so that the edges add up to the link; its first edge
+    counts the departures and entries, its last the arrivals and exits, and every boundary
+    inside the link passes the link's exits (the vehicles leaving the link went through
+    all of it)."""
+    parts, first = {}, []
+    for spec in network.links.values():
+        first.append(len(parts))
+        parts.update((part.id, part) for part in spec.edges)
+    first = np.array(first, np.int64)
+    chains = [(j, spec) for j, spec in enumerate(network.links.values()) if len(spec.edges) > 1]
+    if not chains:
+        return parts, LinkRows(first[rows.link], rows.period, rows.values)
+    chained = np.isin(rows.link, [j for j, _ in chains])
+    links, periods, values = [first[rows.link[~chained]]], [rows.period[~chained]], [rows.values[~chained]]
+    for j, spec in chains:
+        mine = rows.link == j
+        table, period = rows.values[mine], rows.period[mine]
+        through = table[:, LEFT] + table[:, ARRIVED]
         last, edges_length = len(spec.edges) - 1, sum(p.length for p in spec.edges)
         for i, part in enumerate(spec.edges):
-            share = part.length / edges_length  # the internal lanes between them are no edge: their share too
-            split = {}
-            for k, row in table.items():
-                through = row[LEFT] + row[ARRIVED]
-                split[k] = [row[0] * share, row[1] * share, row[2] * share,
-                            row[DEPARTED] if i == 0 else 0, row[ARRIVED] if i == last else 0,
-                            row[ENTERED] if i == 0 else through, row[LEFT] if i == last else through]
-            out[part.id], parts[part.id] = split, part
-    return out, parts
+            split = np.zeros_like(table)
+            split[:, :3] = table[:, :3] * (part.length / edges_length)  # the internal lanes between: their share too
+            split[:, DEPARTED] = table[:, DEPARTED] if i == 0 else 0.0
+            split[:, ARRIVED] = table[:, ARRIVED] if i == last else 0.0
+            split[:, ENTERED] = table[:, ENTERED] if i == 0 else through
+            split[:, LEFT] = table[:, LEFT] if i == last else through
+            links.append(np.full(len(table), first[j] + i, np.int64))
+            periods.append(period)
+            values.append(split)
+    return parts, LinkRows(np.concatenate(links), np.concatenate(periods), np.concatenate(values))
 
 
-def write_edgedata(path: Path, intervals, links, horizon: float, period: float, vehicle_length: float,
+def write_edgedata(path: Path, links: dict, rows: LinkRows, horizon: float, period: float, vehicle_length: float,
                    model: str, xml: Path | None = None) -> None:
     """SUMO's edgeData columns (``edgedata.Writer``; with ``xml`` its XML too): every link
-    (a LinkSpec) in every period, from per-link dicts period index -> row (a sequence in the
-    row order above). The rows that exist are gathered once into arrays, so each period is
-    a few numpy operations over the links, not a Python pass over links x periods."""
+    (a LinkSpec or EdgePart, ``links`` by id) in every period, from ``rows`` (indices into
+    ``links``' order): each period is a few numpy operations over the links, not a Python
+    pass over links x periods."""
     ids = list(links)
     specs = [links[lid] for lid in ids]
     length = np.array([s.length for s in specs], dtype=float)
     lanes = np.array([s.lanes for s in specs], dtype=float)
     free = np.array([s.speed for s in specs], dtype=float)
     n = int(math.ceil(horizon / period - 1e-9))
-    keys, where, rows = array("q"), array("q"), []
-    for j, lid in enumerate(ids):
-        for k, row in intervals[lid].items():
-            if k < n:
-                keys.append(k)
-                where.append(j)
-                rows.append(row)
-    keys_, where_ = np.frombuffer(keys, dtype=np.int64), np.frombuffer(where, dtype=np.int64)
-    values = np.asarray(rows, dtype=float).reshape(-1, 7)
-    order = np.argsort(keys_, kind="stable")
-    keys_, where_, values = keys_[order], where_[order], values[order]
-    bounds = np.searchsorted(keys_, np.arange(n + 1))
+    order = np.argsort(rows.period, kind="stable")
+    keys, where, values = rows.period[order], rows.link[order], rows.values[order]
+    bounds = np.searchsorted(keys, np.arange(n + 1))
     writer = Writer(path, ids, model, xml)
     try:
         for k in range(n):
             begin, end = k * period, min((k + 1) * period, horizon)
-            table = np.zeros((len(ids), 7))
-            table[where_[bounds[k]:bounds[k + 1]]] = values[bounds[k]:bounds[k + 1]]
+            table = np.zeros((len(ids), ROW_FIELDS))
+            table[where[bounds[k]:bounds[k + 1]]] = values[bounds[k]:bounds[k + 1]]
             writer.add(begin, end, _measures(table, end - begin, length, lanes, free, vehicle_length))
     finally:
         writer.close()

@@ -19,6 +19,8 @@ the scalar one, only the sums are taken in another order.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 # the first fields of a per-period row (see ``output``), of ROW_FIELDS
@@ -28,9 +30,9 @@ ROW_FIELDS = 7
 
 class RowSums:
     """Per (link, period) sums of a row's ``ROW_FIELDS`` fields, added a batch of arrays at a
-    time (``add``), summed in numpy (``compact``), and turned into per-link tables once at
-    the end (``tables``): one Python pass per (link, period) key in all, where adding each
-    batch into the tables took one per batch and field (a fifth of LIFT's time on a city)."""
+    time (``add``), summed in numpy (``compact``), and read as columns at the end
+    (``rows``): no Python pass per (link, period) key at all, where adding each batch
+    into per-link tables took one per batch and field (a fifth of LIFT's time on a city)."""
 
     def __init__(self, periods: int):
         self.width = periods  # key = link index * width + period index
@@ -56,15 +58,19 @@ class RowSums:
             at += len(batch_keys)
         self._keys, self._values, self._batch = keys, values, []
 
-    def tables(self, links: list[str]) -> dict[str, dict[int, list]]:
-        """Per link id (``links`` in index order): period index -> row, for the keys with any sum."""
+    def rows(self) -> "LinkRows":
+        """Every (link, period) with any sum, as arrays."""
         self.compact()
-        tables: dict[str, dict[int, list]] = {lid: {} for lid in links}
-        per_link = [tables[lid] for lid in links]
-        width = self.width
-        for key, row in zip(self._keys.tolist(), self._values.tolist()):
-            per_link[key // width][key % width] = row
-        return tables
+        return LinkRows(self._keys // self.width, self._keys % self.width, self._values)
+
+
+class LinkRows(NamedTuple):
+    """Per-period rows as columns: ``link`` (index of the row's link or edge in the order
+    its producer names), ``period`` (index), ``values`` (one row of ``ROW_FIELDS`` each)."""
+
+    link: np.ndarray
+    period: np.ndarray
+    values: np.ndarray
 
 
 def add_stays(rows: RowSums, exits: np.ndarray, link: np.ndarray, first_ahead: np.ndarray, own: np.ndarray,
@@ -76,7 +82,7 @@ def add_stays(rows: RowSums, exits: np.ndarray, link: np.ndarray, first_ahead: n
     ``exits`` holds, link after link, the exit times a stay of the batch may find ahead of
     it: those of earlier stays of its link, then the batch's own (inf for a vehicle still on
     the link), non-decreasing per link as FIFO makes them. Per stay: its link (index into
-    ``tables``), ``first_ahead`` the index in ``exits`` of the first exit ahead of it (the
+    ``rows``' links), ``first_ahead`` the index in ``exits`` of the first exit ahead of it (the
     earlier stays whose exit is later than the latest arrival on its link so far: a vehicle
     arriving after another has not yet left finds it gone), ``own`` that of its own exit,
     ``end`` when its trajectory ends (its exit, or the horizon), and its link's speed,

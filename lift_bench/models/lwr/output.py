@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..lift.network import Network
-from ..lift.output import per_edge, route_length, write_edgedata
+from ..lift.output import link_rows, per_edge, route_length, write_edgedata
 from ..tripinfo import Trip, write_tripinfo
 from .engine import LinkCurves, LwrResult
 
@@ -43,6 +43,6 @@ def lwr_trips(result: LwrResult, network: Network) -> list[Trip]:
 
 def write_outputs(folder, result: LwrResult, network: Network, period: float, vehicle_length: float,
                   edgedata: str, tripinfo: str, xml: str | None = None) -> None:
-    write_edgedata(folder / edgedata, *per_edge(result.tables, network), result.horizon, period, vehicle_length, "lwr",
-                   folder / xml if xml else None)
+    write_edgedata(folder / edgedata, *per_edge(link_rows(result.tables, network), network), result.horizon, period,
+                   vehicle_length, "lwr", folder / xml if xml else None)
     write_tripinfo(folder / tripinfo, lwr_trips(result, network), result.horizon)
