@@ -145,20 +145,21 @@ def cost_exponent(events, walls) -> float:
     return float(np.polyfit(x, y, 1)[0])
 
 
-def write_sweep(benches: list[Bench], folder: Path) -> Path:
-    """``bench.csv``, ``ratios.csv`` (lift / meso-ltm wall time per size, where both ran),
-    ``exponents.csv`` (cost exponent per model) and the log-log figure ``bench.png/.svg``,
-    into ``folder`` (replaced whole); returns it."""
+def write_benches(benches: list[Bench], folder: Path) -> Path:
+    """``bench.csv`` and ``ratios.csv`` (lift / meso-ltm wall time per size, where both ran)
+    into ``folder`` (replaced whole); with more than one size, also ``exponents.csv`` (cost
+    exponent per model) and the log-log figure ``bench.png/.svg``. Returns the folder."""
     from . import plots
 
     rows = [r for b in benches for r in b.rows()]
-    slopes = exponents(benches)
     with staging.replacing(folder) as tmp:
         _write_csv(tmp / "bench.csv", BENCH_COLUMNS, rows)
         _write_csv(tmp / "ratios.csv", ["size", "vehicle_link_events", "lift_over_meso_ltm"], ratios(benches))
-        _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], slopes)
-        plots.bench_scaling(rows, {r["model"]: r["cost_exponent"] for r in slopes},
-                            f"{benches[0].scenario}: wall time against vehicle-link events", tmp / "bench")
+        if len(benches) > 1:
+            slopes = exponents(benches)
+            _write_csv(tmp / "exponents.csv", ["model", "cost_exponent"], slopes)
+            plots.bench_scaling(rows, {r["model"]: r["cost_exponent"] for r in slopes},
+                                f"{benches[0].scenario}: wall time against vehicle-link events", tmp / "bench")
     return folder
 
 

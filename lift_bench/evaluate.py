@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import analysis, plots, seed_stats, staging, standstills, store, sweep
+from . import analysis, plots, seed_stats, staging, standstills, store, sweep_plan
 from .edge_table import EdgeTable
 from .config import REFERENCE_MODELS, SCENARIO_NAME
 from .presets import load_preset
@@ -384,7 +384,7 @@ class SweepRuns:
 
     @classmethod
     def load(cls, folder: Path) -> "SweepRuns":
-        _, tasks = sweep.read_plan(folder)
+        _, tasks = sweep_plan.read_plan(folder)
         names = list(dict.fromkeys(task.split("/")[0] for task in tasks))  # s<seed>-<preset>
         published = [name for name in names if (Path(folder) / name / store.MANIFEST).is_file()]
         runs = sorted((Run.load(Path(folder) / name) for name in published),

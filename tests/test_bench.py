@@ -19,10 +19,22 @@ def test_cost_exponent_recovers_a_power_law():
     assert math.isnan(bench.cost_exponent([10], [1.0]))
 
 
-def test_single_bench_prints_the_events_and_the_ratio():
-    proc = liftbench("bench", "corridor", "--models", "lift,meso-ltm", "--horizon", "300", "--repeat", "1")
+def test_single_bench_prints_and_writes_the_events_and_the_ratio(tmp_path):
+    """One scenario: the table printed, and the same numbers in bench.csv and ratios.csv
+    (the documentation's performance tables are built from them); no fit for one size."""
+    proc = liftbench("bench", "corridor", "--models", "lift,meso-ltm", "--horizon", "300", "--repeat", "1",
+                     "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
     assert "vehicle-link events" in proc.stdout and "wall time lift / meso-ltm = " in proc.stdout
+    folder = tmp_path / "corridor" / "bench"
+    rows = list(csv.DictReader(open(folder / "bench.csv")))
+    assert [r["model"] for r in rows] == ["lift", "meso-ltm"] and rows[0]["size"] == ""
+    printed = {line.split()[0]: float(line.split()[1]) for line in proc.stdout.splitlines()
+               if line.split()[:1] in (["lift"], ["meso-ltm"])}
+    assert {r["model"]: float(r["wall_s"]) for r in rows} == printed
+    (ratio,) = csv.DictReader(open(folder / "ratios.csv"))
+    assert f"= {float(ratio['lift_over_meso_ltm']):.2f}" in proc.stdout
+    assert not (folder / "exponents.csv").exists()
 
 
 def test_size_sweep_writes_table_ratios_exponents_and_figure(tmp_path):

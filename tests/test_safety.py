@@ -19,7 +19,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from lift_bench import staging, store, sweep
+from lift_bench import staging, store, sweep, sweep_plan
 
 from .conftest import ROOT, edge_table_bytes, liftbench
 from .test_osm import crash_scenario
@@ -231,7 +231,7 @@ def test_two_resumes_started_together_one_runs_one_is_refused(tmp_path):
     exits 2 in one line naming the process that holds it; the results equal those of a
     sweep that ran through."""
     out = tmp_path / "out"
-    plan = sweep.plan_for("corridor", (1, 2), ("paper",), ("lift", "meso"), 600.0)
+    plan = sweep_plan.plan_for("corridor", (1, 2), ("paper",), ("lift", "meso"), 600.0)
     folder = sweep.new_sweep(plan, out)
     first, second = _resume(folder), _resume(folder)
     results = [p.communicate(timeout=300) + (p.returncode,) for p in (first, second)]
@@ -240,7 +240,7 @@ def test_two_resumes_started_together_one_runs_one_is_refused(tmp_path):
     (refusal,) = [err for _, err, code in results if code == 2]
     (line,) = refusal.strip().splitlines()
     assert line.startswith(f"error: sweep {folder} is in use by process ") and "wait for it" in line
-    states = json.loads((folder / sweep.SWEEP_FILE).read_text())["tasks"]
+    states = json.loads((folder / sweep_plan.SWEEP_FILE).read_text())["tasks"]
     assert {v["state"] for v in states.values()} == {"done"}
     assert not list(folder.glob(f"*/.*{store.PARTIAL}")) and not list(folder.glob(f".*{store.PARTIAL}"))
     through = tmp_path / "through"
@@ -269,18 +269,18 @@ def test_two_resumes_started_together_one_runs_one_is_refused(tmp_path):
 def test_an_edited_sweep_file_is_refused_naming_its_key(tmp_path, edit, says):
     """An edited ``sweep.json``: exit 2, one line naming the file and the key, not a
     command-line option the user never gave; nothing written outside the sweep folder."""
-    plan = sweep.plan_for("corridor", (1,), ("paper",), ("lift",), 600.0)
+    plan = sweep_plan.plan_for("corridor", (1,), ("paper",), ("lift",), 600.0)
     folder = sweep.new_sweep(plan, tmp_path / "out")
-    data = json.loads((folder / sweep.SWEEP_FILE).read_text())
+    data = json.loads((folder / sweep_plan.SWEEP_FILE).read_text())
     edit(data)
-    (folder / sweep.SWEEP_FILE).write_text(json.dumps(data))
+    (folder / sweep_plan.SWEEP_FILE).write_text(json.dumps(data))
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     proc = subprocess.run([sys.executable, "-m", "lift_bench", "sweep", "--resume", str(folder), "--no-progress"],
                           capture_output=True, text=True, cwd=ROOT, env={**os.environ, "TMPDIR": str(tmp)})
     assert proc.returncode == 2, proc.stderr
     (line,) = proc.stderr.strip().splitlines()
-    assert line.startswith(f"error: {folder / sweep.SWEEP_FILE}: ") and says in line and "--seed" not in line, line
+    assert line.startswith(f"error: {folder / sweep_plan.SWEEP_FILE}: ") and says in line and "--seed" not in line, line
     assert list(tmp.iterdir()) == []
 
 

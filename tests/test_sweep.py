@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from lift_bench import cli, seed_stats, store, sweep
+from lift_bench import cli, seed_stats, store, sweep, sweep_plan
 from lift_bench.config import load_scenario, with_overrides
 from lift_bench.errors import UserError
 from lift_bench.scenarios import build
@@ -31,15 +31,15 @@ def _sweep_folder(out: Path) -> Path:
 
 
 def _states(folder: Path) -> dict:
-    return {k: v["state"] for k, v in json.loads((folder / sweep.SWEEP_FILE).read_text())["tasks"].items()}
+    return {k: v["state"] for k, v in json.loads((folder / sweep_plan.SWEEP_FILE).read_text())["tasks"].items()}
 
 
 def test_seeds_are_ranges_and_lists():
-    assert sweep.parse_seeds("1-3,7") == (1, 2, 3, 7)
-    assert sweep.parse_seeds("5") == (5,)
+    assert sweep_plan.parse_seeds("1-3,7") == (1, 2, 3, 7)
+    assert sweep_plan.parse_seeds("5") == (5,)
     for bad in ("3-1", "1,1", "x", "1-", "0-5000"):
         with pytest.raises(UserError):
-            sweep.parse_seeds(bad)
+            sweep_plan.parse_seeds(bad)
 
 
 def test_a_sweep_on_a_local_cluster_gives_the_runs_of_liftbench_run(tmp_path, capsys):
@@ -169,7 +169,7 @@ def test_a_failed_task_is_recorded_and_stops_nothing_else(tmp_path, capsys):
     """Seed 2's network is damaged after its build: its two model runs fail with SUMO's
     message, seed 1 completes; a resume after the damage is gone finishes the sweep."""
     out = tmp_path / "results"
-    plan = sweep.plan_for("corridor", (1, 2), ("paper",), ("lift", "meso"), 600.0)
+    plan = sweep_plan.plan_for("corridor", (1, 2), ("paper",), ("lift", "meso"), 600.0)
     folder = sweep.new_sweep(plan, out)
     damaged = {p.name: p for p in sweep.pairs(plan, folder)}["s2-paper"]
     sc = with_overrides(load_scenario("corridor"), 2, 600.0)
@@ -177,7 +177,7 @@ def test_a_failed_task_is_recorded_and_stops_nothing_else(tmp_path, capsys):
     built.net.write_text("<net>")
     assert cli.main(["sweep", "--resume", str(folder), "--no-progress"]) == 1
     err = capsys.readouterr().err
-    states = json.loads((folder / sweep.SWEEP_FILE).read_text())["tasks"]
+    states = json.loads((folder / sweep_plan.SWEEP_FILE).read_text())["tasks"]
     assert {k: v["state"] for k, v in states.items()} == {
         "s1-paper/lift": "done", "s1-paper/meso": "done", "s2-paper/lift": "failed", "s2-paper/meso": "failed"}
     assert "failed: s2-paper/meso" in err and "--resume" in err
@@ -190,8 +190,8 @@ def test_a_failed_task_is_recorded_and_stops_nothing_else(tmp_path, capsys):
 
 def test_a_resumed_sweep_refuses_a_changed_scenario(tmp_path):
     scenario = tmp_path / "mine.yaml"
-    shutil.copy(Path(sweep.scenario_file("corridor")), scenario)
-    plan = sweep.plan_for(str(scenario), (1,), ("paper",), ("lift",), 600.0)
+    shutil.copy(Path(sweep_plan.scenario_file("corridor")), scenario)
+    plan = sweep_plan.plan_for(str(scenario), (1,), ("paper",), ("lift",), 600.0)
     folder = sweep.new_sweep(plan, tmp_path / "results")
     scenario.write_text(scenario.read_text() + "\n# edited\n")
     with pytest.raises(UserError, match="changed"):
