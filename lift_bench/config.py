@@ -146,7 +146,7 @@ class CorridorLayout:
 
     ``entry_length`` > 0 adds an unsignalized entry edge L0 where the main demand is
     inserted, so that L1, like every observed link, is filled by the network and not by
-    SUMO's insertion (the paper's LIFT code has such "external" links; see the README).
+    SUMO's insertion (the paper's LIFT code has such "external" links; see docs/scenarios.md).
     """
 
     links: int = field(6, check=lambda n: None if 2 <= n <= 200 else "must be in [2, 200]")

@@ -101,7 +101,7 @@ def storage(length: float, lanes: int, effective_length: float, stop_offset: flo
     ``stop_offset`` before the line, each further one l_eff behind, and the last counts once
     its front is on the link (see LiftParams). That count stays an integer: it is micro's,
     and on the corridor the real-valued (L - stop_offset) / l_eff + 1 puts the bottleneck
-    link L4 about 8 veh/km above micro on every seed (README, "The LIFT engine")."""
+    link L4 about 8 veh/km above micro on every seed (docs/models/lift.md)."""
     if stop_offset is None:
         return lanes * length / effective_length
     if length <= stop_offset:
