@@ -2,7 +2,8 @@
 
 A scenario YAML (``scenarios/<name>.yaml``) says what to simulate: the kind, the layout,
 the signal plans, the vehicle type, the demand, the horizon and the seed; for kind
-``sumo``, a user's own files (or a ``.sumocfg`` read directly). How each model is
+``sumo``, which of a user's own files to use (``scenarios.sumo`` reads them, and
+``scenarios.load_scenario`` takes any target a user names). How each model is
 parameterised is a preset's job (``presets``).
 """
 
@@ -329,7 +330,10 @@ class _GridBody:
 
 
 @dataclass(frozen=True, kw_only=True)
-class _SumoBody:
+class SumoBody:
+    """The body of a kind ``sumo`` YAML: the user's files as written (``scenarios.sumo`` reads
+    them)."""
+
     sumocfg: str | None = field(None, doc=".sumocfg whose net, routes, additional files and begin/end are used")
     net: str | None = field(None, doc="a .net.xml (with routes, instead of sumocfg)")
     routes: list[str] = field([], doc="route files: vehicles, trips, flows, route distributions")
@@ -393,36 +397,38 @@ class _ScenarioFile:
 _COMMON_KEYS = {f.name for f in dataclasses.fields(_ScenarioFile)}
 
 
-def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Scenario:
-    """Load a built-in scenario by name (``corridor``), any scenario YAML by path, a
-    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file) or an OpenStreetMap
-    file (kind ``osm``, random trips, named after the file). ``horizon`` (the command
-    line's) stands in for a file that has none; ``with_overrides`` applies it."""
-    if Path(name_or_path).suffix == ".sumocfg":
-        return _from_sumocfg(Path(name_or_path), horizon)
-    if str(name_or_path).endswith(OSM_SUFFIXES):
-        return _from_osm(Path(name_or_path), horizon)
+def read_scenario_file(name_or_path: str | Path) -> tuple[Path, _ScenarioFile, dict]:
+    """A built-in scenario by name (``corridor``) or any scenario YAML by path: its file, the
+    keys every kind has (validated) and the rest, the kind's body (``scenario_from``, or for
+    kind ``sumo`` ``scenarios.sumo``, which reads the user's SUMO files)."""
     path = schema.find_yaml(name_or_path, SCENARIO_DIR, "scenario")
     raw = schema.read_yaml(path)
     if not isinstance(raw, dict):
         raise ConfigError(f"{path.name}: <top level>: must be a mapping of keys")
     top = schema.build(_ScenarioFile, {k: v for k, v in raw.items() if k in _COMMON_KEYS}, path.name)
-    body = {k: v for k, v in raw.items() if k not in _COMMON_KEYS}
-    common = dict(name=top.name, kind=top.kind, seed=top.seed, source=path.name,
-                  observed_edges=top.observed_edges, reference=top.reference,
-                  signals_at_route_ends=top.signals_at_route_ends)
+    return path, top, {k: v for k, v in raw.items() if k not in _COMMON_KEYS}
+
+
+def common_fields(top: _ScenarioFile, path: Path) -> dict:
+    """The Scenario fields a file's common keys give."""
+    return dict(name=top.name, kind=top.kind, seed=top.seed, source=path.name, observed_edges=top.observed_edges,
+                reference=top.reference, signals_at_route_ends=top.signals_at_route_ends)
+
+
+def scenario_from(path: Path, top: _ScenarioFile, body: dict, horizon: float | None = None) -> Scenario:
+    """The scenario of a YAML of any kind but ``sumo``; ``horizon`` (the command line's)
+    stands in for a file that has none (``with_overrides`` applies it)."""
+    if top.kind == "sumo":
+        raise ValueError("kind sumo: its files are read by scenarios.sumo.from_yaml")
+    common = common_fields(top, path)
     given = top.horizon or horizon
     if top.kind == "osm":
         osm = schema.build(_OsmBody, body, path.name)
-        files = OsmFiles(osm=_existing(osm.osm, path.parent, path.name, "osm"), signals=osm.signals,
+        files = OsmFiles(osm=existing_file(osm.osm, path.parent, path.name, "osm"), signals=osm.signals,
                          trips=None if osm.routes else osm.trips,
-                         routes=tuple(_existing(r, path.parent, path.name, f"routes[{i}]")
+                         routes=tuple(existing_file(r, path.parent, path.name, f"routes[{i}]")
                                       for i, r in enumerate(osm.routes)))
         return Scenario(horizon=given or OSM_HORIZON, vehicle=None, demand=None, layout=files, **common)
-    if top.kind == "sumo":
-        files = _sumo_files(schema.build(_SumoBody, body, path.name), path.parent, path.name)
-        return Scenario(horizon=_horizon(given, files, path.name), vehicle=None, demand=None,
-                        layout=files, **common)
     if given is None:
         raise ConfigError(f"{path.name}: horizon: is required")
     if top.kind == "grid":
@@ -436,108 +442,34 @@ def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Sce
     return Scenario(horizon=given, vehicle=builtin.vehicle, demand=builtin.demand, layout=layout, **common)
 
 
-def _existing(path: str, base: Path, source: str, key: str) -> Path:
+def existing_file(path: str, base: Path, source: str, key: str) -> Path:
+    """``path`` (a file's ``key``) resolved against ``base``; it must be a file."""
     resolved = (base / path).resolve()
     if not resolved.is_file():
         raise ConfigError(f"{source}: {key}: {path}: no such file")
     return resolved
 
 
-def _sumo_files(body: _SumoBody, base: Path, source: str) -> SumoFiles:
-    """Resolve paths against the YAML's folder; a sumocfg's own paths against its folder."""
-    if body.sumocfg:
-        return _read_sumocfg(_existing(body.sumocfg, base, source, "sumocfg"))
-    return SumoFiles(
-        net=_existing(body.net, base, source, "net"),
-        routes=tuple(_existing(r, base, source, f"routes[{i}]") for i, r in enumerate(body.routes)),
-        additional=tuple(_existing(a, base, source, f"additional[{i}]") for i, a in enumerate(body.additional)),
-    )
-
-
-def _read_sumocfg(path: Path) -> SumoFiles:
-    """Net, route and additional files and begin/end of a .sumocfg (read with sumolib)."""
-    import sumolib
-
-    try:
-        options = {o.name: o.value for o in sumolib.options.readOptions(str(path))}
-    except Exception as exc:  # sumolib raises the XML parser's own errors
-        raise ConfigError(f"{path.name}: not a readable SUMO configuration ({type(exc).__name__})") from None
-
-    def files(key: str) -> tuple[Path, ...]:
-        names = [n.strip() for n in options.get(key, "").split(",") if n.strip()]
-        return tuple(_existing(n, path.parent, path.name, key) for n in names)
-
-    nets = files("net-file")
-    if len(nets) != 1:
-        raise ConfigError(f"{path.name}: net-file: exactly one network is required")
-    routes = files("route-files")
-    if not routes:
-        raise ConfigError(f"{path.name}: route-files: the configuration has no routes (no vehicle would drive)")
-    begin = _seconds(options.get("begin", "0"), path.name, "begin")
-    end = options.get("end")
-    seed = options.get("seed")
-    if seed is not None and not (seed.isdigit() and int(seed) < 2**31):
-        raise ConfigError(f"{path.name}: seed: {seed!r} must be an integer in [0, 2^31)")
-    end = None if end is None else _seconds(end, path.name, "end")
-    if end is not None and begin >= end:
-        raise ConfigError(f"{path.name}: begin: {begin:g} s is not before end ({end:g} s): no vehicle would depart")
-    return SumoFiles(sumocfg=path.resolve(), net=nets[0], routes=routes, additional=files("additional-files"),
-                     begin=begin, end=end, seed=None if seed is None else int(seed))
-
-
-def _seconds(value: str, source: str, key: str) -> float:
-    import sumolib
-
-    try:
-        return float(sumolib.miscutils.parseTime(value))
-    except (ValueError, TypeError):
-        raise ConfigError(f"{source}: {key}: {value!r} is not a time") from None
-
-
-def _from_sumocfg(path: Path, horizon: float | None) -> Scenario:
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such SUMO configuration file")
-    files = _read_sumocfg(path)
-    return Scenario(name=_scenario_name(path.name.removesuffix(".sumocfg")), kind="sumo",
-                    horizon=_horizon(horizon, files, path.name), seed=files.seed or 0,
-                    vehicle=None, demand=None, layout=files, source=path.name)
-
-
 OSM_HORIZON = 3600.0  # s: an OpenStreetMap file or osm YAML without a horizon
 
 
-def _from_osm(path: Path, horizon: float | None) -> Scenario:
+def osm_scenario(path: Path, horizon: float | None) -> Scenario:
+    """An OpenStreetMap file given as the scenario: kind ``osm``, random trips, named after it."""
     if not path.is_file():
         raise ConfigError(f"{path}: no such OpenStreetMap file")
     stem = path.name
     for suffix in OSM_SUFFIXES:
         stem = stem.removesuffix(suffix)
-    return Scenario(name=_scenario_name(stem), kind="osm", horizon=horizon or OSM_HORIZON, seed=0, vehicle=None,
+    return Scenario(name=name_from_file(stem), kind="osm", horizon=horizon or OSM_HORIZON, seed=0, vehicle=None,
                     demand=None, layout=OsmFiles(osm=path.resolve()), source=path.name)
 
 
-def _scenario_name(stem: str) -> str:
+def name_from_file(stem: str) -> str:
+    """A scenario name from a file's name: what a results folder may be called."""
     return re.sub(r"[^A-Za-z0-9_.-]", "_", stem).lstrip(".-")[:100] or "sumo"
 
 
-def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
-    if given is not None:
-        return given
-    if files.end is None:
-        raise ConfigError(f"{source}: horizon: is required (the configuration has no end time; or give --horizon)")
-    if files.end <= 0:
-        raise ConfigError(f"{source}: end: {files.end:g} s must be > 0")
-    return files.end
-
-
 SCENARIO_SUFFIXES = (".yaml", ".yml", ".sumocfg")
-
-
-def scenario_name(target: str) -> str:
-    """The scenario a command-line target names: a scenario file's ``name``, else ``target``
-    itself (a built-in scenario, or one whose runs are in the results folder)."""
-    is_file = Path(target).suffix in SCENARIO_SUFFIXES or target.endswith(OSM_SUFFIXES)
-    return load_scenario(target).name if is_file else target
 
 
 def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float | None = None) -> Scenario:

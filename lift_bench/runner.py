@@ -19,7 +19,7 @@ from importlib import metadata
 from pathlib import Path
 
 from . import __version__, edge_table, edgedata, measures, standstills, store, workers
-from .config import PACKAGE_ROOT, Scenario, load_scenario, with_overrides
+from .config import PACKAGE_ROOT, Scenario, with_overrides
 from .presets import UXSIM_CORES, ModelParams, load_preset
 from .errors import ModelRunError, UserError
 from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, describe, runner
@@ -27,7 +27,7 @@ from .models import stays
 from .models.sumo_run import console_to
 from .progress import RunDisplay
 from .standstills import STANDSTILLS
-from .scenarios import BuiltScenario, build
+from .scenarios import BuiltScenario, build, load_scenario
 from .scenarios.common import read_build_info
 
 

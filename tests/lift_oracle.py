@@ -24,7 +24,8 @@ ROOT = Path(__file__).resolve().parent.parent
 if str(ROOT) not in sys.path:  # run as a script
     sys.path.insert(0, str(ROOT))
 
-from lift_bench.config import load_scenario, with_overrides  # noqa: E402
+from lift_bench.config import with_overrides  # noqa: E402
+from lift_bench.scenarios import load_scenario  # noqa: E402
 from lift_bench.models.lift_model import simulate  # noqa: E402
 from lift_bench.presets import load_preset  # noqa: E402
 from lift_bench.scenarios import build  # noqa: E402

@@ -7,7 +7,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from lift_bench.config import SCENARIO_DIR, load_scenario
+from lift_bench.config import SCENARIO_DIR
+from lift_bench.scenarios import load_scenario
 from lift_bench.presets import load_preset
 from lift_bench.schema import ConfigError
 

@@ -27,6 +27,7 @@ from lift_bench.edge_table import CSV, DIRECTORY, export_csv
 from lift_bench.evaluate import Run, read_trips
 from lift_bench.presets import load_preset
 from lift_bench.runner import make_request
+from lift_bench.scenarios import load_scenario
 
 from .conftest import ROOT
 from .hostile_cases import CASES, CORRIDOR, GRID, LANEDROP, PAPER, looks_complete, outside_out, prepare
@@ -94,7 +95,7 @@ def test_any_scenario_value_loads_or_is_a_config_error(where, value, horizon, se
         file = Path(tmp) / "s.yaml"
         file.write_text(yaml.safe_dump(with_value(base, path, value)))
         try:
-            sc = config.with_overrides(config.load_scenario(file), seed, horizon)
+            sc = config.with_overrides(load_scenario(file), seed, horizon)
         except config.ConfigError as exc:
             assert str(exc).startswith("s.yaml: ") or str(exc).startswith("--"), exc
             return

@@ -8,10 +8,9 @@ import numpy as np
 import pytest
 
 from lift_bench import edgedata, measures
-from lift_bench.config import load_scenario
 from lift_bench.presets import load_preset
 from lift_bench.models import BASE_PERIOD, EDGEDATA, lift_model
-from lift_bench.scenarios import build
+from lift_bench.scenarios import build, load_scenario
 
 
 @pytest.fixture(scope="module")

@@ -9,9 +9,8 @@ from pathlib import Path
 import pytest
 import sumolib
 
-from lift_bench.config import load_scenario
 from lift_bench.models.lift import network
-from lift_bench.scenarios import build
+from lift_bench.scenarios import build, load_scenario
 from lift_bench.sumo_tools import run_tool
 
 from .lift_nets import chain_net

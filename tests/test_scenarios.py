@@ -10,8 +10,7 @@ import pandas as pd
 import pytest
 import sumolib
 
-from lift_bench.config import load_scenario
-from lift_bench.scenarios import build
+from lift_bench.scenarios import build, load_scenario
 
 
 @pytest.fixture(scope="module")

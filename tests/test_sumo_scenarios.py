@@ -10,11 +10,10 @@ import pandas as pd
 import pytest
 import sumolib
 
-from lift_bench.config import load_scenario
 from lift_bench.evaluate import Run
 from lift_bench.presets import load_preset
 from lift_bench.models.lift.unmodelled import notes
-from lift_bench.scenarios import build
+from lift_bench.scenarios import build, load_scenario
 from lift_bench.scenarios.grid import departure_times, random_walk
 from lift_bench.scenarios.routes import vehicle_mix
 from lift_bench.sumo_tools import run_tool

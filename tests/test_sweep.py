@@ -16,9 +16,9 @@ import pandas as pd
 import pytest
 
 from lift_bench import cli, seed_stats, store, sweep, sweep_plan
-from lift_bench.config import load_scenario, with_overrides
+from lift_bench.config import with_overrides
 from lift_bench.errors import UserError
-from lift_bench.scenarios import build
+from lift_bench.scenarios import build, load_scenario
 
 from .conftest import edge_table_bytes
 

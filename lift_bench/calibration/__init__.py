@@ -14,8 +14,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import CorridorLayout, load_scenario
+from ..config import CorridorLayout
 from ..presets import ModelParams, load_preset
+from ..scenarios import load_scenario
 from .. import workers
 from ..errors import UserError
 from .derive import Measured, derive, measure

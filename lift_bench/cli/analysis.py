@@ -17,7 +17,7 @@ RUN_ARGUMENT = typer.Argument(None, help="Scenario name or file (its latest run)
 
 def run_folder(target: Optional[str], results: Path) -> Path:
     """The run folder a command's target names (``RUN_ARGUMENT``)."""
-    from ..config import scenario_name
+    from ..scenarios import scenario_name
     from ..store import resolve_run
 
     return resolve_run(scenario_name(target) if target is not None else None, results)

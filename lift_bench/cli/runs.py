@@ -22,9 +22,10 @@ def build(
     horizon: Optional[float] = typer.Option(None, help="Override the horizon (s): departures after it are cut [default: the scenario's]."),
 ):
     """Generate a scenario's SUMO files: plain XML, .net.xml (netconvert), routes, departures.csv."""
-    from ..config import load_scenario, with_overrides
+    from ..config import with_overrides
     from ..runner import check_out_root
     from ..scenarios import build as build_scenario
+    from ..scenarios import load_scenario
 
     sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
     folder = out or Path("scenarios") / "generated" / sc.name

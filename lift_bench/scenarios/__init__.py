@@ -1,5 +1,9 @@
 """Scenarios: one module per kind, each writing a SUMO network and a route file.
 
+``load_scenario`` turns what a user names (a built-in scenario, a YAML, a ``.sumocfg``, an
+OpenStreetMap file) into a ``config.Scenario``: the YAML through ``config``, a user's SUMO
+files through ``sumo``.
+
 ``corridor`` and ``lanedrop`` write plain XML for netconvert and their own Poisson
 departures; ``grid``, ``sumo`` and ``osm`` end in SUMO's duarouter. ``build`` adds what every kind
 shares: ``departures.csv`` derived from the route file, and the build record.
@@ -13,11 +17,34 @@ from pathlib import Path
 import sumolib
 
 from .. import staging
-from ..config import MAX_DEPARTURES, Scenario
+from .. import config
+from ..config import MAX_DEPARTURES, OSM_SUFFIXES, SCENARIO_SUFFIXES, Scenario
 from ..errors import UserError
 from . import corridor, grid, lanedrop, osm, sumo
 from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
 from .routes import RouteGroups, check_depart_lanes, feature_counts, mix_of, read_vehicles, write_departures
+
+def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Scenario:
+    """Load a built-in scenario by name (``corridor``), any scenario YAML by path, a
+    ``.sumocfg`` (a scenario of kind ``sumo`` named after the file) or an OpenStreetMap
+    file (kind ``osm``, random trips, named after the file). ``horizon`` (the command
+    line's) stands in for a file that has none; ``config.with_overrides`` applies it."""
+    if Path(name_or_path).suffix == ".sumocfg":
+        return sumo.from_sumocfg(Path(name_or_path), horizon)
+    if str(name_or_path).endswith(OSM_SUFFIXES):
+        return config.osm_scenario(Path(name_or_path), horizon)
+    path, top, body = config.read_scenario_file(name_or_path)
+    if top.kind == "sumo":
+        return sumo.from_yaml(path, top, body, horizon)
+    return config.scenario_from(path, top, body, horizon)
+
+
+def scenario_name(target: str) -> str:
+    """The scenario a command-line target names: a scenario file's ``name``, else ``target``
+    itself (a built-in scenario, or one whose runs are in the results folder)."""
+    is_file = Path(target).suffix in SCENARIO_SUFFIXES or target.endswith(OSM_SUFFIXES)
+    return load_scenario(target).name if is_file else target
+
 
 NETWORK_BUILDERS = {"corridor": corridor.build_network, "lanedrop": lanedrop.build_network}
 # kinds whose builder writes net and routes itself and returns the inputs' route groups

@@ -1,4 +1,8 @@
-"""Scenario kind ``sumo``: a user's own network and demand, made self-contained.
+"""Scenario kind ``sumo``: a user's own network and demand, read and made self-contained.
+
+Read: a ``.sumocfg`` (its net, route and additional files, begin, end and seed, as SUMO
+reads them, through sumolib), or a kind ``sumo`` YAML naming either a sumocfg or a net and
+route files. Built:
 
 The net is copied into the build folder; the route files (and additional files, for the
 vehicle types they may define) are copied into ``inputs/``. SUMO's own ``duarouter``
@@ -17,12 +21,88 @@ from pathlib import Path
 
 import sumolib
 
-from ..config import MAX_DEPARTURES, Scenario, SumoFiles
+from ..config import (MAX_DEPARTURES, Scenario, SumoBody, SumoFiles, common_fields, existing_file,
+                      name_from_file)
 from ..errors import UserError
+from ..schema import ConfigError, build as build_schema
 from ..sumo_tools import road_edges, run_tool
 from .routes import RouteGroups
 
 INPUTS = "inputs"
+
+
+def from_sumocfg(path: Path, horizon: float | None) -> Scenario:
+    """A ``.sumocfg`` given as the scenario: kind ``sumo``, named after the file; its end is
+    the horizon unless ``horizon`` (the command line's) is given."""
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such SUMO configuration file")
+    files = read_sumocfg(path)
+    return Scenario(name=name_from_file(path.name.removesuffix(".sumocfg")), kind="sumo",
+                    horizon=_horizon(horizon, files, path.name), seed=files.seed or 0,
+                    vehicle=None, demand=None, layout=files, source=path.name)
+
+
+def from_yaml(path: Path, top, body: dict, horizon: float | None) -> Scenario:
+    """A kind ``sumo`` YAML (``config.read_scenario_file``'s parts): its files resolved
+    against its folder, a sumocfg's own paths against the sumocfg's."""
+    given = build_schema(SumoBody, body, path.name)
+    if given.sumocfg:
+        files = read_sumocfg(existing_file(given.sumocfg, path.parent, path.name, "sumocfg"))
+    else:
+        files = SumoFiles(
+            net=existing_file(given.net, path.parent, path.name, "net"),
+            routes=tuple(existing_file(r, path.parent, path.name, f"routes[{i}]") for i, r in enumerate(given.routes)),
+            additional=tuple(existing_file(a, path.parent, path.name, f"additional[{i}]")
+                             for i, a in enumerate(given.additional)),
+        )
+    return Scenario(horizon=_horizon(top.horizon or horizon, files, path.name), vehicle=None, demand=None,
+                    layout=files, **common_fields(top, path))
+
+
+def read_sumocfg(path: Path) -> SumoFiles:
+    """Net, route and additional files, begin/end and seed of a .sumocfg (read with sumolib)."""
+    try:
+        options = {o.name: o.value for o in sumolib.options.readOptions(str(path))}
+    except Exception as exc:  # sumolib raises the XML parser's own errors
+        raise ConfigError(f"{path.name}: not a readable SUMO configuration ({type(exc).__name__})") from None
+
+    def files(key: str) -> tuple[Path, ...]:
+        names = [n.strip() for n in options.get(key, "").split(",") if n.strip()]
+        return tuple(existing_file(n, path.parent, path.name, key) for n in names)
+
+    nets = files("net-file")
+    if len(nets) != 1:
+        raise ConfigError(f"{path.name}: net-file: exactly one network is required")
+    routes = files("route-files")
+    if not routes:
+        raise ConfigError(f"{path.name}: route-files: the configuration has no routes (no vehicle would drive)")
+    begin = _seconds(options.get("begin", "0"), path.name, "begin")
+    end = options.get("end")
+    seed = options.get("seed")
+    if seed is not None and not (seed.isdigit() and int(seed) < 2**31):
+        raise ConfigError(f"{path.name}: seed: {seed!r} must be an integer in [0, 2^31)")
+    end = None if end is None else _seconds(end, path.name, "end")
+    if end is not None and begin >= end:
+        raise ConfigError(f"{path.name}: begin: {begin:g} s is not before end ({end:g} s): no vehicle would depart")
+    return SumoFiles(sumocfg=path.resolve(), net=nets[0], routes=routes, additional=files("additional-files"),
+                     begin=begin, end=end, seed=None if seed is None else int(seed))
+
+
+def _seconds(value: str, source: str, key: str) -> float:
+    try:
+        return float(sumolib.miscutils.parseTime(value))
+    except (ValueError, TypeError):
+        raise ConfigError(f"{source}: {key}: {value!r} is not a time") from None
+
+
+def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
+    if given is not None:
+        return given
+    if files.end is None:
+        raise ConfigError(f"{source}: horizon: is required (the configuration has no end time; or give --horizon)")
+    if files.end <= 0:
+        raise ConfigError(f"{source}: end: {files.end:g} s must be > 0")
+    return files.end
 
 
 def build(scenario: Scenario, folder: Path) -> RouteGroups:
