@@ -4,16 +4,18 @@ provenance:
   command: liftbench calibrate lanedrop
   scenario: lanedrop.yaml
   sumo: Eclipse SUMO sumo 1.28.0
-  date_utc: '2026-12-13'
+  date_utc: '2026-12-17'
   seeds:
   - 42
   - 43
   - 44
   micro:
     step: 0.25
-    action_step: 1.0
+    action_step: 0.25
     sigma: 0.0
     tau: 1.0
+    lane_change:
+      lcCooperative: 0.5
   experiment:
     approach_m: 1200.0
     speed_m_s: 35.0
@@ -29,31 +31,31 @@ provenance:
     skip_vehicles: 20
   measured:
     saturation_headway:
-      mean: 1.219
-      std: 0.008
-      n: 1062
+      mean: 1.23
+      std: 0.011
+      n: 1071
     vehicles_per_green:
-      mean: 141.667
+      mean: 140.667
       std: 0.5
       n: 9
     first_lost_time:
-      mean: 4.099
-      std: 0.171
+      mean: 4.136
+      std: 0.0
       n: 9
     saturation_intercept:
-      mean: 8.669
-      std: 0.185
-      n: 1071
+      mean: 8.483
+      std: 0.137
+      n: 1080
     yellow_crossings:
       mean: 0.667
       std: 0.5
       n: 9
-    yellow_latest: 0.75
+    yellow_latest: 0.5
     wave_speed:
-      mean: 7.581
-      std: 0.002
+      mean: 7.501
+      std: 0.0
       n: 9
-    wave_speed_pooled: 7.581
+    wave_speed_pooled: 7.501
     stop_offset:
       mean: 0.0
       std: 0.0
@@ -61,30 +63,117 @@ provenance:
     jam_spacing:
       mean: 7.501
       std: 0.0
-      n: 1251
-  choices: {}
+      n: 1431
+  merge:
+    demand_s: 900.0
+    horizon_s: 1200.0
+    insert_every_s_per_lane: 0.5
+    trials:
+    - action_step: 1.0
+      lane_change: {}
+      discharge_veh_h: 1668.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 1.0
+      lane_change:
+        lcCooperative: 0.5
+      discharge_veh_h: 1404.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 0.5
+      lane_change: {}
+      discharge_veh_h: 2208.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 0.5
+      lane_change:
+        lcCooperative: 0.5
+      discharge_veh_h: 2280.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 0.25
+      lane_change: {}
+      discharge_veh_h: 2652.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 0.25
+      lane_change:
+        lcCooperative: 0.7
+      discharge_veh_h: 2796.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 0.25
+      lane_change:
+        lcCooperative: 0.5
+      discharge_veh_h: 2832.0
+      collisions: 0
+      emergency_brakings: 0
+    - action_step: 0.25
+      lane_change:
+        lcCooperative: 0.3
+      discharge_veh_h: 2148.0
+      collisions: 0
+      emergency_brakings: 0
+  choices:
+    micro merge: 'action step 0.25 s, lcCooperative 0.5: 2832 veh/h out of the bottleneck
+      with a saturated merge (the preset''s setting: 1668), the highest of 8 settings
+      without a collision or an emergency braking'
 lanedrop:
   micro:
     step: 0.25
-    action_step: 1.0
+    action_step: 0.25
     sigma: 0.0
     tau: 1.0
+    lane_change:
+      lcCooperative: 0.5
   meso:
     step: 0.25
     edgelength: 150.0
-    tauff: 1.005
-    taufj: 1.005
-    taujf: 1.005
-    taujj: 0.989
+    tauff: 1.016
+    taufj: 1.016
+    taujf: 1.016
+    taujj: 1.0
     jam_threshold: -1.0
     junction_control: false
     tls_penalty: 0.0
     multi_queue: true
     lane_queue: true
+    lane_queue_guard: true
   lift:
-    tau_f: 1.219
-    tau_j: 0.989
-    reaction: 4.099
+    tau_f: 1.23
+    tau_j: 1.0
+    reaction: 4.136
     dt: 0.25
     yellow_is_green: false
+    yellow_used: 0.0
     stop_offset: 0.0
+    tau_turn: null
+    startup_headways: []
+    turn_startup: true
+    movement_speeds: true
+    speed_changes: true
+    yielding: true
+    gaps:
+      straight:
+        critical_gap: 6.8
+        follow_up: 2.5
+        approach_delay: 1.5
+      left:
+        critical_gap: 7.7
+        follow_up: 2.9
+        approach_delay: 0.9
+      right:
+        critical_gap: 9.3
+        follow_up: 2.5
+        approach_delay: 1.1
+      permissive:
+        critical_gap: 6.3
+        follow_up: 2.5
+        approach_delay: 0.9
+  lwr:
+    max_step: 1.0
+    min_step: 0.5
+    major_window: 30.0
+    gaps: null
+  uxsim:
+    core: python

@@ -203,6 +203,27 @@ def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title
     return save(fig, stem, formats=("png",))
 
 
+def merge_search(trials, target: float, title: str, stem: Path):
+    """The lane drop's merge search: each micro setting's discharge out of the bottleneck
+    (``calibration.merge.MergeTrial``s, lowest over seeds), against lanes / tau_f and 90 %
+    of it; a setting with a collision or an emergency braking is drawn red and not chosen."""
+    fig, ax = plt.subplots(figsize=(9, 0.45 * len(trials) + 1.6))
+    y = np.arange(len(trials))[::-1]
+    ax.barh(y, [t.discharge for t in trials], color=["tab:blue" if t.safe else "tab:red" for t in trials])
+    for yi, t in zip(y, trials):
+        ax.text(t.discharge + target * 0.01, yi, f"{t.discharge:.0f}" + ("" if t.safe else
+                f" ({t.collisions} collisions, {t.emergency_brakings} emergency brakings)"), va="center", fontsize=8)
+    ax.axvline(target, color="black", lw=1, label=f"lanes / tau_f = {target:.0f} veh/h")
+    ax.axvline(0.9 * target, color="grey", ls="--", lw=1, label="90 % of it")
+    ax.set_yticks(y, [t.label for t in trials], fontsize=8)
+    ax.set_xlim(0, target * 1.25)
+    ax.set_xlabel("highest 5-minute discharge out of the bottleneck (veh/h)")
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=8, loc="upper right")
+    ax.grid(axis="x", alpha=0.3)
+    return save(fig, stem, formats=("png",))
+
+
 def calibration_fit(greens, measured, lift, green, yellow, title: str, stem: Path):
     """Left: micro stop-line crossings per green, the LIFT schedule fitted to them, and
     micro's saturated discharge line; the gap between the two lines is said on the figure

@@ -29,6 +29,26 @@ def _step(zero: bool = False):
     return zero_or(between(0.01, 10.0, " s or 0")) if zero else between(0.01, 10.0, " s")
 
 
+# The lane-change parameters of SUMO's LC2013 model a preset may set, with the values SUMO
+# accepts (its documentation's ranges; 1000 for "no upper bound", as a typo guard)
+LANE_CHANGE_PARAMETERS = {
+    "lcStrategic": (0.0, 1000.0), "lcCooperative": (0.0, 1.0), "lcSpeedGain": (0.0, 1000.0),
+    "lcKeepRight": (0.0, 1000.0), "lcOvertakeRight": (0.0, 1.0), "lcAssertive": (0.01, 1000.0),
+    "lcLookaheadLeft": (0.01, 1000.0), "lcSpeedGainRight": (0.01, 1000.0), "lcPushy": (0.0, 1.0),
+    "lcImpatience": (-1.0, 1.0), "lcSigma": (0.0, 1000.0),
+}
+
+
+def _lane_change(values: dict) -> str | None:
+    for name, value in values.items():
+        if name not in LANE_CHANGE_PARAMETERS:
+            return f"{name}: not a lane-change parameter (one of {', '.join(LANE_CHANGE_PARAMETERS)})"
+        lo, hi = LANE_CHANGE_PARAMETERS[name]
+        if not lo <= value <= hi:
+            return f"{name}: {value:g} must be in [{lo:g}, {hi:g}]"
+    return None
+
+
 @dataclass(frozen=True, kw_only=True)
 class MicroParams:
     """SUMO micro (Krauss). ``sigma`` 0 removes driver imperfection, as in the paper."""
@@ -37,6 +57,10 @@ class MicroParams:
     action_step: float = field(1.0, check=_step())
     sigma: float = field(0.0, check=between(0.0, 1.0))
     tau: float = field(1.0, check=_seconds())
+    lane_change: dict[str, float] = field(
+        {}, check=_lane_change, doc="SUMO's lane-change parameters (LC2013) on every vehicle type, e.g. "
+                                    "{lcCooperative: 0.5} [default: none, SUMO's own]",
+    )
 
     def validate(self) -> str | None:
         ratio = self.action_step / self.step

@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 import yaml
 
+from lift_bench import schema
 from lift_bench.calibration import estimators as est
+from lift_bench.calibration import merge
 from lift_bench.calibration.derive import derive, measure
-from lift_bench.presets import load_preset
+from lift_bench.presets import MicroParams, load_preset
+from lift_bench.scenarios import build, load_scenario
 
 from .conftest import liftbench
 
@@ -125,6 +130,49 @@ def test_calibrate_motorway_bottleneck(tmp_path):
     # Krauss at 35 m/s in steady discharge: tau + l_eff / v = 1 + 7.5 / 35 = 1.214 s
     assert params.lift.tau_f == pytest.approx(1.214, abs=0.05)
     assert params.meso.tauff == pytest.approx(params.lift.tau_f - 7.5 / 35, abs=1e-3)
+    # micro's merge: the safe setting of the search with the highest discharge is the preset's
+    # micro, and it merges at 90 % of the bottleneck's lanes / tau_f at least (the paper's: ~57 %)
+    trials = load_preset(preset).provenance["merge"]["trials"]
+    assert len(trials) == len(merge.CANDIDATES) and all(t["collisions"] == 0 for t in trials)
+    safe = [t for t in trials if t["collisions"] == 0 and t["emergency_brakings"] == 0]
+    best = max(t["discharge_veh_h"] for t in safe)
+    chosen = next(t for t in safe if t["discharge_veh_h"] >= 0.99 * best)
+    assert (params.micro.action_step, params.micro.lane_change) == (chosen["action_step"], chosen["lane_change"])
+    assert chosen["discharge_veh_h"] >= 0.9 * 3600 / params.lift.tau_f
+    assert trials[0]["action_step"] == 1.0 and not trials[0]["lane_change"]
+    assert trials[0]["discharge_veh_h"] < 0.7 * 3600 / params.lift.tau_f  # the paper's micro: the open question
+    assert (tmp_path / "fig" / "lanedrop" / "merge.png").is_file()
+
+
+def test_micro_drives_with_the_presets_lane_change_parameters(tmp_path):
+    """SUMO reads them off the route file's vehicle types (libsumo's vehicle types do not pass
+    them on): a vehicle on the road has them; without any, the scenario's file itself."""
+    from lift_bench.models.micro import lane_change_routes
+    from lift_bench.workers import in_fresh_process
+
+    built = build(load_scenario("lanedrop"), tmp_path / "b")
+    micro = MicroParams(lane_change={"lcCooperative": 0.5, "lcAssertive": 2.0})
+    assert lane_change_routes(built.routes, MicroParams(), tmp_path / "plain") == built.routes
+    routes = lane_change_routes(built.routes, micro, tmp_path / "lc")
+    assert routes.parent == tmp_path / "lc" and built.routes.read_bytes() != routes.read_bytes()
+    seen = in_fresh_process(_lane_change_of_first_vehicle, built.net, routes)
+    assert seen == {"lcCooperative": 0.5, "lcAssertive": 2.0}
+
+
+def _lane_change_of_first_vehicle(net, routes) -> dict:
+    import libsumo
+
+    from lift_bench.sumo_tools import binary
+
+    libsumo.start([binary("sumo"), "-n", str(net), "-r", str(routes), "--no-step-log", "true", "--end", "30"])
+    try:
+        while not libsumo.vehicle.getIDList():
+            libsumo.simulationStep()
+        vehicle = libsumo.vehicle.getIDList()[0]
+        return {k: float(libsumo.vehicle.getParameter(vehicle, f"laneChangeModel.{k}"))
+                for k in ("lcCooperative", "lcAssertive")}
+    finally:
+        libsumo.close()
 
 
 @pytest.mark.parametrize("args,message", [(["--seeds", "0"], "--seeds 0: must be >= 1"),
@@ -205,3 +253,11 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     run = liftbench("run", str(cfg), "--params", str(preset), "--models", "lift,lwr", "--horizon", "120",
                     "--out", str(tmp_path / "res"), "--no-progress")
     assert run.returncode == 0, run.stderr
+
+
+@pytest.mark.parametrize("values,says", [({"lcCooperative": 1.5}, "lcCooperative: 1.5 must be in [0, 1]"),
+                                         ({"lcCoop": 0.5}, "lcCoop: not a lane-change parameter"),
+                                         ({"lcAssertive": "high"}, "must be a number")])
+def test_a_presets_lane_change_parameters_are_checked(values, says):
+    with pytest.raises(schema.ConfigError, match=re.escape(says)):
+        schema.build(MicroParams, {"lane_change": values}, "p.yaml", "micro")

@@ -14,13 +14,14 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..config import CorridorLayout
-from ..presets import ModelParams, load_preset
+from ..config import CorridorLayout, LanedropLayout
+from ..presets import MicroParams, ModelParams, load_preset
 from ..scenarios import load_scenario
 from .. import workers
 from ..errors import UserError
 from .derive import Measured, derive, measure
 from .experiments import Experiment, experiment_for, meso_served_per_green, run_experiment
+from .merge import DEMAND_S, HORIZON_S, INSERT_EVERY_S, best_trial, search_merge
 from .network import KINDS as NETWORK_KINDS
 from .network import NetworkCalibration, calibrate_network
 from .network import summary_rows as network_rows
@@ -37,6 +38,8 @@ class Calibration:
     preset_path: Path
     figure: Path
     experiment: Experiment
+    merge_trials: list = dataclasses.field(default_factory=list)  # the lane drop's merge search
+    merge_figure: Path | None = None
 
 
 EXPERIMENT_KINDS = ("corridor", "lanedrop")  # the kinds ``experiments`` builds a test network for
@@ -74,6 +77,12 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
         return calibrate_network(sc, base, paper, command + (f" --gap-seconds {gap_seconds:g}" if times else ""),
                                  seed_list, preset_path, figure_dir, **times)
     exp = experiment_for(sc, cycles)
+    trials, merge_reason = [], None
+    if isinstance(sc.layout, LanedropLayout):  # micro's merge first: the headways are measured with its setting
+        with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
+            trials = search_merge(sc, micro, seed_list, Path(tmp), workers.run_tasks)
+        micro, merge_reason = _merge_choice(trials, micro)
+        base = dataclasses.replace(paper, micro=micro)
     with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
         tasks = {f"micro seed {s}": (run_experiment, (sc, micro, exp, Path(tmp) / f"seed{s}", s)) for s in seed_list}
         results = workers.run_tasks(tasks)
@@ -90,6 +99,8 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
         with tempfile.TemporaryDirectory(prefix="liftbench-calibrate-") as tmp:
             meso_served = workers.in_fresh_process(meso_served_per_green, sc, probe, exp, Path(tmp), sc.seed)
     params, reasons = derive(measured, base, l_eff, sc.speed, green, yellow, meso_served)
+    if merge_reason:
+        reasons = {"micro merge": merge_reason, **reasons}
     provenance = {
         **provenance_header(command, sc.source, seed_list, micro),
         "experiment": {"approach_m": exp.approach, "speed_m_s": exp.speed, "cycle_s": exp.cycle,
@@ -97,16 +108,36 @@ def calibrate(scenario: str, sigma: float | None = None, seeds: int = 3, cycles:
                        "warmup_cycles": exp.warmup_cycles, "insert_every_s": exp.insert_every,
                        "skip_vehicles": exp.skip},
         "measured": measured.as_dict(),
+        **({"merge": {"demand_s": DEMAND_S, "horizon_s": HORIZON_S, "insert_every_s_per_lane": INSERT_EVERY_S,
+                      "trials": [trial.as_dict() for trial in trials]}} if trials else {}),
         "choices": reasons,
     }
     write_preset(preset_path, sc.name, params, provenance)
-    from ..plots import calibration_fit
+    from ..plots import calibration_fit, merge_search
 
     figure_dir = Path(figure_dir) / sc.name
     figure_dir.mkdir(parents=True, exist_ok=True)
     figure = calibration_fit(greens, measured, params.lift, green, yellow, f"{sc.name}: micro calibration",
                              figure_dir / "calibration")[0]
-    return Calibration(sc.name, measured, params, paper, reasons, preset_path, figure, exp)
+    merge_figure = None
+    if trials:
+        lanes = min(e.lanes for e in sc.layout.edges)
+        merge_figure = merge_search(trials, lanes * 3600.0 / params.lift.tau_f,
+                                    f"{sc.name}: micro's merge into the bottleneck, saturated, lowest of "
+                                    f"{len(seed_list)} seed(s)", figure_dir / "merge")[0]
+    return Calibration(sc.name, measured, params, paper, reasons, preset_path, figure, exp, trials, merge_figure)
+
+
+def _merge_choice(trials: list, micro: MicroParams) -> tuple[MicroParams, str]:
+    """Micro with the merge search's best safe setting (``merge.best_trial``), and why."""
+    best = best_trial(trials)
+    if best is None:
+        return micro, "no merge setting ran without a collision or an emergency braking: micro keeps the preset's"
+    own = next((t for t in trials if t.action_step == micro.action_step and t.lane_change == micro.lane_change), None)
+    before = f" (the preset's setting: {own.discharge:.0f})" if own else ""
+    return (dataclasses.replace(micro, action_step=best.action_step, lane_change=best.lane_change),
+            f"{best.label}: {best.discharge:.0f} veh/h out of the bottleneck with a saturated merge{before}, the "
+            f"highest of {len(trials)} settings without a collision or an emergency braking")
 
 
 def _signal_lengths(layout) -> tuple[float | None, float]:
@@ -138,6 +169,12 @@ def summary_rows(cal: Calibration | NetworkCalibration) -> list[tuple[str, str, 
         ("measured: stop offset of the first", spread(m.stop_offset, " m"), ""),
         ("measured: jam spacing", spread(m.jam_spacing, " m"), ""),
     ]
+    for trial in cal.merge_trials:
+        rows.append((f"measured: merge, {trial.label}", f"{trial.discharge:.0f} veh/h",
+                     "" if trial.safe else f"{trial.collisions} collisions, {trial.emergency_brakings} emergency"))
+    if cal.merge_trials:
+        for name in ("action_step", "lane_change"):
+            rows.append((f"micro {name}", str(getattr(cal.params.micro, name)), str(getattr(cal.paper.micro, name))))
     lift, paper = cal.params.lift, cal.paper.lift
     for name in ("tau_f", "tau_j", "reaction", "yellow_is_green", "stop_offset"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name)) if paper else ""))

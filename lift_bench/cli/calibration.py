@@ -37,6 +37,8 @@ def calibrate(
     for key, why in cal.reasons.items():
         typer.echo(f"{key}: {why}")
     typer.echo(f"preset: {cal.preset_path}\nfigure: {cal.figure}")
+    if getattr(cal, "merge_figure", None):
+        typer.echo(f"merge figure: {cal.merge_figure}")
     for path in getattr(cal, "files", ()):
         typer.echo(f"table: {path}")
 

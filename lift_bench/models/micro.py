@@ -3,13 +3,16 @@
 Step 0.25 s, action step 1 s with the ballistic update set explicitly. Driver imperfection
 ``sigma`` and the Krauss ``tau`` come from the preset and are set on every vehicle type
 through libsumo (a user's own types too: the preset, not the route file, parameterises the
-model), so the scenario's route file stays model-neutral. ``micro_options`` and
+model), so the scenario's route file stays model-neutral. Lane-change parameters, which
+libsumo's vehicle types do not pass on to their vehicles, go on the types of a copy of the
+route file in the run folder (``lane_change_routes``). ``micro_options`` and
 ``micro_setup`` are shared with the calibration experiments, which must drive exactly the
 vehicles the benchmark drives.
 """
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 from ..presets import MicroParams, ModelParams
@@ -36,12 +39,29 @@ def micro_setup(p: MicroParams):
     return setup
 
 
+LANE_CHANGE_ROUTES = "lane-change.rou.xml"
+
+
+def lane_change_routes(routes: Path, p: MicroParams, folder: Path) -> Path:
+    """The route file micro reads: ``routes`` itself, or, where the preset sets lane-change
+    parameters, a copy in ``folder`` with them on every vehicle type (over the file's own)."""
+    if not p.lane_change:
+        return routes
+    tree = ET.parse(routes)
+    for vtype in tree.getroot().iter("vType"):
+        for name, value in sorted(p.lane_change.items()):
+            vtype.set(name, f"{value:g}")
+    folder.mkdir(parents=True, exist_ok=True)
+    tree.write(folder / LANE_CHANGE_ROUTES, encoding="UTF-8", xml_declaration=True)
+    return folder / LANE_CHANGE_ROUTES
+
+
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
         xml: bool = False, trajectories: bool = False) -> None:
     p = params.micro
     fcd = ["--fcd-output", str(out / FCD), "--fcd-output.attributes", "lane,pos", "--device.fcd.period", "1"]
     run_sumo(built, out, horizon, p.step, micro_options(p) + (fcd if trajectories else []), progress, micro_setup(p),
-             xml=xml)
+             xml=xml, routes=lane_change_routes(built.routes, p, out))
 
 
 def run_with_trajectories(built: BuiltScenario, params: ModelParams, horizon: float, out: Path,

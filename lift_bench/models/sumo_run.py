@@ -69,13 +69,15 @@ def run_sumo(
     observe: Callable[[object, float], None] | None = None,
     additional: tuple[Path, ...] = (),
     xml: bool = False,
+    routes: Path | None = None,
 ) -> None:
     """Simulate ``built`` until ``horizon`` with extra SUMO ``options``.
 
     ``setup(libsumo)`` runs after loading and before the first step (e.g. to set vType
     parameters that have no command-line option); ``observe(libsumo, t)``, if given, after
     every single step (otherwise SUMO runs a base period at a time); ``additional`` are
-    more additional files (detectors) beside the edgeData definition. Teleporting is off: a
+    more additional files (detectors) beside the edgeData definition; ``routes`` a route
+    file read instead of the scenario's (its departures). Teleporting is off: a
     benchmark of congestion must not let jammed vehicles jump ahead.
     """
     import libsumo
@@ -85,7 +87,7 @@ def run_sumo(
     args = [
         binary("sumo"),
         "--net-file", str(built.net),
-        "--route-files", str(built.routes),
+        "--route-files", str(routes or built.routes),
         "--additional-files", ",".join(str(p) for p in (definition, *additional)),
         "--begin", "0",
         "--end", f"{horizon:g}",
