@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-from array import array
 from pathlib import Path
 
 import numpy as np
@@ -58,24 +57,23 @@ class EdgeSums:
         # per link: the exits a later arrival may find ahead, and the latest arrival so far
         self._ahead = [np.empty(0)] * len(self.links)
         self._seen = [-math.inf] * len(self.links)
-        self._pending = _Stays()  # the stays not added yet
+        self._pending: list[tuple] = []  # the stays not added yet, as ``_Stays`` rows
 
     def exited(self, lid: str, visit) -> None:
         pending = self._pending
-        pending.append(self._index[lid], visit.vehicle, visit.leg, visit.entry, visit.arrive, visit.exit)
-        if len(pending.link) >= self.held:
-            self._flush(pending)
-            self._pending = _Stays()
+        pending.append((self._index[lid], visit.vehicle, visit.leg, visit.entry, visit.arrive, visit.exit))
+        if len(pending) >= self.held:
+            self._flush(_Stays(pending))
+            self._pending = []
 
     def close(self, on_links: dict) -> None:
         """Add the stays not added yet: those that left, then those still on a link at the
         horizon (in FIFO order: after the link's others)."""
-        stays, self._pending = self._pending, _Stays()
+        stays, self._pending = self._pending, []
         for lid, visits in on_links.items():
             i = self._index[lid]
-            for v in visits:
-                stays.append(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf)
-        self._flush(stays)
+            stays += [(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf) for v in visits]
+        self._flush(_Stays(stays))
         self.rows = self._rows.rows()
         if self.stays is not None:
             self.stays.close()
@@ -88,9 +86,9 @@ class EdgeSums:
     def _add(self, stays: "_Stays") -> None:
         if not len(stays.link):
             return
-        order = np.argsort(np.frombuffer(stays.link, np.int64), kind="stable")  # per link, in the order they came
-        link, vehicle, leg, arrive, exit_ = (np.frombuffer(c, np.int64 if c.typecode == "q" else np.float64)[order]
-                                             for c in (stays.link, stays.vehicle, stays.leg, stays.arrive, stays.exit))
+        order = np.argsort(stays.link, kind="stable")  # per link, in the order they came
+        link, vehicle, leg, arrive, exit_ = (c[order] for c in (stays.link, stays.vehicle, stays.leg, stays.arrive,
+                                                                 stays.exit))
         horizon, period = self.horizon, self.period
         np.maximum.at(self.reached, vehicle, leg + 1)
         # per link: the exits its stays may find ahead; only stays that began before the
@@ -130,23 +128,17 @@ class EdgeSums:
 
 
 class _Stays:
-    """Stays held for ``EdgeSums`` (and its ``StayLog``), as typed arrays (8 bytes a field, no
-    object each): link index, vehicle index, leg, came onto the link (stop-line crossing
-    upstream, or admission), reached its upstream end, left (inf: still on it at the horizon)."""
+    """Stays held for ``EdgeSums`` (and its ``StayLog``) as columns: link index, vehicle index,
+    leg, came onto the link (stop-line crossing upstream, or admission), reached its upstream
+    end, left (inf: still on it at the horizon). Made from rows (a tuple per stay, appended
+    as the engine runs: one call per exit, where six typed appends cost LIFT 5 % on a city)."""
 
     __slots__ = ("link", "vehicle", "leg", "entry", "arrive", "exit")
 
-    def __init__(self):
-        self.link, self.vehicle, self.leg = array("q"), array("q"), array("q")
-        self.entry, self.arrive, self.exit = array("d"), array("d"), array("d")
-
-    def append(self, link: int, vehicle: int, leg: int, entry: float, arrive: float, exit_: float) -> None:
-        self.link.append(link)
-        self.vehicle.append(vehicle)
-        self.leg.append(leg)
-        self.entry.append(entry)
-        self.arrive.append(arrive)
-        self.exit.append(exit_)
+    def __init__(self, rows: list[tuple]):
+        table = np.array(rows, dtype=np.float64).reshape(-1, 6)  # indices are exact in float64
+        self.link, self.vehicle, self.leg = (table[:, i].astype(np.int64) for i in range(3))
+        self.entry, self.arrive, self.exit = (np.ascontiguousarray(table[:, i]) for i in range(3, 6))
 
 
 class StayLog:
@@ -173,8 +165,7 @@ class StayLog:
         """One batch as one row group, in the order its stays came (a chain's stays split
         onto its edges, in place: only those go through Python)."""
         pa = self._pa
-        link, vehicle = np.frombuffer(held.link, np.int64), np.frombuffer(held.vehicle, np.int64)
-        came, left = np.frombuffer(held.entry, np.float64), np.frombuffer(held.exit, np.float64)
+        link, vehicle, came, left = held.link, held.vehicle, held.entry, held.exit
         left = np.where(np.isinf(left), np.nan, left)  # still on the link at the horizon
         edge = self._edges.take(pa.array(link))
         chained = np.isin(link, list(self._chains)) if self._chains else np.zeros(len(link), bool)
