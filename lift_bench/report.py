@@ -64,6 +64,18 @@ REFERENCE_WORDS = {
 }
 
 
+def reference_words(model: str, manifest: dict) -> str:
+    """What a reference is, in words; micro's with the action step and lane-change
+    parameters its run used (the merge of the lane drop depends on them)."""
+    words = REFERENCE_WORDS.get(model, f"the {model} model")
+    micro = (manifest.get("params") or {}).get("micro") if model == "micro" else None
+    if isinstance(micro, dict):
+        changes = micro.get("lane_change") or {}
+        lane_change = ", ".join(f"{k} {v:g}" for k, v in changes.items()) if isinstance(changes, dict) else ""
+        words += f" (action step {micro.get('action_step', '?')} s, lane changing: {lane_change or 'SUMO defaults'})"
+    return words
+
+
 def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, ref: str | None = None,
                  threshold: float = 60, show_progress: bool = True, preset: str = "paper") -> Path:
     """``ref`` None: the scenario's reference model; the other reference, where it ran, gets
@@ -99,7 +111,7 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
         lines += [
             f"## Link density against {ref} ({agg / 60:g}-minute aggregation)",
             "",
-            f"Reference: `{ref}`, {REFERENCE_WORDS.get(ref, f'the {ref} model')}"
+            f"Reference: `{ref}`, {reference_words(ref, m)}"
             + (" (the scenario's reference)." if ref == run.reference else " (chosen with --ref)."),
             "",
             f"Edges shown: {cmp.selection.reason}.",
@@ -118,7 +130,7 @@ def write_report(target: str, root: Path, agg: float = 300, fd_agg: float = 60, 
             lines += [
                 f"### The same against {other}",
                 "",
-                f"`{other}`: {REFERENCE_WORDS[other]}.",
+                f"`{other}`: {reference_words(other, m)}.",
                 "",
                 markdown_table(table),
             ]

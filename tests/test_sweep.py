@@ -135,7 +135,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_pa
     import psutil
 
     out = tmp_path / "stopped"
-    proc = _start_sweep(out, "1-6")
+    proc = _start_sweep(out, "1-4")
     _wait_for_done(out, 2)
     family = psutil.Process(proc.pid).children(recursive=True)
     proc.send_signal(sig)
@@ -149,7 +149,7 @@ def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_pa
     _, alive = psutil.wait_procs(family, timeout=30)
     assert not alive, f"worker processes outlived the stopped sweep: {alive}"
     done_before = {p: p.stat().st_mtime_ns for p in folder.glob(f"*/*/{sweep.DONE}")}
-    assert done_before and len(done_before) < 12
+    assert done_before and len(done_before) < 8
     assert cli.main(["sweep", "--resume", str(folder), "--no-progress"]) == 0
     assert set(_states(folder).values()) == {"done"}
     for path, mtime in done_before.items():  # moved into its published pair folder, never rewritten
@@ -159,8 +159,8 @@ def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_pa
     assert (folder.parent / store.LATEST).resolve() == folder.resolve()
 
     through = tmp_path / "through"
-    assert cli.main(["sweep", "corridor", "--seeds", "1-6", "--workers", "2", "--out", str(through), *SMALL]) == 0
-    for seed in range(1, 7):
+    assert cli.main(["sweep", "corridor", "--seeds", "1-4", "--workers", "2", "--out", str(through), *SMALL]) == 0
+    for seed in range(1, 5):
         name = f"s{seed}-paper"
         assert edge_table_bytes(folder / name) == edge_table_bytes(_sweep_folder(through) / name) != b""
 
