@@ -200,7 +200,7 @@ def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title
     labelled = f", one in {step} labelled" if step > 1 else ""
     fig.supylabel(f"{n} edges, by decreasing mean {ref} density{labelled}", fontsize=10)
     fig.suptitle(title, fontsize=11)
-    return save(fig, stem, formats=("png",))
+    return save(fig, stem, formats=("png",), tight=False)  # the constrained layout keeps it all inside
 
 
 def merge_search(trials, target: float, title: str, stem: Path):

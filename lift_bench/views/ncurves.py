@@ -103,8 +103,8 @@ def draw(curves: dict[str, pd.DataFrame], edges, ref: str, title: str, stem: Pat
         ax.set_xlabel("time (min)")
     fig.suptitle(title + "\nsolid: upstream end (in), dashed: downstream end (out); arrow: the reference's "
                  "largest number on the edge", fontsize=10)
-    fig.tight_layout()
-    return save(fig, stem)
+    fig.tight_layout()  # it keeps the title and every label inside: no second layout pass per file
+    return save(fig, stem, tight=False)
 
 
 def ncurves(run, edges, models, ref: str | None) -> tuple[Path, list[Path]]:

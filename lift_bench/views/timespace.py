@@ -111,8 +111,8 @@ def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: 
     for ax in axes[-1]:
         ax.set_xlabel("time (min)")
     fig.suptitle(title, fontsize=11)
-    fig.tight_layout()
-    return save(fig, stem)
+    fig.tight_layout()  # it keeps the title and every label inside: no second layout pass per file
+    return save(fig, stem, tight=False)
 
 
 def _draw_paths(ax, paths: list) -> str:
