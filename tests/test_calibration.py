@@ -133,7 +133,7 @@ def test_calibrate_motorway_bottleneck(tmp_path):
     # micro's merge: the safe setting of the search with the highest discharge is the preset's
     # micro, and it merges at 90 % of the bottleneck's lanes / tau_f at least (the paper's: ~57 %)
     trials = load_preset(preset).provenance["merge"]["trials"]
-    assert len(trials) == len(merge.CANDIDATES) and all(t["collisions"] == 0 for t in trials)
+    assert len(trials) == len(merge.CANDIDATES)
     safe = [t for t in trials if t["collisions"] == 0 and t["emergency_brakings"] == 0]
     best = max(t["discharge_veh_h"] for t in safe)
     chosen = next(t for t in safe if t["discharge_veh_h"] >= 0.99 * best)

@@ -103,9 +103,11 @@ def run_merge_trial(scenario: Scenario, micro: MicroParams, folder: Path, seed: 
 
 
 def search_merge(scenario: Scenario, base: MicroParams, seeds: list[int], folder: Path, run_tasks) -> list[MergeTrial]:
-    """Every candidate over every seed (``run_tasks`` runs the worker bodies, each in a fresh
-    process), as MergeTrials in ``CANDIDATES``' order."""
-    settings = [dataclasses.replace(base, action_step=step, lane_change=changes) for step, changes in CANDIDATES]
+    """Every candidate whose action step is a multiple of ``base``'s step, over every seed
+    (``run_tasks`` runs the worker bodies, each in a fresh process), as MergeTrials in
+    ``CANDIDATES``' order."""
+    settings = [dataclasses.replace(base, action_step=step, lane_change=changes) for step, changes in CANDIDATES
+                if step >= base.step and abs(step / base.step - round(step / base.step)) < 1e-9]  # as SUMO needs
     tasks = {f"merge trial {i}, seed {seed}": (run_merge_trial, (scenario, micro, folder / f"trial{i}-seed{seed}", seed))
              for i, micro in enumerate(settings) for seed in seeds}
     results = run_tasks(tasks)
