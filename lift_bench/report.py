@@ -71,7 +71,8 @@ def reference_words(model: str, manifest: dict) -> str:
     micro = (manifest.get("params") or {}).get("micro") if model == "micro" else None
     if isinstance(micro, dict):
         changes = micro.get("lane_change") or {}
-        lane_change = ", ".join(f"{k} {v:g}" for k, v in changes.items()) if isinstance(changes, dict) else ""
+        lane_change = ", ".join(f"{k} {v:g}" if isinstance(v, (int, float)) else f"{k} {v}"
+                                for k, v in changes.items()) if isinstance(changes, dict) else ""
         words += f" (action step {micro.get('action_step', '?')} s, lane changing: {lane_change or 'SUMO defaults'})"
     return words
 

@@ -74,9 +74,9 @@ def build_merge_test(scenario: Scenario, folder: Path, seed: int) -> BuiltScenar
     vehicles = [element("vehicle", id=f"v{k}", type="car", route="r", depart=round(k * INSERT_EVERY_S / first.lanes, 3),
                         departLane=k % first.lanes, departPos="base", departSpeed="max")
                 for k in range(int(DEMAND_S * first.lanes / INSERT_EVERY_S))]
-    write_xml(folder / f"{scenario.name}.rou.xml", "routes", [vtype_element(scenario), element("route", id="r", edges=route),
-                                                                *vehicles])
-    built = BuiltScenario(scenario.name, folder, HORIZON_S, seed)  # its net is ``net``
+    write_xml(folder / f"{scenario.name}.rou.xml", "routes",
+              [vtype_element(scenario), element("route", id="r", edges=route), *vehicles])
+    built = BuiltScenario(scenario.name, folder, HORIZON_S, seed)  # the net build_network wrote
     write_departures(read_vehicles(built.routes)[0], built.departures)
     return built
 
@@ -106,9 +106,9 @@ def search_merge(scenario: Scenario, base: MicroParams, seeds: list[int], folder
     """Every candidate whose action step is a multiple of ``base``'s step, over every seed
     (``run_tasks`` runs the worker bodies, each in a fresh process), as MergeTrials in
     ``CANDIDATES``' order."""
-    settings = [dataclasses.replace(base, action_step=step, lane_change=changes) for step, changes in CANDIDATES
+    settings = [dataclasses.replace(base, action_step=step, lane_change=dict(changes)) for step, changes in CANDIDATES
                 if step >= base.step and abs(step / base.step - round(step / base.step)) < 1e-9]  # as SUMO needs
-    tasks = {f"merge trial {i}, seed {seed}": (run_merge_trial, (scenario, micro, folder / f"trial{i}-seed{seed}", seed))
+    tasks = {f"merge trial {i}, seed {seed}": (run_merge_trial, (scenario, micro, folder / f"trial{i}-s{seed}", seed))
              for i, micro in enumerate(settings) for seed in seeds}
     results = run_tasks(tasks)
     trials = []
