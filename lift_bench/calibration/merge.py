@@ -18,7 +18,9 @@ import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 
+from .. import edgedata
 from ..config import LanedropLayout, Scenario
+from ..models import EDGEDATA
 from ..presets import MicroParams
 from ..models.micro import lane_change_routes, micro_options, micro_setup
 from ..models.sumo_run import console_to, run_sumo
@@ -84,18 +86,14 @@ def build_merge_test(scenario: Scenario, folder: Path, seed: int) -> BuiltScenar
 def run_merge_trial(scenario: Scenario, micro: MicroParams, folder: Path, seed: int) -> tuple[float, int, int]:
     """Worker body: (highest 5-minute discharge out of the bottleneck in veh/h, collisions,
     emergency brakings) of one setting and seed."""
-    import pyarrow.parquet as pq
-
-    from ..models import EDGEDATA
-
     built = build_merge_test(scenario, folder, seed)
     out = folder / "out"
     with console_to(out / "console.log"):
         run_sumo(built, out, built.horizon, micro.step, [*micro_options(micro), "--collision.check-junctions", "true"],
                  lambda t: None, micro_setup(micro), routes=lane_change_routes(built.routes, micro, out))
     bottleneck = min(scenario.layout.edges, key=lambda e: e.lanes).id
-    table = pq.read_table(out / EDGEDATA, columns=["interval_begin", "edge_id", "edge_left"]).to_pandas()
-    left = table[table["edge_id"] == bottleneck].groupby(table["interval_begin"] // PERIOD_S)["edge_left"].sum()
+    rows = edgedata.counts(out / EDGEDATA, [bottleneck])
+    left = rows.groupby(rows["begin"] // PERIOD_S)["left"].sum()
     warnings = [line.lower() for line in (out / "sumo.log").read_text(errors="replace").splitlines()
                 if line.startswith("Warning:")]
     return (float(left.max() * 3600.0 / PERIOD_S), sum("collision" in w for w in warnings),
