@@ -19,7 +19,7 @@ from pathlib import Path
 from ..config import CorridorLayout, Scenario
 from ..presets import MesoParams, MicroParams
 from ..models.meso import meso_options
-from ..models.micro import lane_change_routes, micro_options, micro_setup
+from ..models.micro import run_micro
 from ..models.sumo_run import VEHROUTES, console_to, run_sumo
 from ..scenarios.common import BuiltScenario, element, netconvert, vtype_element, write_xml
 from ..scenarios.routes import read_vehicles, write_departures
@@ -169,7 +169,6 @@ def run_experiment(scenario: Scenario, micro: MicroParams, exp: Experiment, fold
     built = build_experiment(scenario, exp, folder, seed)
     observer = _Observer(exp, micro.step)
     with console_to(folder / "out" / "console.log"):
-        run_sumo(built, folder / "out", built.horizon, micro.step, micro_options(micro), lambda t: None,
-                 micro_setup(micro), observe=observer, additional=(folder / "detector.add.xml",),
-                 routes=lane_change_routes(built.routes, micro, folder / "out"))
+        run_micro(built, folder / "out", built.horizon, micro, lambda t: None, observe=observer,
+                  additional=(folder / "detector.add.xml",))
     return observer.result()

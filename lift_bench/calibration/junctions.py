@@ -20,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from ..presets import MicroParams
-from ..models.micro import lane_change_routes, micro_options, micro_setup
-from ..models.sumo_run import console_to, run_sumo
+from ..models.micro import run_micro
+from ..models.sumo_run import console_to
 from ..scenarios.common import BuiltScenario, element, netconvert, write_xml
 from ..scenarios.routes import read_vehicles, write_departures
 from .estimators import Green
@@ -186,8 +186,7 @@ def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder
     onsets = [k * cycle + red for k in range(1, cycles)]
     observer = _Crossings(_lanes("S", m.lanes), onsets, micro.step, green)
     with console_to(folder / "out" / "console.log"):
-        run_sumo(built, folder / "out", horizon, micro.step, micro_options(micro), lambda t: None,
-                 micro_setup(micro), observe=observer, routes=lane_change_routes(built.routes, micro, folder / "out"))
+        run_micro(built, folder / "out", horizon, micro, lambda t: None, observe=observer)
     return observer.result(cycle)
 
 
@@ -229,8 +228,7 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
     built = build(folder, m, vehicle, lines, signal, horizon)
     observer = _Crossings([lane for arm in ("S", *majors) for lane in _lanes(arm, m.lanes)], [], micro.step)
     with console_to(folder / "out" / "console.log"):
-        run_sumo(built, folder / "out", horizon, micro.step, micro_options(micro), lambda t: None,
-                 micro_setup(micro), observe=observer, routes=lane_change_routes(built.routes, micro, folder / "out"))
+        run_micro(built, folder / "out", horizon, micro, lambda t: None, observe=observer)
     minor = [t for vid, t in observer.crossings.items() if vid.startswith("m") and t >= warmup]
     crossed = sorted(round(t, 2) for vid, t in observer.crossings.items() if not vid.startswith("m"))
     return {"capacity": len(minor) / measured * 3600.0, "majors": crossed}
@@ -260,8 +258,7 @@ def free_flow(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder:
         signal = ((horizon, state),)
     built = build(folder, m, vehicle, lines, signal, horizon)
     with console_to(folder / "out" / "console.log"):
-        run_sumo(built, folder / "out", horizon, micro.step, micro_options(micro), lambda t: None, micro_setup(micro),
-                 routes=lane_change_routes(built.routes, micro, folder / "out"))
+        run_micro(built, folder / "out", horizon, micro, lambda t: None)
     import xml.etree.ElementTree as ET
 
     durations = [float(t.get("duration")) for t in ET.parse(folder / "out" / "tripinfo.xml").getroot()

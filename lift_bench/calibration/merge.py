@@ -22,8 +22,8 @@ from .. import edgedata
 from ..config import LanedropLayout, Scenario
 from ..models import EDGEDATA
 from ..presets import MicroParams
-from ..models.micro import lane_change_routes, micro_options, micro_setup
-from ..models.sumo_run import console_to, run_sumo
+from ..models.micro import run_micro
+from ..models.sumo_run import console_to
 from ..scenarios.common import BuiltScenario, element, vtype_element, write_xml
 from ..scenarios.lanedrop import build_network
 from ..scenarios.routes import read_vehicles, write_departures
@@ -89,8 +89,7 @@ def run_merge_trial(scenario: Scenario, micro: MicroParams, folder: Path, seed: 
     built = build_merge_test(scenario, folder, seed)
     out = folder / "out"
     with console_to(out / "console.log"):
-        run_sumo(built, out, built.horizon, micro.step, [*micro_options(micro), "--collision.check-junctions", "true"],
-                 lambda t: None, micro_setup(micro), routes=lane_change_routes(built.routes, micro, out))
+        run_micro(built, out, built.horizon, micro, lambda t: None, ("--collision.check-junctions", "true"))
     bottleneck = min(scenario.layout.edges, key=lambda e: e.lanes).id
     rows = edgedata.counts(out / EDGEDATA, [bottleneck])
     left = rows.groupby(rows["begin"] // PERIOD_S)["left"].sum()

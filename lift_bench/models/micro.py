@@ -5,9 +5,9 @@ Step 0.25 s, action step 1 s with the ballistic update set explicitly. Driver im
 through libsumo (a user's own types too: the preset, not the route file, parameterises the
 model), so the scenario's route file stays model-neutral. Lane-change parameters, which
 libsumo's vehicle types do not pass on to their vehicles, go on the types of a copy of the
-route file in the run folder (``lane_change_routes``). ``micro_options`` and
-``micro_setup`` are shared with the calibration experiments, which must drive exactly the
-vehicles the benchmark drives.
+route file in the run folder (``lane_change_routes``). ``run_micro`` puts these together;
+the calibration experiments run through it too, as they must drive exactly the vehicles
+the benchmark drives.
 """
 
 from __future__ import annotations
@@ -56,12 +56,18 @@ def lane_change_routes(routes: Path, p: MicroParams, folder: Path) -> Path:
     return folder / LANE_CHANGE_ROUTES
 
 
+def run_micro(built: BuiltScenario, out: Path, horizon: float, p: MicroParams, progress: Progress,
+              options: tuple[str, ...] = (), **kwargs) -> None:
+    """``run_sumo`` with micro's settings of ``p`` (and more SUMO ``options``); ``kwargs``
+    are run_sumo's (observe, additional, xml)."""
+    run_sumo(built, out, horizon, p.step, [*micro_options(p), *options], progress, micro_setup(p),
+             routes=lane_change_routes(built.routes, p, out), **kwargs)
+
+
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
         xml: bool = False, trajectories: bool = False) -> None:
-    p = params.micro
-    fcd = ["--fcd-output", str(out / FCD), "--fcd-output.attributes", "lane,pos", "--device.fcd.period", "1"]
-    run_sumo(built, out, horizon, p.step, micro_options(p) + (fcd if trajectories else []), progress, micro_setup(p),
-             xml=xml, routes=lane_change_routes(built.routes, p, out))
+    fcd = ("--fcd-output", str(out / FCD), "--fcd-output.attributes", "lane,pos", "--device.fcd.period", "1")
+    run_micro(built, out, horizon, params.micro, progress, fcd if trajectories else (), xml=xml)
 
 
 def run_with_trajectories(built: BuiltScenario, params: ModelParams, horizon: float, out: Path,
