@@ -157,6 +157,11 @@ def test_micro_drives_with_the_presets_lane_change_parameters(tmp_path):
     assert routes.parent == tmp_path / "lc" and built.routes.read_bytes() != routes.read_bytes()
     seen = in_fresh_process(_lane_change_of_first_vehicle, built.net, routes)
     assert seen == {"lcCooperative": 0.5, "lcAssertive": 2.0}
+    # a route file without any vehicle type (an imported city's trips): SUMO's default type gets them
+    bare = tmp_path / "bare.rou.xml"
+    bare.write_text('<routes><vehicle id="v" depart="0"><route edges="E0 E1 E2 B X"/></vehicle></routes>')
+    routes = lane_change_routes(bare, micro, tmp_path / "bare")
+    assert in_fresh_process(_lane_change_of_first_vehicle, built.net, routes) == seen
 
 
 def _lane_change_of_first_vehicle(net, routes) -> dict:

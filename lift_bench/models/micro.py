@@ -40,15 +40,20 @@ def micro_setup(p: MicroParams):
 
 
 LANE_CHANGE_ROUTES = "lane-change.rou.xml"
+DEFAULT_VEHTYPE = "DEFAULT_VEHTYPE"  # the type of a vehicle that names none
 
 
 def lane_change_routes(routes: Path, p: MicroParams, folder: Path) -> Path:
     """The route file micro reads: ``routes`` itself, or, where the preset sets lane-change
-    parameters, a copy in ``folder`` with them on every vehicle type (over the file's own)."""
+    parameters, a copy in ``folder`` with them on every vehicle type (over the file's own),
+    SUMO's default type included: an imported city's trips name no type at all."""
     if not p.lane_change:
         return routes
     tree = ET.parse(routes)
-    for vtype in tree.getroot().iter("vType"):
+    root = tree.getroot()
+    if not any(vtype.get("id") == DEFAULT_VEHTYPE for vtype in root.iter("vType")):
+        root.insert(0, ET.Element("vType", id=DEFAULT_VEHTYPE))  # SUMO takes it for its default
+    for vtype in root.iter("vType"):
         for name, value in sorted(p.lane_change.items()):
             vtype.set(name, f"{value:g}")
     folder.mkdir(parents=True, exist_ok=True)
