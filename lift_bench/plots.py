@@ -8,6 +8,10 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
+# Titles at a fixed height over their axes: matplotlib's automatic placement (to clear tick
+# labels on top, which no figure here has) measures every panel's ticks at each draw, a
+# fifth of the fd figures' time.
+matplotlib.rcParams["axes.titley"] = 1.0
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
@@ -50,7 +54,8 @@ def save(fig, stem: Path, formats=("png", "svg"), tight: bool = True) -> list[Pa
 def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: float, title: str, stem: Path):
     """One panel per edge: density over time, one line per model, the reference bold and
     underneath, so a model that matches it shows as a line with a black edge."""
-    fig, axes = _density_panels(edges, max(agg["density"].max() * 1.08, threshold * 1.2), threshold)
+    labels = [m + (" (reference)" if m == ref else "") for m in models] + [f"threshold {threshold:g} veh/km"]
+    fig, axes, ncol = _density_panels(edges, max(agg["density"].max() * 1.08, threshold * 1.2), threshold, labels)
     for ax, edge in zip(axes.flat, edges):
         sub = agg[agg["edge"] == edge]
         for i, model in enumerate(models):
@@ -59,7 +64,7 @@ def density_evolution(agg: pd.DataFrame, edges, models, ref: str, threshold: flo
             is_ref = model == ref
             ax.plot(t, s["density"], label=model + (" (reference)" if is_ref else ""),
                     lw=3.2 if is_ref else 1.4, zorder=2 if is_ref else 3, **style(model, i))
-    return _finish_density(fig, axes, [(plt.Line2D([], [], color="grey", ls="--", lw=0.9),
+    return _finish_density(fig, axes, ncol, [(plt.Line2D([], [], color="grey", ls="--", lw=0.9),
                                         f"threshold {threshold:g} veh/km")], title, stem)
 
 
@@ -68,7 +73,8 @@ def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float
     density over seeds as a line and the band between the 5th and 95th percentile of the
     seeds as a shaded area; the reference drawn bold and underneath, as in
     ``density_evolution``. Where two bands overlap, the seeds do not tell the models apart."""
-    fig, axes = _density_panels(edges, max(bands["high"].max() * 1.08, threshold * 1.2), threshold)
+    labels = [n + (" (reference)" if n.split(" [")[0] == ref else "") for n in series] + ["5-95 % of seeds"]
+    fig, axes, ncol = _density_panels(edges, max(bands["high"].max() * 1.08, threshold * 1.2), threshold, labels)
     for ax, edge in zip(axes.flat, edges):
         sub = bands[bands["edge"] == edge]
         for i, name in enumerate(series):
@@ -81,14 +87,22 @@ def density_bands(bands: pd.DataFrame, edges, series, ref: str, threshold: float
                             zorder=1 if is_ref else 2)
             ax.plot(t, s["mean"], color=colour, label=name + (" (reference)" if is_ref else ""),
                     lw=3.0 if is_ref else 1.4, zorder=2 if is_ref else 3)
-    return _finish_density(fig, axes, [(plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.25), "5-95 % of seeds")],
+    return _finish_density(fig, axes, ncol, [(plt.Rectangle((0, 0), 1, 1, color="grey", alpha=0.25), "5-95 % of seeds")],
                            title, stem)
 
 
-def _density_panels(edges, ymax: float, threshold: float):
-    """The panels of a density figure, one per edge: title, axis, the threshold dashed."""
+def _density_panels(edges, ymax: float, threshold: float, legend_labels: list[str]):
+    """The panels of a density figure, one per edge: title, axis, the threshold dashed; laid
+    out by fixed margins (inches), room on top for the title and a legend of
+    ``legend_labels``. Returns (figure, axes, the legend's columns)."""
     rows, cols = panel_grid(len(edges))
-    fig, axes = plt.subplots(rows, cols, figsize=(6.5 * cols, 2.4 * rows + 0.8), sharex=True, squeeze=False)
+    width = 6.5 * cols
+    legend_rows, ncol = _legend_rows(legend_labels, width - 0.4)
+    top = 0.6 + 0.27 * legend_rows
+    left, right, bottom, panel_h, gap_x, gap_y = 0.75, 0.2, 0.5, 1.95, 0.85, 0.4
+    height = top + bottom + rows * panel_h + (rows - 1) * gap_y
+    fig, axes = plt.subplots(rows, cols, figsize=(width, height), sharex=True, squeeze=False)
+    fixed_margins(fig, rows, cols, left, right, bottom, top, gap_x, gap_y)
     for ax, edge in zip(axes.flat, edges):
         ax.axhline(threshold, color="grey", ls="--", lw=0.9, zorder=1)
         ax.set_title(edge, loc="left", fontsize=10, fontweight="bold")
@@ -102,20 +116,43 @@ def _density_panels(edges, ymax: float, threshold: float):
     if len(axes) > 1 and len(edges) % len(axes[0]):  # the last panel above an empty one gets the time axis
         axes[-2][-1].xaxis.set_tick_params(labelbottom=True)
         axes[-2][-1].set_xlabel("time (min)")
-    return fig, axes
+    return fig, axes, ncol
 
 
-def _finish_density(fig, axes, extra, title: str, stem: Path):
+def _legend_rows(labels: list[str], width: float) -> tuple[int, int]:
+    """(rows, columns) of a figure legend of ``labels`` in ``width`` inches: one row where
+    the entries fit side by side (an entry: its handle and about 0.07 in per character at
+    font size 10), else as many columns of the widest entry as fit."""
+    widths = [0.55 + 0.07 * len(label) for label in labels]
+    if sum(widths) <= width:
+        return 1, max(1, len(labels))
+    ncol = max(1, int(width // max(widths)))
+    return math.ceil(len(labels) / ncol), ncol
+
+
+def fixed_margins(fig, rows: int, cols: int, left: float, right: float, bottom: float, top: float, gap_x: float,
+                  gap_y: float) -> None:
+    """Place a grid of panels by margins and gaps in inches: no layout pass at drawing time
+    (``tight_layout``, ``bbox_inches="tight"`` and the constrained layout each measure every
+    tick label, the most of a many-panel figure's time)."""
+    width, height = fig.get_size_inches()
+    panel_w = (width - left - right - gap_x * (cols - 1)) / cols
+    panel_h = (height - bottom - top - gap_y * (rows - 1)) / rows
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
+                        wspace=gap_x / panel_w, hspace=gap_y / panel_h)
+
+
+def _finish_density(fig, axes, ncol: int, extra, title: str, stem: Path):
     """One legend for all panels (the first panel's lines and the ``extra`` (handle, label)
-    pairs), the title, and the files."""
+    pairs) under the title, and the files."""
     handles, labels = axes.flat[0].get_legend_handles_labels()
     for handle, label in extra:
         handles.append(handle)
         labels.append(label)
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False, bbox_to_anchor=(0.5, 1.0))
-    fig.suptitle(title, y=1.04, fontsize=11)
-    fig.tight_layout()
-    return save(fig, stem)
+    height = fig.get_size_inches()[1]
+    fig.legend(handles, labels, loc="upper center", ncol=ncol, frameon=False, bbox_to_anchor=(0.5, 1 - 0.33 / height))
+    fig.suptitle(title, y=1 - 0.08 / height, va="top", fontsize=11)
+    return save(fig, stem, tight=False)
 
 
 def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path,
@@ -130,11 +167,7 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
     rows = math.ceil(n / cols)
     width, height = 4.2 * cols, 3.6 * rows + 0.6
     fig, axes = plt.subplots(rows, cols, figsize=(width, height), squeeze=False)
-    left, right, bottom, top, gap_x, gap_y = 0.75, 0.2, 0.55, 0.95, 0.85, 0.85  # inches
-    panel_w = (width - left - right - gap_x * (cols - 1)) / cols
-    panel_h = (height - bottom - top - gap_y * (rows - 1)) / rows
-    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height, top=1 - top / height,
-                        wspace=gap_x / panel_w, hspace=gap_y / panel_h)
+    fixed_margins(fig, rows, cols, 0.75, 0.2, 0.55, 0.95, 0.85, 0.85)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     for ax, edge in zip(axes.flat, edges):
@@ -171,36 +204,52 @@ def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title
     dmax = max((float(np.nanpercentile(np.abs(matrices[m] - matrices[ref]), 99.5)) for m in models[1:]),
                default=1.0) or 1.0
     n = len(order)
-    panel_h = min(5.0, 1.6 + 0.012 * n)
-    fig, axes = plt.subplots(len(models), 2, figsize=(13, panel_h * len(models) + 0.8), squeeze=False,
-                             sharex=True, sharey=True, layout="constrained")
+    step = max(1, math.ceil(n / 30))
+    fontsize = 6 if n > 15 else 8
+    rows, panel_h = len(models), min(5.0, 1.6 + 0.012 * n)
+    # fixed margins (inches): the edge labels' width on the left, each column's colour bar on its right
+    labels = max((len(str(e)) for e in order[::step]), default=1) * fontsize * 0.0075
+    left, bar = 0.45 + labels + 0.12, 0.1 + 0.12 + 0.7
+    bottom, top, gap_y = 0.5, 0.65, 0.35
+    fig, axes = plt.subplots(rows, 2, figsize=(13, top + bottom + rows * panel_h + (rows - 1) * gap_y),
+                             squeeze=False, sharex=True, sharey=True)
+    fixed_margins(fig, rows, 2, left, bar, bottom, top, bar + 0.25, gap_y)
     span = (begins[0] / 60.0, (begins[-1] + (begins[1] - begins[0] if len(begins) > 1 else 60.0)) / 60.0)
     extent = (span[0], span[1], n - 0.5, -0.5)
     for row, model in enumerate(models):
-        left, right = axes[row]
-        im = left.imshow(matrices[model], aspect="auto", interpolation="nearest", cmap="magma_r",
-                         vmin=0, vmax=vmax, extent=extent)
-        left.set_title(model + (" (reference)" if model == ref else ""), loc="left", fontsize=10, fontweight="bold")
+        left_ax, right_ax = axes[row]
+        im = left_ax.imshow(matrices[model], aspect="auto", interpolation="nearest", cmap="magma_r",
+                            vmin=0, vmax=vmax, extent=extent)
+        left_ax.set_title(model + (" (reference)" if model == ref else ""), loc="left", fontsize=10,
+                          fontweight="bold")
         if model == ref:
-            right.set_visible(False)
+            right_ax.set_visible(False)
             continue
-        dm = right.imshow(matrices[model] - matrices[ref], aspect="auto", interpolation="nearest", cmap="RdBu_r",
-                          vmin=-dmax, vmax=dmax, extent=extent)
-        right.set_title(f"{model} - {ref}", loc="left", fontsize=10)
-    step = max(1, math.ceil(n / 30))
+        dm = right_ax.imshow(matrices[model] - matrices[ref], aspect="auto", interpolation="nearest", cmap="RdBu_r",
+                             vmin=-dmax, vmax=dmax, extent=extent)
+        right_ax.set_title(f"{model} - {ref}", loc="left", fontsize=10)
     for ax in axes[:, 0]:
         ax.set_yticks(range(0, n, step))
-        ax.set_yticklabels(order[::step], fontsize=6 if n > 15 else 8)
+        ax.set_yticklabels(order[::step], fontsize=fontsize)
     for ax in axes[-1]:
         ax.set_xlabel("time (min)")
     axes[-1][1].xaxis.set_tick_params(labelbottom=True)
-    fig.colorbar(im, ax=axes[:, 0].tolist(), label="density (veh/km)", shrink=0.6, aspect=40)
+    _side_colorbar(fig, im, axes[:, 0], "density (veh/km)")
     if len(models) > 1:
-        fig.colorbar(dm, ax=axes[:, 1].tolist(), label=f"difference to {ref} (veh/km)", shrink=0.6, aspect=40)
+        _side_colorbar(fig, dm, axes[1:, 1], f"difference to {ref} (veh/km)")
     labelled = f", one in {step} labelled" if step > 1 else ""
-    fig.supylabel(f"{n} edges, by decreasing mean {ref} density{labelled}", fontsize=10)
-    fig.suptitle(title, fontsize=11)
-    return save(fig, stem, formats=("png",), tight=False)  # the constrained layout keeps it all inside
+    fig.supylabel(f"{n} edges, by decreasing mean {ref} density{labelled}", fontsize=10, x=0.12 / 13)
+    fig.suptitle(title, fontsize=11, y=1 - 0.08 / fig.get_size_inches()[1], va="top")
+    return save(fig, stem, formats=("png",), tight=False)  # the fixed margins keep it all inside
+
+
+def _side_colorbar(fig, image, column, label: str) -> None:
+    """A colour bar 0.1 in right of a column of panels, over the middle 60 % of its height."""
+    top, bottom = column[0].get_position(), column[-1].get_position()
+    width = fig.get_size_inches()[0]
+    height = top.y1 - bottom.y0
+    cax = fig.add_axes((top.x1 + 0.1 / width, bottom.y0 + 0.2 * height, 0.12 / width, 0.6 * height))
+    fig.colorbar(image, cax=cax, label=label)
 
 
 def merge_search(trials, target: float, title: str, stem: Path):
