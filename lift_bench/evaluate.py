@@ -362,14 +362,12 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
         (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3)
                                            + "".join(f"\n{line}\n" for line in run.failed_lines()))
         scenario = run.manifest["scenario"]
-        figures = []
-        for model in models:
-            title = f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset}{seeds})"
-            figures += plots.fd_scatter(states, edges, [model], fds, title, out / f"fd-{model}", formats=("png",))
+        drawn = [([model], f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset}{seeds})",
+                  out / f"fd-{model}", ("png",)) for model in models]
         reference = f", reference {ref}" if ref in models else ""
-        title = (f"{scenario}: {agg:g}-s traffic states of every model against the FD "
-                 f"(preset {preset}{reference}{seeds}){failed_note(run)}")
-        figures += plots.fd_scatter(states, edges, models, fds, title, out / "fd-overlay")
+        drawn.append((models, f"{scenario}: {agg:g}-s traffic states of every model against the FD "
+                              f"(preset {preset}{reference}{seeds}){failed_note(run)}", out / "fd-overlay", ("png", "svg")))
+        figures = plots.fd_scatters(states, edges, fds, drawn)
     return FdResult(final, metrics, selection, _moved(figures, out, final), run.failed_lines())
 
 

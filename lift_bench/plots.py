@@ -39,15 +39,17 @@ def panel_grid(n: int):
     return math.ceil(n / cols), cols
 
 
-def save(fig, stem: Path, formats=("png", "svg"), tight: bool = True) -> list[Path]:
-    """``fig`` in each format; ``tight`` crops to what is drawn (one more layout pass per
-    format: leave it off for a figure whose layout already keeps everything inside)."""
+def save(fig, stem: Path, formats=("png", "svg"), tight: bool = True, close: bool = True) -> list[Path]:
+    """``fig`` in each format, then closed (unless ``close`` is False); ``tight`` crops to
+    what is drawn (one more layout pass per format: leave it off for a figure whose layout
+    already keeps everything inside)."""
     paths = []
     for ext in formats:
         path = stem.with_suffix(f".{ext}")
         fig.savefig(path, dpi=150 if ext == "png" else None, bbox_inches="tight" if tight else None)
         paths.append(path)
-    plt.close(fig)
+    if close:
+        plt.close(fig)
     return paths
 
 
@@ -155,13 +157,14 @@ def _finish_density(fig, axes, ncol: int, extra, title: str, stem: Path):
     return save(fig, stem, tight=False)
 
 
-def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDiagram], title: str, stem: Path,
-               formats=("png", "svg")):
-    """Per edge one panel (three or four in a row): the FD envelope and each model's (k, q) states.
+def fd_scatters(states: pd.DataFrame, edges, fds: dict[str, FundamentalDiagram], figures) -> list[Path]:
+    """Per edge one panel (three or four in a row): the FD envelope and the (k, q) states of
+    some models; one figure per entry of ``figures`` ((models, title, stem, formats)).
 
-    The panels are laid out by fixed margins (inches), not ``tight_layout``: every panel has
-    the same labels, and the layout pass was a fifth of the figure's time (fd draws one
-    figure per model)."""
+    The panels are drawn once and each entry's states added, saved and taken off again
+    (fd draws one figure per model and the overlay: making the panels and their ticks was
+    most of each figure's time). They are laid out by fixed margins (inches), not
+    ``tight_layout``: every panel has the same labels."""
     n = len(edges)
     cols = n if n <= 4 else (3 if n % 3 == 0 and n <= 9 else 4)
     rows = math.ceil(n / cols)
@@ -170,25 +173,35 @@ def fd_scatter(states: pd.DataFrame, edges, models, fds: dict[str, FundamentalDi
     fixed_margins(fig, rows, cols, 0.75, 0.2, 0.55, 0.95, 0.85, 0.85)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
+    top = max(states["flow"].max() * 1.05 if len(states) else 0.0, 0.0)
     for ax, edge in zip(axes.flat, edges):
         fd = fds[edge]
         k = np.linspace(0, fd.jam_density, 400)
         ax.plot(k, fd.flow(k), color="black", lw=1.8, label="FD (LWR)")
         ax.plot(k, fd.flow(k) + 0.05 * fd.capacity, color="grey", ls=":", lw=1.0, label="FD + 5 % of capacity")
-        for i, model in enumerate(models):
-            s = states[(states["edge"] == edge) & (states["model"] == model)]
-            ax.scatter(s["density"], s["flow"], s=14, alpha=0.65, label=model, rasterized=True, **style(model, i))
         ax.set_title(f"{edge} ({fd.lanes} lane{'s' if fd.lanes > 1 else ''})", loc="left", fontsize=10, fontweight="bold")
         ax.set_xlabel("density (veh/km)")
         ax.set_ylabel("flow (veh/h)")
         ax.set_xlim(0, fd.jam_density * 1.1)
-        ax.set_ylim(0, max(fd.capacity * 1.35, states["flow"].max() * 1.05 if len(states) else 0))
+        ax.set_ylim(0, max(fd.capacity * 1.35, top))
         ax.grid(alpha=0.3)
-    handles, labels = axes[0][0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False,
-               bbox_to_anchor=(0.5, 1 - 0.3 / height))
-    fig.suptitle(title, y=1 - 0.06 / height, va="top", fontsize=11)
-    return save(fig, stem, formats, tight=False)
+    paths = []
+    for models, title, stem, formats in figures:
+        drawn = []
+        for ax, edge in zip(axes.flat, edges):
+            for i, model in enumerate(models):
+                s = states[(states["edge"] == edge) & (states["model"] == model)]
+                drawn.append(ax.scatter(s["density"], s["flow"], s=14, alpha=0.65, label=model, rasterized=True,
+                                        **style(model, i)))
+        handles, labels = axes[0][0].get_legend_handles_labels()
+        drawn.append(fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False,
+                                bbox_to_anchor=(0.5, 1 - 0.3 / height)))
+        drawn.append(fig.suptitle(title, y=1 - 0.06 / height, va="top", fontsize=11))
+        paths += save(fig, stem, formats, tight=False, close=False)
+        for artist in drawn:
+            artist.remove()
+    plt.close(fig)
+    return paths
 
 
 def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title: str, stem: Path):
