@@ -69,11 +69,18 @@ def pytest_configure(config):
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
+SHARED_RUNS = ("corridor_run", "lanedrop_run")  # the session's runs, made once per worker that uses one
+
+
 def pytest_collection_modifyitems(config, items):
-    """Under pytest-xdist (``--dist loadgroup``), the tests that share a module-scoped fixture
-    (a model run, a built network) go to one worker, so that it is built once; every other
-    test goes wherever a worker is free."""
+    """Under pytest-xdist (``--dist loadgroup``), the tests that use one of the session's runs
+    go to one worker, and so do the tests that share a module-scoped fixture (a model run, a
+    built network), so that each is made once (a session fixture is made in every worker
+    that asks for it); every other test goes wherever a worker is free."""
     for item in items:
+        shared = [name for name in SHARED_RUNS if name in getattr(item, "fixturenames", ())]
         defs = getattr(item, "_fixtureinfo", None)
-        if defs is not None and any(d[-1].scope == "module" for d in defs.name2fixturedefs.values()):
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(shared[0]))
+        elif defs is not None and any(d[-1].scope == "module" for d in defs.name2fixturedefs.values()):
             item.add_marker(pytest.mark.xdist_group(item.module.__name__))

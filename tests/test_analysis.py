@@ -184,20 +184,19 @@ def report_on(run, scenario: str, tmp_path):
     return root, (run / "report.md").read_text()
 
 
-def test_a_report_of_a_run_folder_indexes_it_in_its_own_store(corridor_run, tmp_path):
-    """Given as a folder, a run is indexed beside it (not under --out, where there may be no
-    such scenario)."""
+def test_report_end_to_end(corridor_run, tmp_path):
+    """Given as a folder, a run is reported in it and indexed beside it (not under --out,
+    where there may be no such scenario); the page shows the tables and every figure it
+    links is there."""
     store = tmp_path / "elsewhere" / "corridor"
     store.mkdir(parents=True)
     os.symlink(corridor_run, store / "latest")
     proc = liftbench("report", str(store / "latest"), "--out", str(tmp_path / "results"), "--no-progress")
     assert proc.returncode == 0, proc.stderr
+    assert "run complete" not in proc.stdout  # the run there is reported, none is made
     assert "[latest/report.md](latest/report.md)" in (store / "report.md").read_text()
     assert not (tmp_path / "results").exists()
-
-
-def test_report_end_to_end(corridor_run, tmp_path):
-    root, text = report_on(corridor_run, "corridor", tmp_path)
+    text = (corridor_run / "report.md").read_text()
     assert "![density]" in text and "| lift | L1 |" in text and "tau_f" in text and "eclipse-sumo" in text
     assert "wall time (s)" not in text and "liftbench bench" in text
     for link in [line.split("(")[1].rstrip(")") for line in text.splitlines() if line.startswith("![")]:

@@ -127,8 +127,16 @@ def _wait_for_done(out: Path, count: int, within: float = 120.0) -> None:
         time.sleep(0.05)
 
 
+@pytest.fixture(scope="module")
+def through(tmp_path_factory) -> Path:
+    """A sweep of seeds 1-4 that ran through: what an interrupted and resumed one must equal."""
+    out = tmp_path_factory.mktemp("through")
+    assert cli.main(["sweep", "corridor", "--seeds", "1-4", "--workers", "2", "--out", str(out), *SMALL]) == 0
+    return _sweep_folder(out)
+
+
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGKILL])
-def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_path, sig):
+def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_path, sig, through):
     """Stopped halfway (Ctrl-C, or SIGKILL of the sweep's process), rerun with --resume: it
     runs the rest and nothing it had completed; the results equal those of a sweep that
     ran through; ``latest`` never named the incomplete sweep; no worker outlives it."""
@@ -157,12 +165,9 @@ def test_an_interrupted_sweep_resumes_without_rerunning_what_it_completed(tmp_pa
             path.parent.name / sweep.DONE
         assert moved.stat().st_mtime_ns == mtime
     assert (folder.parent / store.LATEST).resolve() == folder.resolve()
-
-    through = tmp_path / "through"
-    assert cli.main(["sweep", "corridor", "--seeds", "1-4", "--workers", "2", "--out", str(through), *SMALL]) == 0
     for seed in range(1, 5):
         name = f"s{seed}-paper"
-        assert edge_table_bytes(folder / name) == edge_table_bytes(_sweep_folder(through) / name) != b""
+        assert edge_table_bytes(folder / name) == edge_table_bytes(through / name) != b""
 
 
 def test_a_failed_task_is_recorded_and_stops_nothing_else(tmp_path, capsys):
