@@ -2,8 +2,8 @@
 worker processes, store.
 
 Every check a user's input can fail (scenario, preset, options, each model's own
-``check``) runs before the first model starts. Each model runs in its own spawned process
-(libsumo holds one simulation per process), at most one per core, and reports its
+``check``) runs before the first model starts. Each model runs in a fresh process of its own
+(``workers``; libsumo holds one simulation per process), at most one per core, and reports its
 simulated time for the progress bars.
 """
 
@@ -212,9 +212,10 @@ def run_one(model: str, built: BuiltScenario, params: ModelParams, horizon: floa
 
 
 def _reset_peak_rss() -> None:
-    """Start the process's peak-memory mark afresh (Linux): a spawned worker is forked
-    before it execs, and the kernel's mark keeps the parent's size at the fork, so a
-    parent that had read a large network made a small model look as large as itself."""
+    """Start the process's peak-memory mark afresh (Linux): a worker is forked (from the
+    fork server, or before a spawn execs), and the kernel's mark keeps the parent's size at
+    the fork, so a parent that had read a large network made a small model look as large
+    as itself."""
     try:
         Path("/proc/self/clear_refs").write_text("5")
     except OSError:

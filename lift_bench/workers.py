@@ -1,7 +1,11 @@
 """Worker processes for simulations: libsumo holds one simulation per process.
 
-Each task runs in its own spawned (not forked) process, at most one per core, so a
-simulation never shares a process, its memory peak or its libsumo state with another.
+Each task runs in a process of its own, at most one per core, so a simulation never shares
+a process, its memory peak or its libsumo state with another. The processes are forked from
+multiprocessing's fork server, a process that has imported the first tasks' modules and
+run nothing else (spawned where there is no fork server): a worker does not pay again the
+second of importing pandas, pyarrow and matplotlib that a spawned one did, which was most of
+a short run's or a report's time.
 Unlike ``multiprocessing.Pool``, whose caller waits forever for a task whose worker died,
 a worker that dies (a crash, the OOM killer) is an error naming its task. Workers ignore
 Ctrl-C (the parent ends them, so a Ctrl-C prints one line, not one traceback per worker)
@@ -35,7 +39,7 @@ from typing import Any, Callable, Hashable
 from . import staging
 from .errors import ModelRunError
 
-CONTEXT = mp.get_context("spawn")
+CONTEXT = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
 PARENT_CHECK_S = 0.5
 
 _channel = None  # in a worker: the pipe to the parent, for ``report``
@@ -68,9 +72,9 @@ def _become_worker(parent: int) -> None:
     threading.Thread(target=watch_parent, args=(parent,), name="parent-watch", daemon=True).start()
 
 
-def _child(func, args, channel, parent: int) -> None:
+def _child(func, args, channel) -> None:
     global _channel
-    _become_worker(parent)
+    _become_worker(os.getppid())  # the fork server, which ends with the process it serves
     _channel = channel
     try:
         channel.send(("done", func(*args)))
@@ -87,6 +91,8 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
     the others run on. An interrupt always ends them all."""
     pending = list(tasks.items())
     limit = max(1, min(len(pending), limit or os.cpu_count() or 1))
+    if CONTEXT.get_start_method() == "forkserver":  # what the server imports once it starts (the first time)
+        CONTEXT.set_forkserver_preload(sorted({__name__, *(f.__module__ for f, _ in tasks.values())} - {"__main__"}))
     running: dict = {}  # pipe from the worker -> (key, process)
     results: dict = {}
 
@@ -100,7 +106,7 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
             while pending and len(running) < limit:
                 key, (func, args) = pending.pop(0)
                 reader, writer = CONTEXT.Pipe(duplex=False)
-                process = CONTEXT.Process(target=_child, args=(func, args, writer, os.getpid()), daemon=True)
+                process = CONTEXT.Process(target=_child, args=(func, args, writer), daemon=True)
                 process.start()
                 writer.close()  # the worker holds the only write end: its death ends the pipe
                 running[reader] = (key, process)

@@ -197,17 +197,30 @@ def test_a_mangled_tripinfo_is_an_error_or_unchanged(corridor_run, cut, drop):
 # --- signals and concurrent runs ------------------------------------------------------
 
 
-def _children(pid: int) -> set[int]:
-    """The model workers of process ``pid`` (not multiprocessing's resource tracker)."""
-    found = set()
+def _processes() -> dict[int, tuple[int, bytes]]:
+    """Every process: pid -> (parent pid, command line)."""
+    found = {}
     for stat in Path("/proc").glob("[0-9]*/stat"):
         try:
-            if int(stat.read_text().rsplit(")", 1)[1].split()[1]) == pid \
-                    and b"spawn_main" in (stat.parent / "cmdline").read_bytes():
-                found.add(int(stat.parent.name))
+            parent = int(stat.read_text().rsplit(")", 1)[1].split()[1])
+            found[int(stat.parent.name)] = (parent, (stat.parent / "cmdline").read_bytes())
         except (OSError, ValueError, IndexError):
             continue
     return found
+
+
+def _children(pid: int) -> set[int]:
+    """The model workers of process ``pid``: forked by its fork server (the server's
+    children), or spawned by it; not multiprocessing's resource tracker."""
+    processes = _processes()
+    servers = {p for p, (parent, cmd) in processes.items() if parent == pid and b"forkserver" in cmd}
+    return {p for p, (parent, cmd) in processes.items()
+            if parent in servers or (parent == pid and b"spawn_main" in cmd)}
+
+
+def _servers(pid: int) -> set[int]:
+    """Process ``pid``'s fork server."""
+    return {p for p, (parent, cmd) in _processes().items() if parent == pid and b"forkserver" in cmd}
 
 
 def _alive(pids) -> set[int]:
@@ -251,10 +264,11 @@ def _gone(pids, within: float = 10.0) -> bool:
 def test_a_signal_stops_a_run_cleanly(tmp_path, sig, code, word):
     proc = _start_run(tmp_path, "grid", "--models", "micro,lift")
     workers = _wait_for_workers(proc, tmp_path, 2)
+    servers = _servers(proc.pid)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == code and err.strip().splitlines() == [f"{word}: stopped, nothing of it kept"], err
-    assert _gone(workers)
+    assert _gone(workers | servers)
     assert [p.name for p in tmp_path.glob("*/.*")] in ([], [".lock"])
     assert list(tmp_path.glob("*/*/manifest.json")) == []
 
@@ -266,9 +280,10 @@ def test_sigkill_leaves_no_process_and_the_next_run_cleans_up(tmp_path):
     latest = (tmp_path / "corridor" / "latest").resolve()
     proc = _start_run(tmp_path, "grid", "--models", "micro,lift")
     workers = _wait_for_workers(proc, tmp_path, 2)
+    servers = _servers(proc.pid)
     proc.kill()
     proc.communicate(timeout=30)
-    assert _gone(workers), "workers outlived their killed parent"
+    assert _gone(workers | servers), "workers outlived their killed parent"
     assert list(tmp_path.glob("grid/.*.partial"))
     nxt = _start_run(tmp_path, "corridor", "--models", "lift", "--horizon", "120")
     assert nxt.wait(timeout=120) == 0, nxt.communicate()
