@@ -43,6 +43,12 @@ def _start_time(pid: int) -> str | None:
         return None
 
 
+def cache_folder() -> Path:
+    """liftbench's folder in the user's cache (``$XDG_CACHE_HOME``, else ``~/.cache``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(base) / "liftbench"
+
+
 def owner_record() -> dict:
     """This process, as an owner record says it."""
     pid = os.getpid()

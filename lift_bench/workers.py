@@ -5,7 +5,9 @@ a process, its memory peak or its libsumo state with another. The processes are 
 multiprocessing's fork server, a process that has imported the first tasks' modules and
 run nothing else (spawned where there is no fork server): a worker does not pay again the
 second of importing pandas, pyarrow and matplotlib that a spawned one did, which was most of
-a short run's or a report's time.
+a short run's or a report's time. The server's socket (Python 3.11 binds one in a ``pymp-*``
+folder, which a SIGKILL leaves behind) is in a folder of liftbench's in the user's cache,
+not the system's temporary folder (``_server_folder``).
 Unlike ``multiprocessing.Pool``, whose caller waits forever for a task whose worker died,
 a worker that dies (a crash, the OOM killer) is an error naming its task. Workers ignore
 Ctrl-C (the parent ends them, so a Ctrl-C prints one line, not one traceback per worker)
@@ -40,9 +42,11 @@ from . import staging
 from .errors import ModelRunError
 
 CONTEXT = mp.get_context("forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn")
+SOCKET_PATH_MAX = 100  # bytes: a Unix socket's path (108 with the terminating NUL on Linux)
 PARENT_CHECK_S = 0.5
 
 _channel = None  # in a worker: the pipe to the parent, for ``report``
+_server_folder_set = False  # this process has chosen the fork server's temporary folder
 
 
 def report(value: Any) -> None:
@@ -91,7 +95,8 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
     the others run on. An interrupt always ends them all."""
     pending = list(tasks.items())
     limit = max(1, min(len(pending), limit or os.cpu_count() or 1))
-    if CONTEXT.get_start_method() == "forkserver":  # what the server imports once it starts (the first time)
+    if CONTEXT.get_start_method() == "forkserver":  # where the server listens and what it imports, once
+        _server_folder()
         CONTEXT.set_forkserver_preload(sorted({__name__, *(f.__module__ for f, _ in tasks.values())} - {"__main__"}))
     running: dict = {}  # pipe from the worker -> (key, process)
     results: dict = {}
@@ -138,6 +143,31 @@ def run_tasks(tasks: dict[Hashable, tuple[Callable, tuple]], on_message: Callabl
             process.join()
             reader.close()
     return results
+
+
+def _server_folder() -> None:
+    """Give multiprocessing, before its fork server starts, a temporary folder of
+    liftbench's own: ``<cache>/liftbench/processes/s<pid>``, claimed by this process,
+    removed when it exits, a killed process's by the next that starts a server. Where that
+    path would make the server's socket path too long, multiprocessing keeps the system's."""
+    global _server_folder_set
+    from multiprocessing import util
+
+    if _server_folder_set:
+        return
+    _server_folder_set = True
+    parent = staging.cache_folder() / "processes"
+    if len(os.fsencode(parent)) + len("/s4194304/pymp-12345678/listener-12345678") > SOCKET_PATH_MAX:
+        return
+    parent.mkdir(parents=True, exist_ok=True)
+    staging.remove_stale(parent, "s*")
+    folder = staging.make(parent, f"s{os.getpid()}")
+    util.Finalize(None, shutil.rmtree, args=(str(folder), True), exitpriority=-101)  # after multiprocessing's own
+    default, tempfile.tempdir = tempfile.tempdir, str(folder)
+    try:
+        util.get_temp_dir()  # multiprocessing's own, now inside ``folder``, for this process's lifetime
+    finally:
+        tempfile.tempdir = default
 
 
 def _died(key, process) -> ModelRunError:

@@ -4,7 +4,6 @@ bad input) and the results root."""
 from __future__ import annotations
 
 import functools
-import os
 import time
 import traceback
 from pathlib import Path
@@ -12,6 +11,7 @@ from typing import List, Optional
 
 import typer
 
+from .. import staging
 from ..errors import ModelRunError, UserError
 
 app = typer.Typer(
@@ -80,7 +80,7 @@ def user_errors(func):
 def _internal_error(exc: Exception):
     """A bug: one line, and its traceback kept in the user's cache folder (never the
     results, never the system's temporary folder)."""
-    folder = cache_folder() / "errors"
+    folder = staging.cache_folder() / "errors"
     log = folder / f"error-{time.strftime('%Y%m%d-%H%M%S')}-{id(exc):x}.log"
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -92,7 +92,3 @@ def _internal_error(exc: Exception):
     raise typer.Exit(1) from None
 
 
-def cache_folder() -> Path:
-    """liftbench's folder in the user's cache (``$XDG_CACHE_HOME``, else ``~/.cache``)."""
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "liftbench"
