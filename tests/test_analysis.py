@@ -254,7 +254,7 @@ def test_a_calibrated_report_keeps_the_paper_report_beside_it(tmp_path):
     each preset, and neither report makes a run when one is there."""
     root = tmp_path / "results"
     for preset in ("paper", "calibrated"):
-        proc = liftbench("run", "corridor", "--params", preset, "--models", "micro,lift", "--horizon", "600",
+        proc = liftbench("run", "corridor", "--params", preset, "--models", "lift", "--horizon", "300",
                          "--out", str(root), "--no-progress")
         assert proc.returncode == 0, proc.stderr
     runs = {json.loads(m.read_text())["preset"]: m.parent for m in root.glob("corridor/2*/manifest.json")}

@@ -79,13 +79,14 @@ def test_every_model_runs_on_a_real_city(city_run):
 
 
 def test_compare_and_report_work_on_a_real_city(city_run):
-    proc = liftbench("compare", str(city_run))
-    assert proc.returncode == 0, proc.stderr
-    assert "the 12 of" in proc.stdout and "vht_diff_pct" in proc.stdout
+    """The report draws compare's view too: its tables and figures are on the page."""
     proc = liftbench("report", str(city_run), "--no-progress")
     assert proc.returncode == 0, proc.stderr
     page = (city_run / "report.md").read_text()
     assert "### The whole network" in page and "## What to know before reading the numbers" in page
+    assert "Edges shown: the 12 of" in page and "vht_diff_pct" in page and "![heat map]" in page
+    network = pd.read_csv(city_run / "compare-300s-t60" / "network.csv")
+    assert set(network["model"]) == set(Run.load(city_run).manifest["models"])
 
 
 def crash_scenario(folder: Path, guard: bool, routes: str | None = None) -> list[str]:

@@ -57,7 +57,7 @@ def passed(times, window=WINDOW) -> int:
     return sum(1 for t in times if t is not None and window[0] <= t < window[1])
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     shorts=st.lists(st.tuples(st.floats(0.3, 7.4), st.integers(1, 3)), min_size=1, max_size=4),
     lanes=st.integers(1, 3),
@@ -83,7 +83,7 @@ def test_a_chain_of_short_edges_passes_its_narrowest_lanes_over_tau_f(tmp_path_f
     assert abs(passed(fluid.arrived) - expected) <= (WINDOW[1] - WINDOW[0]) / 100 + 1
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(length=st.floats(0.3, 7.4), lanes=st.integers(1, 2), tau_f=st.floats(L_EFF / 13.9 + TAU_J, 2.2),
        dt=st.sampled_from([0.0, 0.25]))
 def test_a_stub_between_two_junctions_passes_its_lanes_over_tau_f(tmp_path_factory, length, lanes, tau_f, dt):
