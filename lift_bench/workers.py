@@ -149,7 +149,8 @@ def _server_folder() -> None:
     """Give multiprocessing, before its fork server starts, a temporary folder of
     liftbench's own: ``<cache>/liftbench/processes/s<pid>``, claimed by this process,
     removed when it exits, a killed process's by the next that starts a server. Where that
-    path would make the server's socket path too long, multiprocessing keeps the system's."""
+    path would make the server's socket path too long, or the cache cannot be written,
+    multiprocessing keeps the system's."""
     global _server_folder_set
     from multiprocessing import util
 
@@ -159,9 +160,12 @@ def _server_folder() -> None:
     parent = staging.cache_folder() / "processes"
     if len(os.fsencode(parent)) + len("/s4194304/pymp-12345678/listener-12345678") > SOCKET_PATH_MAX:
         return
-    parent.mkdir(parents=True, exist_ok=True)
-    staging.remove_stale(parent, "s*")
-    folder = staging.make(parent, f"s{os.getpid()}")
+    try:
+        parent.mkdir(parents=True, exist_ok=True)
+        staging.remove_stale(parent, "s*")
+        folder = staging.make(parent, f"s{os.getpid()}")
+    except OSError:  # a cache that cannot be written (or a folder of that name that is not a stale one)
+        return
     util.Finalize(None, shutil.rmtree, args=(str(folder), True), exitpriority=-101)  # after multiprocessing's own
     default, tempfile.tempdir = tempfile.tempdir, str(folder)
     try:

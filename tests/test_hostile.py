@@ -340,3 +340,42 @@ def test_runs_started_together_both_complete_and_latest_is_the_newest(tmp_path):
     assert len(runs) == 3
     newest = max(runs, key=store.start_key)
     assert os.readlink(tmp_path / "corridor" / "latest") == newest
+
+
+FORK_SERVER_SCRIPT = """\
+import glob, os, sys
+from lift_bench import workers
+if __name__ == "__main__":
+    assert workers.in_fresh_process(os.getpid) != os.getpid()
+    print(len(glob.glob(os.path.join(os.environ["XDG_CACHE_HOME"], "liftbench/processes/s*/pymp-*/listener-*"))))
+    sys.stdout.flush()
+    if sys.argv[1] == "kill":
+        os.kill(os.getpid(), 9)
+"""
+
+
+def test_the_fork_server_listens_in_the_users_cache_and_leaves_nothing(tmp_path):
+    """While a command runs, the workers' fork server listens in <cache>/liftbench/processes,
+    not in the temporary folder; a normal exit removes its folder, a SIGKILLed command's
+    is removed by the next command."""
+    script = tmp_path / "forks.py"
+    script.write_text(FORK_SERVER_SCRIPT)
+    cache = Path(tempfile.mkdtemp(prefix="lb", dir="/tmp"))  # short: a socket's path has at most 107 bytes
+    try:
+        env = {**os.environ, "XDG_CACHE_HOME": str(cache), "TMPDIR": str(tmp_path / "tmp"),
+               "PYTHONPATH": str(ROOT)}
+        (tmp_path / "tmp").mkdir()
+        processes = cache / "liftbench" / "processes"
+        run = lambda how: subprocess.run([sys.executable, str(script), how], capture_output=True, text=True,  # noqa: E731
+                                         env=env, cwd=tmp_path)
+        done = run("exit")
+        assert done.returncode == 0 and done.stdout.split() == ["1"], done.stderr
+        assert list(processes.iterdir()) == []
+        killed = run("kill")
+        assert killed.returncode == -9 and killed.stdout.split() == ["1"], killed.stderr
+        (left,) = processes.iterdir()
+        time.sleep(1)  # its server and worker end once they see it gone
+        assert run("exit").returncode == 0 and not left.exists() and list(processes.iterdir()) == []
+        assert list((tmp_path / "tmp").iterdir()) == []
+    finally:
+        shutil.rmtree(cache)
