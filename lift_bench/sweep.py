@@ -3,8 +3,10 @@
 A sweep folder ``<out>/<scenario>/sweeps/<sweep-id>/`` holds one ordinary run folder per
 (seed, preset), named ``s<seed>-<preset>``, and ``sweep.json``: the plan and the state of
 every task. Each (seed, preset) is built once (a task); each model run on it is a task that
-starts its own interpreter (libsumo holds one simulation per process, and SUMO's runner
-redirects the process's own output), so a Dask worker only waits for it; when all its
+runs in a process of its own (libsumo holds one simulation per process, and SUMO's runner
+redirects the process's own output): forked from the Dask worker's fork server on the
+sweep's own LocalCluster (whose workers are not daemonic), a new interpreter on a user's
+cluster (whose may be), so a Dask worker only waits for it; when all its
 models are done, a last task writes the pair's ``edges.csv`` and manifest and publishes the
 folder. Until then it is ``.s<seed>-<preset>.partial``, and every model run inside it
 appears complete (with ``done.json``) or not at all.
@@ -22,6 +24,7 @@ import dataclasses
 import json
 import logging
 import os
+import multiprocessing as mp
 import shutil
 import signal
 import threading
@@ -106,8 +109,10 @@ def build_pair(pair: Pair) -> BuiltScenario:
 
 
 def run_model(pair: Pair, built: BuiltScenario, model: str) -> dict:
-    """Run one model of the pair in a fresh interpreter; its folder is published with
-    ``done.json`` (its wall time and memory) only once the run is complete."""
+    """Run one model of the pair in a fresh process (forked from the worker's fork server
+    where the worker may have children, as the sweep's own local workers may, else a new
+    interpreter); its folder is published with ``done.json`` (its wall time and memory) only
+    once the run is complete."""
     final = pair.partial / model
     if (final / DONE).is_file():
         return json.loads((final / DONE).read_text())
@@ -117,8 +122,11 @@ def run_model(pair: Pair, built: BuiltScenario, model: str) -> dict:
     tmp = staging.make(pair.partial, f".{model}.{os.getpid()}-{time.monotonic_ns()}{store.PARTIAL}")
     try:
         r = pair.request
-        stats = workers.in_subprocess(run_one, model, built, r.params, r.horizon, tmp,
-                                      scratch=pair.partial.parent / store.TASKS)
+        if mp.current_process().daemon:  # a worker of the user's cluster: multiprocessing forbids it children
+            stats = workers.in_subprocess(run_one, model, built, r.params, r.horizon, tmp,
+                                          scratch=pair.partial.parent / store.TASKS)
+        else:  # the sweep's own LocalCluster: forked from the worker's fork server
+            stats = workers.in_fresh_process(run_one, model, built, r.params, r.horizon, tmp)
     except BaseException as exc:
         failed = store.keep_failed(tmp, pair.partial, model)
         if isinstance(exc, (UserError, ModelRunError)):
@@ -293,7 +301,10 @@ def _client(scheduler: str | None, n_workers: int | None, scratch: Path | None =
     import dask
     from distributed import Client, LocalCluster
 
-    settings = {"distributed.scheduler.allowed-failures": 1, "logging.distributed": "error"}
+    settings = {"distributed.scheduler.allowed-failures": 1, "logging.distributed": "error",
+                # the local workers may have children: each model run is forked from the worker's
+                # fork server, not a new interpreter importing pandas, pyarrow and libsumo again
+                "distributed.worker.daemon": False}
     if scratch is not None and not scheduler:  # the scheduler's scratch too, not the system's temporary folder
         scratch.mkdir(exist_ok=True)
         staging.mark(scratch, "a sweep's Dask scratch space")

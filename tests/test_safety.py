@@ -185,15 +185,15 @@ def _resume(folder: Path, env=None) -> subprocess.Popen:
 
 def test_a_killed_sweep_leaves_nothing_behind_once_resumed(tmp_path):
     """SIGKILL of a sweep (and so of its workers and tasks), then ``--resume``: nothing of
-    either is left in the temporary folder (no task pickles, no Dask scratch space), and
-    the sweep folder holds no scratch either."""
+    either is left in the temporary folder (no task pickles, no Dask scratch space, no fork
+    server's socket), and the sweep folder holds no scratch either."""
     tmp = tmp_path / "tmp"
     tmp.mkdir()
     env = {**os.environ, "TMPDIR": str(tmp)}
     out = tmp_path / "out"
     proc = _start_sweep(out, "corridor", "--seeds", "1-4", env=env)
     deadline = time.monotonic() + 120
-    while not list(out.glob(f"corridor/sweeps/*/{store.TASKS}/*")):
+    while not list(out.glob(f"corridor/sweeps/*/.*{store.PARTIAL}/.*{store.PARTIAL}")):  # a model runs
         assert time.monotonic() < deadline and proc.poll() is None, proc.communicate()
         time.sleep(0.05)
     proc.kill()
