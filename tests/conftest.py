@@ -19,6 +19,18 @@ def liftbench(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
     )
 
 
+def liftbench_here(capsys, *args: str) -> subprocess.CompletedProcess:
+    """The CLI in this process (``cli.main``), for input it must refuse before anything runs:
+    the same exit code and lines as ``liftbench`` gives, without a subprocess's interpreter
+    start and imports (2 s each); the real subprocess is exercised by the other tests."""
+    from lift_bench import cli
+
+    capsys.readouterr()
+    code = cli.main(list(args))
+    out = capsys.readouterr()
+    return subprocess.CompletedProcess(["liftbench", *args], code, out.out, out.err)
+
+
 def mutate(path: str, value):
     """A function that sets a dotted key (``layout.edges.0.lanes``: list indices as numbers)
     of a parsed YAML structure in place, and returns the structure."""

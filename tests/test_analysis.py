@@ -15,7 +15,7 @@ from lift_bench import analysis, measures
 from lift_bench.errors import UserError
 from lift_bench.models import MODELS
 
-from .conftest import liftbench
+from .conftest import liftbench, liftbench_here
 
 
 def series(model, edge, rows, length=100.0, lanes=1):
@@ -212,8 +212,8 @@ def test_report_end_to_end(corridor_run, tmp_path):
         (["--edges", "L9"], "--edges: edge 'L9' is not in run"),
     ],
 )
-def test_compare_bad_input(corridor_run, args, message):
-    proc = liftbench("compare", str(corridor_run), *args)
+def test_compare_bad_input(corridor_run, args, message, capsys):
+    proc = liftbench_here(capsys, "compare", str(corridor_run), *args)
     assert proc.returncode == 2
     assert message in proc.stderr and proc.stderr.count("\n") == 1
 

@@ -12,7 +12,7 @@ from lift_bench.scenarios import load_scenario
 from lift_bench.presets import load_preset
 from lift_bench.schema import ConfigError
 
-from .conftest import liftbench, mutate
+from .conftest import liftbench, liftbench_here, mutate
 
 
 def corridor_dict() -> dict:
@@ -130,10 +130,10 @@ def test_builtin_configs_load():
         (["run", "corridor", "--seed", "-3"], "--seed -3: must be in [0, 2147483647]"),
     ],
 )
-def test_cli_bad_input_exits_2_with_one_line(tmp_path, args, message):
+def test_cli_bad_input_exits_2_with_one_line(tmp_path, args, message, capsys):
     bad = write(tmp_path, mutate("layout.link_length", -1)(corridor_dict()))
     args = [str(bad) if a == "BAD" else a for a in args]
-    proc = liftbench(*args, "--out", str(tmp_path / "out"))
+    proc = liftbench_here(capsys, *args, "--out", str(tmp_path / "out"))
     assert proc.returncode == 2, proc.stderr
     assert proc.stderr.strip().count("\n") == 0, proc.stderr
     assert message in proc.stderr

@@ -18,7 +18,7 @@ from lift_bench.scenarios.grid import departure_times, random_walk
 from lift_bench.scenarios.routes import vehicle_mix
 from lift_bench.sumo_tools import run_tool
 
-from .conftest import ROOT, liftbench
+from .conftest import ROOT, liftbench, liftbench_here
 
 ROUTES = """\
 <routes>
@@ -242,7 +242,7 @@ BAD_ROUTE = '<routes><vehicle id="v" depart="1"><route edges="{edges}"/></vehicl
                                 '<route edges="A0B0"/></vehicle></routes>'},
      "vClass 'rail' is not road traffic"),
 ])
-def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected):
+def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected, capsys):
     grid_files(tmp_path)
     (tmp_path / "r.xml").write_text(BAD_ROUTE.format(edges="A0B0 B0C0"))
     target = tmp_path / "s.yaml"
@@ -252,7 +252,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected):
         if name.endswith(".sumocfg"):
             target = tmp_path / name
     args = ["run", str(target), "--out", str(tmp_path / "results"), "--no-progress"]
-    proc = liftbench(*args)
+    proc = liftbench_here(capsys, *args)
     assert proc.returncode == 2, (case, proc.stdout, proc.stderr)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and expected in lines[0], (case, proc.stderr)
