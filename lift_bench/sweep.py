@@ -23,8 +23,8 @@ from __future__ import annotations
 import dataclasses
 import json
 import logging
-import os
 import multiprocessing as mp
+import os
 import shutil
 import signal
 import threading
