@@ -173,7 +173,7 @@ def fd_scatters(states: pd.DataFrame, edges, fds: dict[str, FundamentalDiagram],
     fixed_margins(fig, rows, cols, 0.75, 0.2, 0.55, 0.95, 0.85, 0.85)
     for ax in axes.flat[n:]:
         ax.set_visible(False)
-    top = max(states["flow"].max() * 1.05 if len(states) else 0.0, 0.0)
+    highest = states.groupby("edge")["flow"].max()  # each panel's scale: its own edge's states, every model's
     for ax, edge in zip(axes.flat, edges):
         fd = fds[edge]
         k = np.linspace(0, fd.jam_density, 400)
@@ -183,7 +183,7 @@ def fd_scatters(states: pd.DataFrame, edges, fds: dict[str, FundamentalDiagram],
         ax.set_xlabel("density (veh/km)")
         ax.set_ylabel("flow (veh/h)")
         ax.set_xlim(0, fd.jam_density * 1.1)
-        ax.set_ylim(0, max(fd.capacity * 1.35, top))
+        ax.set_ylim(0, max(fd.capacity * 1.35, float(highest.get(edge, 0.0)) * 1.05))
         ax.grid(alpha=0.3)
     paths = []
     for models, title, stem, formats in figures:
