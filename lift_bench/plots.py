@@ -121,11 +121,17 @@ def _density_panels(edges, ymax: float, threshold: float, legend_labels: list[st
     return fig, axes, ncol
 
 
+def _text_width(text: str, fontsize: float) -> float:
+    """About how wide ``text`` is drawn (inches): 0.007 in per character and point of the
+    font, the fixed layouts' estimate of a label's room."""
+    return 0.007 * fontsize * len(text)
+
+
 def _legend_rows(labels: list[str], width: float) -> tuple[int, int]:
     """(rows, columns) of a figure legend of ``labels`` in ``width`` inches: one row where
-    the entries fit side by side (an entry: its handle and about 0.07 in per character at
-    font size 10), else as many columns of the widest entry as fit."""
-    widths = [0.55 + 0.07 * len(label) for label in labels]
+    the entries fit side by side (an entry: its handle and its text at font size 10), else
+    as many columns of the widest entry as fit."""
+    widths = [0.55 + _text_width(label, 10) for label in labels]
     if sum(widths) <= width:
         return 1, max(1, len(labels))
     ncol = max(1, int(width // max(widths)))
@@ -174,6 +180,8 @@ def fd_scatters(states: pd.DataFrame, edges, fds: dict[str, FundamentalDiagram],
     for ax in axes.flat[n:]:
         ax.set_visible(False)
     highest = states.groupby("edge")["flow"].max()  # each panel's scale: its own edge's states, every model's
+    by_panel = {key: group for key, group in states.groupby(["edge", "model"])}  # split once for every figure
+    none = states.iloc[:0]
     for ax, edge in zip(axes.flat, edges):
         fd = fds[edge]
         k = np.linspace(0, fd.jam_density, 400)
@@ -190,7 +198,7 @@ def fd_scatters(states: pd.DataFrame, edges, fds: dict[str, FundamentalDiagram],
         drawn = []
         for ax, edge in zip(axes.flat, edges):
             for i, model in enumerate(models):
-                s = states[(states["edge"] == edge) & (states["model"] == model)]
+                s = by_panel.get((edge, model), none)
                 drawn.append(ax.scatter(s["density"], s["flow"], s=14, alpha=0.65, label=model, rasterized=True,
                                         **style(model, i)))
         handles, labels = axes[0][0].get_legend_handles_labels()
@@ -221,8 +229,8 @@ def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title
     fontsize = 6 if n > 15 else 8
     rows, panel_h = len(models), min(5.0, 1.6 + 0.012 * n)
     # fixed margins (inches): the edge labels' width on the left, each column's colour bar on its right
-    labels = max((len(str(e)) for e in order[::step]), default=1) * fontsize * 0.0075
-    left, bar = 0.45 + labels + 0.12, 0.1 + 0.12 + 0.7
+    label_width = max((_text_width(str(e), fontsize) for e in order[::step]), default=0.05)
+    left, bar = 0.45 + label_width + 0.12, 0.1 + 0.12 + 0.7
     bottom, top, gap_y = 0.5, 0.65, 0.35
     fig, axes = plt.subplots(rows, 2, figsize=(13, top + bottom + rows * panel_h + (rows - 1) * gap_y),
                              squeeze=False, sharex=True, sharey=True)
