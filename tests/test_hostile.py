@@ -209,18 +209,19 @@ def _processes() -> dict[int, tuple[int, bytes]]:
     return found
 
 
+def _servers(pid: int, processes: dict | None = None) -> set[int]:
+    """Process ``pid``'s fork server (among ``processes``, else every process now)."""
+    processes = _processes() if processes is None else processes
+    return {p for p, (parent, cmd) in processes.items() if parent == pid and b"forkserver" in cmd}
+
+
 def _children(pid: int) -> set[int]:
     """The model workers of process ``pid``: forked by its fork server (the server's
     children), or spawned by it; not multiprocessing's resource tracker."""
     processes = _processes()
-    servers = {p for p, (parent, cmd) in processes.items() if parent == pid and b"forkserver" in cmd}
+    servers = _servers(pid, processes)
     return {p for p, (parent, cmd) in processes.items()
             if parent in servers or (parent == pid and b"spawn_main" in cmd)}
-
-
-def _servers(pid: int) -> set[int]:
-    """Process ``pid``'s fork server."""
-    return {p for p, (parent, cmd) in _processes().items() if parent == pid and b"forkserver" in cmd}
 
 
 def _alive(pids) -> set[int]:
