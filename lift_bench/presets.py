@@ -89,34 +89,49 @@ class MesoParams:
                   "docs/known-sumo-issues.md)",
     )
 
+def _one_of(options):
+    def check(value) -> str | None:
+        return None if value in options else f"must be one of {', '.join(options)}"
+
+    return check
+
+
+GAP_RULES = ("lag", "harders")
+
 
 @dataclass(frozen=True, kw_only=True)
 class Gap:
     """Gap acceptance of a yielding movement: the lag it needs after the last vehicle of a
-    movement it lets go first, the headway of those that follow it into one gap, and the
-    time a lone vehicle loses approaching it beyond its speed changes (SUMO's vehicles slow
-    down before a link they must yield at, whether a foe comes or not)."""
+    movement it lets go first, the headway of those that follow it into one gap, the time a
+    lone vehicle loses approaching it beyond its speed changes (SUMO's vehicles slow down
+    before a link they must yield at, whether a foe comes or not), and LIFT's rule with them:
+    ``lag`` (a vehicle crosses a critical gap after the last major one) or ``harders`` (its
+    stream's headway is that of Harders' capacity against the major streams' recent flow;
+    ``calibrate`` takes the one nearer micro's measured curve). lwr always uses the formula."""
 
     critical_gap: float = field(check=_seconds())
     follow_up: float = field(check=_seconds())
     approach_delay: float = field(0.0, check=_seconds(zero=True))
+    rule: str = field("lag", check=_one_of(GAP_RULES))
 
 
 @dataclass(frozen=True, kw_only=True)
 class Gaps:
     """Per yielding movement: a minor link's by its direction, a permissive green's (a turn
     through the opposite stream) apart. The defaults are SUMO micro's (Krauss, the paper's
-    micro settings) on urban test junctions at 50 km/h, fitted to Harders' formula
-    (``liftbench calibrate`` measures them on a network's own geometry)."""
+    micro settings) on urban test junctions at 50 km/h, fitted to Harders' formula; a right
+    minor link (a minor road joining a major one) takes LIFT's ``harders`` rule, whose curve
+    is micro's there, the lag rule's is not (``liftbench calibrate`` measures both on a
+    network's own geometry and chooses per kind)."""
 
     straight: Gap = field(Gap(critical_gap=6.8, follow_up=2.5, approach_delay=1.5))
     left: Gap = field(Gap(critical_gap=7.7, follow_up=2.9, approach_delay=0.9))
-    right: Gap = field(Gap(critical_gap=9.3, follow_up=2.5, approach_delay=1.1))
+    right: Gap = field(Gap(critical_gap=9.3, follow_up=2.5, approach_delay=1.1, rule="harders"))
     permissive: Gap = field(Gap(critical_gap=6.3, follow_up=2.5, approach_delay=0.9))
 
-    def table(self) -> dict[str, tuple[float, float, float]]:
-        """kind (a direction, or permissive) -> (critical gap, follow-up, approach delay) (s)."""
-        return {k: (g.critical_gap, g.follow_up, g.approach_delay) for k, g in
+    def table(self) -> dict[str, tuple[float, float, float, str]]:
+        """kind (a direction, or permissive) -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""
+        return {k: (g.critical_gap, g.follow_up, g.approach_delay, g.rule) for k, g in
                 (("straight", self.straight), ("left", self.left), ("right", self.right),
                  ("permissive", self.permissive))}
 
@@ -168,6 +183,9 @@ class LiftParams:
     )
     yielding: bool = field(True, doc="movements yield as SUMO's right of way says (gap acceptance, ``gaps``)")
     gaps: Gaps = field(Gaps(), doc="critical gap and follow-up time of yielding movements, per direction")
+    major_window: float = field(60.0, check=_seconds(600.0), doc="with a gap rule ``harders``: the time (s) over "
+                                                            "which a yielding movement averages its major streams' "
+                                                            "flow (an exponential average)")
 
 
     @property
@@ -197,11 +215,6 @@ class LwrParams:
 UXSIM_CORES = ("python", "cpp")
 
 
-def _one_of(options):
-    def check(value) -> str | None:
-        return None if value in options else f"must be one of {', '.join(options)}"
-
-    return check
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -235,9 +235,13 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     assert float(rows[("left", "permissive")]["internal_speed_m_s"]) == pytest.approx(float(np.median(lefts)), abs=0.01)
     params = load_preset(preset).for_scenario("user")
     left = rows[("left", "permissive")]
-    # LIFT's gaps fitted to its own lag rule on micro's major streams, lwr's to Harders' formula
-    assert params.lift.gaps.permissive.critical_gap == pytest.approx(float(left["lag_critical_gap_s"]), abs=0.01)
-    assert params.lift.gaps.permissive.follow_up == pytest.approx(float(left["lag_follow_up_s"]), abs=0.01)
+    # LIFT's gaps fitted to the rule chosen (its lag rule or its Harders gate) on micro's major
+    # streams, lwr's to Harders' formula
+    rule = left["lift_rule"]
+    fitted = {"lag": "lag", "harders": "gate"}[rule]
+    assert params.lift.gaps.permissive.rule == rule
+    assert params.lift.gaps.permissive.critical_gap == pytest.approx(float(left[f"{fitted}_critical_gap_s"]), abs=0.01)
+    assert params.lift.gaps.permissive.follow_up == pytest.approx(float(left[f"{fitted}_follow_up_s"]), abs=0.01)
     assert params.lwr.gaps.permissive.critical_gap == pytest.approx(float(left["critical_gap_s"]), abs=0.01)
     assert params.lwr.gaps.permissive.follow_up == pytest.approx(float(left["follow_up_s"]), abs=0.01)
     straight = rows[("straight", "signalized")]
@@ -253,7 +257,7 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
         assert values[0] == pytest.approx(micro[0], rel=0.2) and values[-1] < 0.5 * values[0], model
     lift = [float(r["lift_veh_h"]) for r in curves]
     print("micro", micro, "lift", lift)
-    assert max(abs(a - b) for a, b in zip(lift, micro)) < 0.1 * micro[0]  # the lag rule fitted to micro's streams
+    assert max(abs(a - b) for a, b in zip(lift, micro)) < 0.1 * micro[0]  # the rule fitted to micro's streams
     assert (folder / "movements.png").stat().st_size > 0
     run = liftbench("run", str(cfg), "--params", str(preset), "--models", "lift,lwr", "--horizon", "120",
                     "--out", str(tmp_path / "res"), "--no-progress")

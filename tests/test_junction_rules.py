@@ -15,13 +15,14 @@ from lift_bench.calibration.movements import fit_gaps, fit_lag_rule, harders, la
 from lift_bench.models.lift import Departure, Engine, read_network
 from lift_bench.models.lift.network import speed_change_delay
 from lift_bench.models.lift.signals import Signal
+from lift_bench.models.lift.priority import harders as harders_veh_s
 from lift_bench.models.lwr import LwrEngine
-from lift_bench.models.lwr.engine import harders as lwr_harders
 
 from .lift_nets import L_EFF, lift_network, tee_net
 
 TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
-GAPS = {"straight": (6.8, 2.5, 1.5), "left": (7.7, 2.9, 0.9), "right": (9.3, 2.5, 1.1), "permissive": (6.3, 2.5, 0.9)}
+GAPS = {"straight": (6.8, 2.5, 1.5, "lag"), "left": (7.7, 2.9, 0.9, "lag"), "right": (9.3, 2.5, 1.1, "lag"),
+        "permissive": (6.3, 2.5, 0.9, "lag")}
 CAR = Vehicle(5.0, 2.5)
 
 
@@ -166,7 +167,59 @@ def test_lag_rule_on_a_poisson_stream_is_harders(merge, flow):
     q = len(crossed) / (crossed[-1] - crossed[0])
     minor = [t for t in exits(result, "S") if 600.0 <= t < horizon]
     capacity = len(minor) / (horizon - 600.0)
-    assert capacity == pytest.approx(lwr_harders(q, *GAPS["right"][:2]), rel=0.06)
+    assert capacity == pytest.approx(harders_veh_s(q, *GAPS["right"][:2]), rel=0.06)
+
+
+def test_harders_gate_by_hand(crossing):
+    """The ``harders`` rule (straight minor 6.8 / 2.5 s, a 60 s average): minor vehicles queue
+    on S from the start to cross straight on, and one major vehicle crosses at 30 s. Before it the minors go a
+    follow-up apart (no major flow); after it each goes when the time since the minor before
+    it reaches the headway 1 / c of Harders' capacity against the major flow averaged then,
+    e^{-(s - 30) / 60} / 60 veh/s (solved here with brentq); the lag rule is not applied (a
+    minor crosses within 6.8 s of the major one)."""
+    from scipy.optimize import brentq
+
+    net = read_network(crossing, L_EFF, TAU_J, 0.0)
+    w = net.links["W"].length / net.links["W"].speed
+    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders"))
+    minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(60)]
+    result = Engine(net, [Departure("M", 30.0 - w, ("W", "Eout"))] + minors, TAU_F, REACTION, 0.0, gaps=gaps,
+                    major_window=60.0).run(120.0)
+    (major,) = exits(result, "W")
+    assert major == pytest.approx(30.0, abs=0.5)
+    times = exits(result, "S")
+    before = [t for t in times if t <= major]
+    assert np.diff(before) == pytest.approx([2.5] * (len(before) - 1))
+
+    def headway(s):
+        return 1.0 / harders_veh_s(math.exp(-(s - major) / 60.0) / 60.0, 6.8, 2.5)
+
+    expected, previous = [], before[-1]
+    while True:
+        start = max(previous, major)
+        s = start if previous + headway(start) <= start else brentq(lambda x: previous + headway(x) - x, start,
+                                                                     previous + headway(start))
+        if s > 120.0:
+            break
+        expected.append(s)
+        previous = s
+    after = [t for t in times if t > major]
+    assert len(after) == len(expected) > 5
+    assert after == pytest.approx(expected, abs=1e-4)
+    assert after[0] - major < 6.8
+
+
+def test_harders_gate_passes_harders_capacity(merge):
+    """LIFT with the ``harders`` rule on the merge, majors every 5 s for an hour (0.2 veh/s):
+    the minor stream passes Harders' capacity at 0.2 veh/s (within 3 %), as lwr does."""
+    net = read_network(merge, L_EFF, TAU_J, 0.0)
+    horizon = 3600.0
+    majors = [Departure(f"M{k}", 5.0 * k, ("W", "Eout")) for k in range(int(horizon / 5.0))]
+    minors = [Departure(f"m{k}", 0.5 * k, ("S", "Eout")) for k in range(int(horizon / 0.5))]
+    gaps = dict(GAPS, right=(9.3, 2.5, 1.1, "harders"))
+    result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps).run(horizon)
+    minor = [t for t in exits(result, "S") if t >= 600.0]
+    assert len(minor) / (horizon - 600.0) == pytest.approx(harders_veh_s(0.2, 9.3, 2.5), rel=0.03)
 
 
 def test_lwr_yields_harders_capacity(merge, tmp_path):
@@ -183,7 +236,7 @@ def test_lwr_yields_harders_capacity(merge, tmp_path):
     arrived = [t for d, t in zip(result.departures, result.arrived) if d.id.startswith("m") and t is not None
                and t >= 600.0]
     capacity = len(arrived) / (horizon - 600.0)
-    assert capacity == pytest.approx(lwr_harders(0.2, *GAPS["right"][:2]), rel=0.03)
+    assert capacity == pytest.approx(harders_veh_s(0.2, *GAPS["right"][:2]), rel=0.03)
     free = LwrEngine(net, deps, TAU_F, 0.5, horizon).run()
     unhindered = [t for d, t in zip(free.departures, free.arrived) if d.id.startswith("m") and t is not None
                   and 600.0 <= t < horizon - w]
@@ -195,7 +248,7 @@ def test_harders_fit_recovers_its_parameters():
     flows = np.arange(0.0, 1801.0, 300.0)
     assert fit_gaps(flows, harders(flows, 7.1, 2.6)) == pytest.approx((7.1, 2.6), abs=0.01)
     assert harders([0.0], 7.1, 2.6)[0] == pytest.approx(3600 / 2.6)
-    assert math.isclose(float(harders([900.0], 7.1, 2.6)[0]), 3600 * lwr_harders(0.25, 7.1, 2.6))
+    assert math.isclose(float(harders([900.0], 7.1, 2.6)[0]), 3600 * harders_veh_s(0.25, 7.1, 2.6))
 
 
 def test_yellow_used_extends_only_the_green_before_it_and_at_most_the_yellow():
@@ -226,3 +279,27 @@ def test_lag_rule_counts_by_hand():
         runs.append((majors, float(lag_rule_counts(majors, 100.0, 1900.0, [7.3], 2.6)[0])))
     t_c, t_f = fit_lag_rule(runs, 100.0, 1900.0)
     assert t_f == pytest.approx(2.6, abs=0.02) and t_c == pytest.approx(7.3, abs=0.1)
+
+
+def test_gate_rule_counts_and_the_rule_chosen():
+    """The ``harders`` rule replayed: with no major vehicle, one crossing a follow-up; on a
+    steady stream (a major every 4 s, 0.25 veh/s), Harders' capacity at its flow once the
+    average has settled. Its fit recovers its own parameters from counts it made, and of
+    the two rules the calibration takes the one that made the counts."""
+    from lift_bench.calibration.movements import FLOWS, Row, MovementType, _fit_gap_rules, fit_gate_rule, gate_rule_counts
+
+    assert gate_rule_counts([], 0.0, 100.0, [7.0], 2.5, 60.0)[0] == pytest.approx(40.0)
+    steady = np.arange(0.0, 4000.0, 4.0)
+    assert gate_rule_counts(steady, 1000.0, 4000.0, [7.0], 2.5, 60.0)[0] == pytest.approx(
+        3000.0 * harders_veh_s(0.25, 7.0, 2.5), rel=0.01)
+    rng = np.random.default_rng(5)
+    majors = {q: np.sort(rng.uniform(0.0, 2100.0, rng.poisson(q / 3600.0 * 2100.0))) for q in FLOWS}
+    for rule, count in (("harders", lambda m: gate_rule_counts(m, 300.0, 2100.0, [8.2], 2.6, 60.0)[0]),
+                        ("lag", lambda m: lag_rule_counts(m, 300.0, 2100.0, [8.2], 2.6)[0])):
+        runs = [(majors[q], float(count(majors[q]))) for q in FLOWS]
+        if rule == "harders":
+            assert fit_gate_rule(runs, 300.0, 2100.0, 60.0) == pytest.approx((8.2, 2.6), abs=0.02)
+        row = Row(MovementType("right", "minor", 1, 13.89, 1, 9.03, 6.51))
+        _fit_gap_rules(row, [{"majors": m, "capacity": c / 1800.0 * 3600.0} for m, c in runs], FLOWS, 1, 300.0,
+                       1800.0, 60.0)
+        assert row.lift_rule == rule

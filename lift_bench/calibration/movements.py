@@ -134,6 +134,9 @@ class Row:
     follow_up: float = math.nan  # s, fitted to Harders' formula
     lag_critical_gap: float = math.nan  # s, fitted to LIFT's lag rule on micro's major crossings
     lag_follow_up: float = math.nan  # s, the same
+    gate_critical_gap: float = math.nan  # s, fitted to LIFT's ``harders`` rule on micro's major crossings
+    gate_follow_up: float = math.nan  # s, the same
+    lift_rule: str = ""  # the one of LIFT's two rules whose replay is nearer micro's crossings
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
 
@@ -150,7 +153,9 @@ class Row:
                 "kinematic_delay_s": _r(self.kinematic_delay), "approach_delay_s": _r(self.approach_delay),
                 "startup_headways_s": " ".join(f"{h:g}" for h in self.startup_headways),
                 "critical_gap_s": _r(self.critical_gap), "follow_up_s": _r(self.follow_up),
-                "lag_critical_gap_s": _r(self.lag_critical_gap), "lag_follow_up_s": _r(self.lag_follow_up)}
+                "lag_critical_gap_s": _r(self.lag_critical_gap), "lag_follow_up_s": _r(self.lag_follow_up),
+                "gate_critical_gap_s": _r(self.gate_critical_gap), "gate_follow_up_s": _r(self.gate_follow_up),
+                "lift_rule": self.lift_rule}
 
 
 def _r(value: float, digits: int = 3):
@@ -211,6 +216,55 @@ def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: 
     return np.maximum(0.0, np.ceil((upper - first) / follow_up - 1e-9)).sum(axis=0)
 
 
+def gate_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float, window: float,
+                     lanes: int = 1, step: float = 0.5) -> np.ndarray:
+    """Crossings in [start, end) of a saturated minor stream under LIFT's ``harders`` rule
+    (its headway that of Harders' capacity against the major flow averaged exponentially
+    over ``window``) against the major crossing times ``majors``, for each of
+    ``critical_gaps``: the integral of the capacity over the window, on a ``step`` grid (a
+    stream whose headway follows a slowly varying average)."""
+    from scipy.signal import lfilter
+
+    edges = np.arange(0.0, end + step / 2, step)
+    arrivals = np.histogram(np.asarray(majors, dtype=float), bins=edges)[0].astype(float)
+    flow = lfilter([1.0 / window], [1.0, -math.exp(-step / window)], arrivals)  # veh/s at each step's end
+    measured = flow[edges[1:] > start]
+    t_c = np.asarray(critical_gaps, dtype=float)
+    return lanes * harders(measured[:, None] * 3600.0, t_c[None, :], follow_up).sum(axis=0) / 3600.0 * step
+
+
+def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1) -> tuple[float, float]:
+    """(critical gap, follow-up) with which LIFT's ``harders`` rule, replayed on the major
+    crossings micro's minor stream saw (``gate_rule_counts``), crosses as many minor vehicles
+    as micro did: as ``fit_lag_rule``, the follow-up the free road's, then the critical gap
+    on a coarse grid and a fine one. Fitted on micro's own streams, the fit sees what the
+    average of a real stream costs or gives (Harders' formula is convex in the flow)."""
+    observed = np.asarray([count for _, count in runs], dtype=float)
+    scale = _relative(observed)[:, None]
+    free = [count for majors, count in runs if len(majors) == 0 and count > 0]
+    follow = [lanes * (end - start) / float(np.mean(free))] if free else np.arange(1.0, 5.0001, 0.1)
+    score, at = math.inf, (math.nan, math.nan)
+    for grid in (np.arange(1.0, 15.0001, 0.1), None):
+        if grid is None:
+            grid = np.arange(max(0.5, at[0] - 0.1), at[0] + 0.1001, 0.01)
+        for t_f in follow:
+            counts = np.stack([gate_rule_counts(majors, start, end, grid, t_f, window, lanes) for majors, _ in runs])
+            error = (((counts - observed[:, None]) / scale) ** 2).sum(axis=0)
+            k = int(np.argmin(error))
+            if error[k] < score:
+                score, at = float(error[k]), (float(grid[k]), float(t_f))
+    return at
+
+
+def _misfit(counts, runs, seeds: int) -> float:
+    """How far a rule's replayed counts are from micro's over ``runs`` (in order of major
+    flow, ``seeds`` runs each): the largest error of the mean count of a flow, relative to
+    ``_relative``'s scale (the capacity, at least a tenth of the zero-flow one)."""
+    model = np.asarray(counts, dtype=float).reshape(-1, seeds).mean(axis=1)
+    observed = np.asarray([count for _, count in runs], dtype=float).reshape(-1, seeds).mean(axis=1)
+    return float(np.max(np.abs(model - observed) / _relative(observed)))
+
+
 def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
     crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
@@ -247,11 +301,12 @@ def _best_lag(runs, observed, scale, start, end, lanes, critical, follow) -> tup
 
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
                   flows=FLOWS, warmup: float = 300.0, measured: float = 1800.0, run_tasks=None,
-                  signal: tuple[float, float] = (60.0, 0.0)) -> Table:
+                  signal: tuple[float, float] = (60.0, 0.0), window: float = 60.0) -> Table:
     """Every type's micro measurements, each in a fresh worker (``run_tasks``): a standing
     queue through each type that does not yield (a priority movement's at a green of its
     own: it discharges as it would unhindered), a lone vehicle's delay through every type,
-    and each yielding type's capacity against ``flows``."""
+    and each yielding type's capacity against ``flows``, with LIFT's two gap rules fitted to
+    it (the ``harders`` rule averaging over ``window``) and the nearer one chosen."""
     tasks = {}
     for t in types:
         name = f"{t.direction}-{t.control}"
@@ -283,12 +338,8 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
         row.kinematic_delay = speed_change_delay(t.speed, t.internal_speed, t.speed, vehicle.accel, vehicle.decel)
         if t.yields:
             row.approach_delay = max(0.0, row.free_delay - row.kinematic_delay)
-            runs = {(q, s): results[("gap", name, q, s)] for q in flows for s in seeds}
-            row.capacities = {q: float(np.mean([runs[q, s]["capacity"] for s in seeds])) for q in flows}
-            row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
-            row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(
-                [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs.values()], warmup, warmup + measured,
-                t.lanes)
+            _fit_gap_rules(row, [results[("gap", name, q, s)] for q in flows for s in seeds], flows, len(seeds),
+                           warmup, measured, window)
     straight = [r for r in rows if r.saturation is not None and r.type.direction == "straight"]
     reference = max(straight, key=lambda r: r.type.count) if straight else None
     tau_j = vehicle.effective_length / reference.saturation.wave_speed_pooled if reference else 1.0
@@ -297,18 +348,39 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
     return Table(rows, reference, tuple(flows), signal[1])
 
 
-def gaps_of(table: Table, base: Gaps, rule: str) -> Gaps:
+def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measured: float, window: float) -> None:
+    """A yielding type's capacities (``runs``: micro's, in order of flow, ``seeds`` each),
+    Harders' formula fitted to them, LIFT's two rules fitted to the major crossings, and the
+    rule whose replay is nearer micro's counts (``_misfit``)."""
+    t, end = row.type, warmup + measured
+    row.capacities = {q: float(np.mean([r["capacity"] for r in runs[i * seeds:(i + 1) * seeds]]))
+                      for i, q in enumerate(flows)}
+    row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
+    crossings = [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs]
+    row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes)
+    row.gate_critical_gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes)
+    lag = [lag_rule_counts(m, warmup, end, [row.lag_critical_gap], row.lag_follow_up / t.lanes)[0] for m, _ in crossings]
+    gate = [gate_rule_counts(m, warmup, end, [row.gate_critical_gap], row.gate_follow_up, window, t.lanes)[0]
+            for m, _ in crossings]
+    row.lift_rule = "harders" if _misfit(gate, crossings, seeds) < _misfit(lag, crossings, seeds) else "lag"
+
+
+def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
     of each direction) on its most common type, with the approach delay measured there;
-    else ``base``'s. ``rule``: ``lag`` (LIFT's event rule, fitted on micro's own major
-    streams) or ``harders`` (lwr's formula, fitted against the nominal major flows)."""
+    else ``base``'s. ``model``: ``lift`` (the rule chosen for the type, fitted on micro's own
+    major streams) or ``lwr`` (Harders' formula, fitted against the nominal major flows)."""
     fitted = {}
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
         kind = "permissive" if row.type.control == "permissive" else row.type.direction
-        gap, follow = ((row.lag_critical_gap, row.lag_follow_up) if rule == "lag"
-                       else (row.critical_gap, row.follow_up))
+        rule = row.lift_rule if model == "lift" else "harders"
+        if model == "lwr":
+            gap, follow = row.critical_gap, row.follow_up
+        else:
+            gap, follow = ((row.lag_critical_gap, row.lag_follow_up) if rule == "lag"
+                           else (row.gate_critical_gap, row.gate_follow_up))
         fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
-                           approach_delay=round(row.approach_delay, 2))
+                           approach_delay=round(row.approach_delay, 2), rule=rule)
     return dataclasses.replace(base, **fitted)
 
 
@@ -323,8 +395,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
     unchanged. Also the reasons, in words."""
     ref = table.reference
     reasons = {}
-    gaps = gaps_of(table, base.lift.gaps, "lag")
-    lwr = dataclasses.replace(base.lwr, gaps=gaps_of(table, base.lwr.gaps or base.lift.gaps, "harders"))
+    gaps = gaps_of(table, base.lift.gaps, "lift")
+    lwr = dataclasses.replace(base.lwr, gaps=gaps_of(table, base.lwr.gaps or base.lift.gaps, "lwr"))
     base = dataclasses.replace(base, lwr=lwr)
     if ref is None:
         lift = dataclasses.replace(base.lift, gaps=gaps)
@@ -348,8 +420,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"per {table.yellow:g} s yellow at the end of a saturated test green, "
                        f"{s.yellow_crossings.mean * ref.saturation_headway:.2f} s of it at the saturation headway, "
                        f"but a network's discharges mostly end behind queues, and on the built-in grid counting "
-                       f"it made lift's VHT 17 % short of micro's, against 5.9 % over without it); gaps fitted to LIFT's lag rule on micro's major streams, lwr's to "
-                       f"Harders' formula")
+                       f"it made lift's VHT 17 % short of micro's, against 5.9 % over without it); gaps fitted to LIFT's rules on micro's major streams "
+                       f"(per kind the nearer of the lag rule and the Harders gate), lwr's to Harders' formula")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))

@@ -50,7 +50,7 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
                           round(mix.decel, 3))
         tests = Path(tmp) / "tests"
         table = measure_table(types, vehicle, base.micro, tests, seeds, flows, warmup, measured, workers.run_tasks,
-                              network_signal(built.net))
+                              network_signal(built.net), base.lift.major_window)
         params, reasons = derive_network(table, base, vehicle)
         model_capacities(table, params, tests, seeds, warmup, measured)
     provenance = {

@@ -98,7 +98,7 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
                     observer=sums, movement_speeds=p.movement_speeds,
                     gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
-                    accel=mix.accel if p.speed_changes else None)
+                    accel=mix.accel if p.speed_changes else None, major_window=p.major_window)
     return network, engine.run(horizon, progress), mix.length, sums
 
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 
 from ...errors import UserError
 from .network import LinkSpec, Network
+from .priority import harders
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
 INF = math.inf
@@ -156,8 +157,12 @@ class _Turn:
     right: object = None  # its ``priority.Yield`` (None: it does not yield)
     critical_gap: float = 0.0
     follow_up: float = 0.0  # per lane count already
+    gate: bool = False  # the ``harders`` rule: a capacity gate, not the lag rule
+    lanes: int = 1
     foes: tuple = ()  # the _Turns it yields to
     last: float = -INF  # exact due time of its last crossing
+    rate: float = 0.0  # as a foe: its exponentially averaged flow (veh/s) at ``rate_time``
+    rate_time: float = 0.0
     yielders: list = field(default_factory=list)  # (_Link, _Turn) of the turns that yield to it
 
 
@@ -185,13 +190,14 @@ class Engine:
     def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float, *,
                  tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False,
                  observer=None, movement_speeds: bool = False, gaps: dict | None = None,
-                 turn_startup: bool = False, accel: float | None = None):
+                 turn_startup: bool = False, accel: float | None = None, major_window: float = 60.0):
         self.network = network
         self.turn_startup = turn_startup
         self.accel = accel  # speed changes cost time (``Movement.delay``, a start from standing); None: free
         self.tau_f = tau_f
         self.movement_speeds = movement_speeds
-        self.gaps = gaps  # direction -> (critical gap, follow-up) (s); None: no movement yields
+        self.gaps = gaps  # kind -> (critical gap, follow-up, approach delay, rule); None: no movement yields
+        self.major_window = major_window  # the ``harders`` rule's averaging time (s)
         self.observer = observer  # exited(link id, visit) and close({link id: visits still on it})
         self.reaction = reaction
         self.dt = dt
@@ -240,8 +246,8 @@ class Engine:
                 turn.delay = movement.delay
             right = movement.right
             if right is not None and self.gaps is not None:
-                critical_gap, follow_up, approach = self.gaps[right.kind]
-                turn.right, turn.critical_gap = right, critical_gap
+                critical_gap, follow_up, approach, rule = self.gaps[right.kind]
+                turn.right, turn.critical_gap, turn.gate, turn.lanes = right, critical_gap, rule == "harders", movement.lanes
                 turn.follow_up = follow_up / movement.lanes
                 if self.accel is not None:
                     turn.delay += approach
@@ -331,6 +337,8 @@ class Engine:
             self._reschedule((link, down) if was_empty else (link,), link, down)
             if movement.yielders:
                 movement.last = due
+                decay = math.exp(-max(0.0, due - movement.rate_time) / self.major_window)
+                movement.rate, movement.rate_time = movement.rate * decay + 1.0 / self.major_window, due
                 for waiting, turn in movement.yielders:  # their gap is gone: later
                     if waiting.head_move is turn and waiting is not link:
                         self._schedule_exit(waiting)
@@ -478,15 +486,20 @@ class Engine:
         crossed in the last critical gap, and a follow-up time after its link's last exit (a
         stop sign: a start-up reaction after it reached the stop line, too); each later time
         is checked against the signal again. Gap acceptance with the lag to the last major
-        vehicle: on Poisson major flows its capacity is Harders' formula."""
+        vehicle: on Poisson major flows its capacity is Harders' formula. With the ``harders``
+        rule (``gate``) instead, it crosses a headway after its link's last exit, the headway
+        of Harders' capacity against its foes' averaged flow then (``_gate``)."""
         for _ in range(50):
             if not movement.right.at(supply):
                 return due, supply, onset
-            earliest = link.prev_exit + movement.follow_up
-            for foe in movement.foes:
-                gap = foe.last + movement.critical_gap
-                if gap > earliest:
-                    earliest = gap
+            if movement.gate:
+                earliest = self._gate(link.prev_exit, movement, supply)
+            else:
+                earliest = link.prev_exit + movement.follow_up
+                for foe in movement.foes:
+                    gap = foe.last + movement.critical_gap
+                    if gap > earliest:
+                        earliest = gap
             if movement.right.stop and head.ready + self.reaction > earliest:
                 earliest = head.ready + self.reaction
             if earliest <= supply + EPS:
@@ -498,6 +511,31 @@ class Engine:
             if due == INF:
                 break
         return due, supply, onset
+
+    def _gate(self, previous: float, movement: _Turn, t: float) -> float:
+        """The first time s >= ``t`` at which s - ``previous`` is at least the headway of
+        Harders' capacity (over the movement's lanes) against its foes' flow at s. The flow
+        only decays between their crossings (each reschedules the head), so the headway only
+        shrinks with s and the time is found by bisection."""
+        window, t_c, t_f = self.major_window, movement.critical_gap, movement.follow_up * movement.lanes
+        foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
+
+        def late(s: float) -> float:  # how far s falls short of the headway (> 0: too early)
+            major = sum(rate * math.exp(-max(0.0, s - at) / window) for rate, at in foes)
+            return previous + 1.0 / (movement.lanes * harders(major, t_c, t_f)) - s
+
+        if late(t) <= EPS:
+            return t
+        low, high = t, t + late(t)
+        for _ in range(40):
+            if high - low <= 1e-6:
+                break
+            mid = 0.5 * (low + high)
+            if late(mid) > 0.0:
+                low = mid
+            else:
+                high = mid
+        return high
 
     def _exit_signal(self, link: _Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it

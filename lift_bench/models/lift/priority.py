@@ -12,6 +12,7 @@ major link (``M``) yield to nobody here: LIFT's merge, first come first served, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from .signals import Signal
@@ -70,3 +71,11 @@ def prohibitors(node, indexes: dict, conn) -> list:
     if not row:
         return []
     return [other for other, j in indexes.items() if j < len(row) and row[-(j + 1)] == "1"]
+
+
+def harders(major: float, critical_gap: float, follow_up: float) -> float:
+    """Harders' capacity (veh/s) of a minor stream against a random major flow (veh/s): gaps
+    of at least ``critical_gap``, one vehicle more every ``follow_up``."""
+    if major <= 1e-12:
+        return 1.0 / follow_up
+    return major * math.exp(-major * critical_gap) / -math.expm1(-major * follow_up)

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..lift.engine import Departure
 from ..lift.network import LinkSpec, Network
+from ..lift.priority import harders
 
 EPS = 1e-9
 # a vehicle's remainder below this is no longer split off: its rounding errors (the curves
@@ -469,14 +470,6 @@ class LwrEngine:
 
     def left_network(self) -> float:
         return float(np.sum(self.sink.now(self.k)))
-
-
-def harders(major: float, critical_gap: float, follow_up: float) -> float:
-    """Harders' capacity (veh/s) of a minor stream against a random major flow (veh/s): gaps
-    of at least ``critical_gap``, one vehicle more every ``follow_up``."""
-    if major <= EPS:
-        return 1.0 / follow_up
-    return major * math.exp(-major * critical_gap) / -math.expm1(-major * follow_up)
 
 
 def _append(chunks: deque, amount: float, vehicle: int, leg: int) -> None:
