@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .analysis import FundamentalDiagram  # noqa: E402
+from .models.lift.priority import RULE_NAMES  # noqa: E402
 
 MODEL_STYLE = {
     "micro": {"color": "black"},
@@ -416,7 +417,8 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
         ax.plot(fine, r.fitted(fine), color="tab:gray", ls="--",
                 label=f"Harders (lwr's): t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
         for i, (model, values) in enumerate(r.models.items()):
-            label = f"lift: lag rule t_c {r.lag_critical_gap:.1f} s, t_f {r.lag_follow_up:.1f} s" if model == "lift" else model
+            gap, follow = r.lift_gaps
+            label = f"lift: {RULE_NAMES[r.lift_rule]} t_c {gap:.1f} s, t_f {follow:.1f} s" if model == "lift" else model
             ax.plot(list(values), list(values.values()), marker=".", label=label, **style(model, i))
         ax.set_xlabel("major flow (veh/h)")
         ax.set_ylabel("minor capacity (veh/h)")

@@ -76,6 +76,21 @@ def test_speed_change_delay_by_hand():
     assert speed_change_delay(13.89, 13.89, 8.0, 2.6, 4.5) == pytest.approx(5.89 ** 2 / (2 * 4.5 * 13.89))
 
 
+def test_speed_changes_are_lost_where_the_vehicle_brakes_and_accelerates():
+    """13.89 -> 6.5 -> 13.89 m/s, decel 4.5, accel 2.6: braking takes (13.89^2 - 6.5^2) / 9 =
+    16.7 m; on a 5 m link's last 5 m it costs (sqrt(6.5^2 + 2 x 4.5 x 5) - 6.5) / 4.5 - 5 / 13.89
+    = 0.2713 s, the other 0.1656 s of its 0.4369 s upstream; accelerating takes 29.0 m, so a
+    200 m target link takes all 0.7561 s of it, a 10 m one (sqrt(6.5^2 + 2 x 2.6 x 10) - 6.5) / 2.6
+    - 10 / 13.89 = 0.5140 s. The parts add up to the whole."""
+    from lift_bench.models.lift.network import speed_change_parts
+
+    parts = speed_change_parts(5.0, 13.89, 6.5, 200.0, 13.89, 2.6, 4.5)
+    assert parts == pytest.approx((0.2713, 0.1656, 0.7561, 0.0), abs=1e-3)
+    parts = speed_change_parts(50.0, 13.89, 6.5, 10.0, 13.89, 2.6, 4.5)
+    assert parts == pytest.approx((0.4369, 0.0, 0.5140, 0.7561 - 0.5140), abs=1e-3)
+    assert sum(parts) == pytest.approx(speed_change_delay(13.89, 6.5, 13.89, 2.6, 4.5))
+
+
 def test_a_lone_vehicle_loses_its_speed_changes(tmp_path):
     """With the vehicles' kinematics, a lone vehicle through the turn A -> T reaches A's stop
     line later by the movement's speed-change delay; one departing from standing, also by

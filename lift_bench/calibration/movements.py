@@ -144,6 +144,13 @@ class Row:
         """The fitted Harders curve (veh/h) at major flows (veh/h)."""
         return harders(flows, self.critical_gap, self.follow_up)
 
+    @property
+    def lift_gaps(self) -> tuple[float, float]:
+        """(critical gap, follow-up) of LIFT's chosen rule."""
+        if self.lift_rule == "harders":
+            return self.gate_critical_gap, self.gate_follow_up
+        return self.lag_critical_gap, self.lag_follow_up
+
     def record(self) -> dict:
         t = self.type
         return {"direction": t.direction, "control": t.control, "count": t.count, "speed_m_s": t.speed,
@@ -374,11 +381,7 @@ def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
         kind = "permissive" if row.type.control == "permissive" else row.type.direction
         rule = row.lift_rule if model == "lift" else "harders"
-        if model == "lwr":
-            gap, follow = row.critical_gap, row.follow_up
-        else:
-            gap, follow = ((row.lag_critical_gap, row.lag_follow_up) if rule == "lag"
-                           else (row.gate_critical_gap, row.gate_follow_up))
+        gap, follow = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up)
         fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
                            approach_delay=round(row.approach_delay, 2), rule=rule)
     return dataclasses.replace(base, **fitted)

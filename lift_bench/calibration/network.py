@@ -14,6 +14,7 @@ from pathlib import Path
 from .. import workers
 from ..config import Scenario
 from ..errors import UserError
+from ..models.lift.priority import RULE_NAMES
 from ..presets import ModelParams
 from ..scenarios import build
 from .junctions import Vehicle
@@ -107,8 +108,9 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
             parts.append(f"headway {row.saturation_headway:.2f} s (FD {row.fd_headway:.2f})")
         parts.append(f"delay {row.free_delay:.2f} s (rule {row.kinematic_delay:.2f})")
         if row.critical_gap == row.critical_gap:
+            gap, follow = row.lift_gaps
             parts.append(f"approach +{row.approach_delay:.2f} s, gap {row.critical_gap:.1f}/{row.follow_up:.1f} s "
-                         f"(lag rule {row.lag_critical_gap:.1f}/{row.lag_follow_up:.1f})")
+                         f"(lift: {RULE_NAMES[row.lift_rule]} {gap:.1f}/{follow:.1f})")
         if row.startup_headways:
             parts.append("start-up " + " ".join(f"{h:g}" for h in row.startup_headways) + " s")
         rows.append((name, ", ".join(parts), ""))
@@ -117,8 +119,8 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
     for direction in ("straight", "left", "right", "permissive"):
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)
-        rows.append((f"lift gaps.{direction}", f"{g.critical_gap} / {g.follow_up} / {g.approach_delay}",
-                     f"{p.critical_gap} / {p.follow_up} / {p.approach_delay}"))
+        rows.append((f"lift gaps.{direction}", f"{g.critical_gap} / {g.follow_up} / {g.approach_delay} {g.rule}",
+                     f"{p.critical_gap} / {p.follow_up} / {p.approach_delay} {p.rule}"))
     lwr, paper_lwr = cal.params.lwr.gaps or lift.gaps, cal.paper.lwr.gaps or paper.gaps
     for direction in ("straight", "left", "right", "permissive"):
         g, p = getattr(lwr, direction), getattr(paper_lwr, direction)

@@ -153,7 +153,10 @@ class _Turn:
     signal: object
     turn: bool
     headway: float = 0.0  # its own minimum exit headway (s), its lanes counted; 0: the link's
-    delay: float = 0.0  # the time braking to it and accelerating after it cost (s), at its link's stop line
+    delay: float = 0.0  # the time its speed changes (and yielding's approach) cost on its own link (s)
+    upstream: float = 0.0  # ... on the link before it (braking that starts further up)
+    downstream: float = 0.0  # ... on its target link (accelerating after it)
+    beyond: float = 0.0  # ... on the link after its target (accelerating that ends further down)
     right: object = None  # its ``priority.Yield`` (None: it does not yield)
     critical_gap: float = 0.0
     follow_up: float = 0.0  # per lane count already
@@ -222,6 +225,7 @@ class Engine:
         self._route_end_signals = {lid: signal.fitted(reaction, dt) for lid, signal in network.route_end_signals.items()}
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
+        self._route_delays = [routes[dep.route][2] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             link = self.links[dep.route[0]]
             if not link.demand:
@@ -243,7 +247,7 @@ class Engine:
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
-                turn.delay = movement.delay
+                turn.delay, turn.upstream, turn.downstream, turn.beyond = movement.parts
             right = movement.right
             if right is not None and self.gaps is not None:
                 critical_gap, follow_up, approach, rule = self.gaps[right.kind]
@@ -356,10 +360,8 @@ class Engine:
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
         ready = arrive + link.free_time
-        if self.accel is not None:  # slower to the stop line: braking for its next movement, a standing start
-            leaving = self._route_moves[vehicle][leg]
-            if leaving is not None:
-                ready += leaving.delay
+        if self.accel is not None:  # slower to the stop line: speed changes, a standing start
+            ready += self._route_delays[vehicle][leg]
             if leg == 0 and self.departures[vehicle].standing:
                 ready += link.spec.speed / (2.0 * self.accel)
         visit = Visit(vehicle, leg, t, due, arrive, ready, next(self._seq))
@@ -599,10 +601,11 @@ class Engine:
     def _ordered(links):
         return sorted(links, key=lambda link: link.spec.order)
 
-    def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple]:
-        """(the links of ``dep``'s route, the _Turns it takes off each), each ending in None;
-        an edge or a turn the network lacks is the user's error. (On a city every random trip
-        has a route of its own: this runs once per vehicle, so it is one pass.)"""
+    def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple, tuple]:
+        """(the links of ``dep``'s route, the _Turns it takes off each), each ending in None,
+        and the time speed changes cost on each link (``_route_delays``); an edge or a turn
+        the network lacks is the user's error. (On a city every random trip has a route of
+        its own: this runs once per vehicle, so it is one pass.)"""
         links, movements = self.links, self.network.movements
         route_links = []
         for lid in dep.route:
@@ -618,4 +621,19 @@ class Engine:
                     raise UserError(f"vehicle {dep.id}: no connection from {key[0]} to {key[1]}")
                 turn = self._movement(key, moves)
             turns.append(turn)
-        return tuple(route_links) + (None,), tuple(turns) + (None,)
+        return tuple(route_links) + (None,), tuple(turns) + (None,), _route_delays(turns)
+
+
+def _route_delays(turns: list) -> tuple[float, ...]:
+    """Per link of a route whose movements are ``turns``, the time its vehicle loses on it to
+    speed changes: each movement's own part, the braking before the next movement that
+    starts on it, the accelerating after the movement before it and the one before that;
+    what would fall before the first link or after the last stays on it."""
+    delays = [0.0] * (len(turns) + 1)
+    last = len(turns)
+    for i, turn in enumerate(turns):
+        delays[i] += turn.delay
+        delays[max(i - 1, 0)] += turn.upstream
+        delays[i + 1] += turn.downstream
+        delays[min(i + 2, last)] += turn.beyond
+    return tuple(delays)

@@ -50,9 +50,17 @@ class Movement:
     turn: bool = False  # SUMO's connection direction is not straight ('s')
     speed: float = math.inf  # its internal lane's free speed (m/s; inf: none)
     headway: float = 0.0  # its own FD's capacity headway per lane, l_eff / speed + tau_j (s)
-    delay: float = 0.0  # with ``kinematics``: the time braking to its speed and accelerating after it costs (s)
+    # with ``kinematics``, the time braking to its speed and accelerating after it cost (s), where
+    # the vehicle loses it (``speed_change_parts``): braking on its link's last metres and on the
+    # link before, accelerating on its target link's first metres and on the link after that
+    parts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     lanes: int = 1  # the lanes of its link it leaves from
     right: Yield | None = None  # how it yields to other movements (``priority``); None: it does not
+
+    @property
+    def delay(self) -> float:
+        """The whole time its speed changes cost (``speed_change_delay``)."""
+        return sum(self.parts)
 
 
 @dataclass(frozen=True)
@@ -138,6 +146,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
             incoming[target.getID()].append(lid)
     groups = sorted(short_edges(roads, outgoing, incoming, effective_length, routes))
     edge_link = {e: group[0] for group in groups for e in group}
+    link_length = {group[0]: sum(roads[e].getLength() for e in group) for group in groups}
     programs = _programs(net)
     movements, route_end_signals, into, indexes = {}, {}, {}, {}
     for group in groups:
@@ -156,10 +165,11 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
                 indexes[node.getID()] = link_indexes(node)
             right = _yield(node, indexes[node.getID()], conn, connections, lid, edge_link, programs)
             speed = length / time if time > 0 else math.inf
-            delay = 0.0 if kinematics is None else speed_change_delay(
-                roads[group[-1]].getSpeed(), speed, target.getSpeed(), *kinematics)
+            parts = (0.0,) * 4 if kinematics is None else speed_change_parts(
+                link_length[lid], roads[group[-1]].getSpeed(), speed, link_length[target_link], target.getSpeed(),
+                *kinematics)
             movements[(lid, target_link)] = Movement(
-                length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, delay=delay,
+                length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, parts=parts,
                 lanes=len({c.getFromLane().getIndex() for c in connections}), right=right)
             into[target_link] = max(into.get(target_link, 0.0), time)
             if signal is not None:
@@ -271,6 +281,27 @@ def speed_change_delay(before: float, through: float, after: float, accel: float
     lone vehicles lose this (1.2 s through a 6.5 m/s right turn from 13.9 m/s)."""
     slowest = min(before, through, after)
     return (before - slowest) ** 2 / (2 * decel * before) + (after - slowest) ** 2 / (2 * accel * after)
+
+
+def speed_change_parts(length: float, before: float, through: float, target_length: float, after: float,
+                       accel: float, decel: float) -> tuple[float, float, float, float]:
+    """``speed_change_delay`` split where a vehicle loses it: (braking on the last ``length``
+    m of its link, braking further upstream, accelerating on the first ``target_length`` m
+    of the link after the movement, further downstream). A speed change between u and the
+    slowest speed v at rate r takes (u^2 - v^2) / 2r metres; over its x metres nearest the
+    junction it costs (sqrt(v^2 + 2 r x) - v) / r - x / u, most of it where the vehicle is
+    slowest. SUMO's vehicles brake before a link of a few metres, not on it: charged all at
+    the stop line, a 5 m edge before a turn held them four times as long as micro's."""
+    slowest = min(before, through, after)
+
+    def near(x: float, u: float, rate: float) -> float:
+        x = min(x, (u * u - slowest * slowest) / (2.0 * rate))
+        return (math.sqrt(slowest * slowest + 2.0 * rate * x) - slowest) / rate - x / u
+
+    braking = (before - slowest) ** 2 / (2 * decel * before)
+    accelerating = (after - slowest) ** 2 / (2 * accel * after)
+    here, there = near(length, before, decel), near(target_length, after, accel)
+    return here, max(0.0, braking - here), there, max(0.0, accelerating - there)
 
 
 def _yield(node, indexes: dict, conn, connections, lid: str, edge_link: dict, programs: dict) -> Yield | None:

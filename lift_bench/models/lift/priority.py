@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from .signals import Signal
 
+RULE_NAMES = {"lag": "lag rule", "harders": "Harders gate"}  # LIFT's two gap rules (a preset's ``rule``)
 MINOR = set("m=sw")  # unsignalized connection states that yield
 STOP = set("sw")  # ... and that stop first
 DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "left", "r": "right", "R": "right"}

@@ -15,11 +15,11 @@ import sumolib
 
 from ...sumo_tools import road_edges, road_movements
 from .network import Network, first_program
+from .priority import RULE_NAMES
 
 PERMISSIVE = "g"
 MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
 EXAMPLES = 3
-RULES = {"lag": "(lag)", "harders": "(Harders' capacity)"}  # LIFT's gap rules, as the note names them
 
 
 def notes(net_file: Path, gaps: dict | None = None) -> list[str]:
@@ -38,7 +38,7 @@ def notes(net_file: Path, gaps: dict | None = None) -> list[str]:
             out.append(f"{what}: lift and lwr have no yielding and serve them as unhindered, so a difference on "
                        "these links is a model limitation, not a bug")
         else:
-            table = ", ".join(f"{d} {c:g} s / {f:g} s {RULES[rule]}" for d, (c, f, _, rule) in gaps.items())
+            table = ", ".join(f"{d} {c:g} s / {f:g} s ({RULE_NAMES[rule]})" for d, (c, f, _, rule) in gaps.items())
             out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
                        f"right of way puts first (critical gap / follow-up and lift's rule: {table}; lwr: Harders' "
                        "capacity); a stop sign stops first, and a zipper merges first come, first served")
