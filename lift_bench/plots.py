@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from .analysis import FundamentalDiagram  # noqa: E402
-from .models.lift.priority import RULE_NAMES  # noqa: E402
+from .models.lift.priority import RULE_NAMES, gap_kind  # noqa: E402
 
 MODEL_STYLE = {
     "micro": {"color": "black"},
@@ -401,7 +401,7 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
     ax = fig.add_subplot(grid[0, 2])
     ax.bar(x - 0.2, [r.free_delay for r in rows], 0.4, color="black", alpha=0.7, label="micro: a lone vehicle")
     gaps = lift.gaps.table()
-    lift_delay = [r.kinematic_delay + (gaps["permissive" if r.type.control == "permissive" else r.type.direction][2]
+    lift_delay = [r.kinematic_delay + (gaps[gap_kind(r.type.direction, r.type.control == "permissive")][2]
                                        if r.type.yields else 0.0) for r in rows]
     ax.bar(x + 0.2, lift_delay, 0.4, color="tab:blue", label="LIFT: braking + accelerating\n(+ approach delay if it yields)")
     ax.set_xticks(x, labels, fontsize=6, rotation=60)

@@ -29,18 +29,18 @@ from .estimators import Green
 ARM = 300.0  # m
 MOVING = 0.1  # m/s
 # where each direction of the measured movement goes from the approach S
-TARGETS = {"straight": "N", "left": "W", "right": "E"}
+TARGETS = {"straight": "N", "left": "W", "right": "E", "uturn": "S"}
 # the major streams a minor movement from S yields to at a priority junction (the major
 # road runs W-E both ways): a right turn merges into W->E; a left turn crosses W->E and merges
-# into E->W; straight on crosses both
-MAJORS = {"right": ("W",), "left": ("W", "E"), "straight": ("W", "E")}
+# into E->W; straight on and a turnaround cross both
+MAJORS = {"right": ("W",), "left": ("W", "E"), "straight": ("W", "E"), "uturn": ("W", "E")}
 
 
 @dataclass(frozen=True)
 class JunctionMovement:
     """A movement type of a network, as its test junction rebuilds it."""
 
-    direction: str  # straight, left, right
+    direction: str  # straight, left, right, uturn
     control: str  # signalized, permissive, priority (the major road), minor
     speed: float  # m/s on the approach and the other arms
     lanes: int

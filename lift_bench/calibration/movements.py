@@ -2,7 +2,7 @@
 movement types, and the LIFT parameters derived from it (``liftbench calibrate`` on a grid,
 a user's network or an OpenStreetMap city).
 
-A network's movements are grouped by direction (straight, left, right) and control
+A network's movements are grouped by direction (straight, left, right, uturn) and control
 (signalized: a protected green; permissive: a green 'g' that yields; priority: the major
 road at a junction without a signal; minor: a link that yields there). Each type's test
 junction (``junctions``) has the type's median approach speed and lanes and its median
@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from ..models.lift.network import speed_change_delay
-from ..models.lift.priority import DIRECTIONS, MINOR
+from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
 from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
@@ -65,7 +65,7 @@ class MovementType:
 
 
 def movement_types(net_file: Path) -> list[MovementType]:
-    """The network's movement types (turnarounds left out: no test junction turns round)."""
+    """The network's movement types."""
     import sumolib
 
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
@@ -75,7 +75,7 @@ def movement_types(net_file: Path) -> list[MovementType]:
     for edge in road_edges(net):
         for target, connections in road_movements(edge):
             conn = min(connections, key=lambda c: c.getFromLane().getIndex())
-            if conn.getDirection() not in DIRECTIONS or conn.getDirection() == "t":
+            if conn.getDirection() not in DIRECTIONS:
                 continue
             if conn.getTLSID():
                 program = programs.get(conn.getTLSID())
@@ -379,7 +379,7 @@ def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     major streams) or ``lwr`` (Harders' formula, fitted against the nominal major flows)."""
     fitted = {}
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
-        kind = "permissive" if row.type.control == "permissive" else row.type.direction
+        kind = gap_kind(row.type.direction, row.type.control == "permissive")
         rule = row.lift_rule if model == "lift" else "harders"
         gap, follow = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up)
         fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),

@@ -20,7 +20,17 @@ from .signals import Signal
 RULE_NAMES = {"lag": "lag rule", "harders": "Harders gate"}  # LIFT's two gap rules (a preset's ``rule``)
 MINOR = set("m=sw")  # unsignalized connection states that yield
 STOP = set("sw")  # ... and that stop first
-DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "left", "r": "right", "R": "right"}
+DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "uturn", "r": "right", "R": "right"}
+GAP_KINDS = ("straight", "left", "right", "permissive", "uturn")  # a preset's ``gaps`` keys
+
+
+def gap_kind(direction: str, signalized: bool) -> str:
+    """The gap-acceptance parameters' key of a yielding movement: a turnaround's own (it
+    stands in the junction for a gap in the opposite stream, minor link or green ``g``), a
+    permissive green's (``permissive``), else a minor link's direction."""
+    if direction == "uturn":
+        return "uturn"
+    return "permissive" if signalized else direction
 
 
 @dataclass(frozen=True, slots=True)
@@ -38,8 +48,8 @@ class Yield:
 
     @property
     def kind(self) -> str:
-        """Its gap-acceptance parameters' key: ``permissive`` at a signal, else its direction."""
-        return "permissive" if self.signalized else self.direction
+        """Its gap-acceptance parameters' key (``gap_kind``)."""
+        return gap_kind(self.direction, self.signalized)
 
     def at(self, t: float) -> bool:
         """Whether the movement yields at time ``t``."""
