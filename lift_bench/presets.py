@@ -117,25 +117,28 @@ class Gap:
 
 @dataclass(frozen=True, kw_only=True)
 class Gaps:
-    """Per yielding movement: a minor link's by its direction, a permissive green's (a turn
-    through the opposite stream) and a turnaround's apart. The defaults are SUMO micro's
+    """Per yielding movement: a minor link's by its direction (a turnaround's ``uturn``), a
+    permissive green's apart (``permissive``: a turn through the opposite stream;
+    ``permissive_uturn``: a turnaround). The defaults are SUMO micro's
     (Krauss, the paper's micro settings) on urban test junctions at 50 km/h, fitted to
-    Harders' formula; a right minor link (a minor road joining a major one) and a turnaround
-    (netgenerate's, at 3.65 m/s) take LIFT's ``harders`` rule, whose curve is micro's there,
-    the lag rule's is not (``liftbench calibrate`` measures both on a network's own geometry
-    and chooses per kind)."""
+    Harders' formula (a minor turnaround's on the test city, a permissive one's on a
+    netgenerate grid, both at 3.65 m/s); a right minor link (a minor road joining a major
+    one) and a permissive turnaround take LIFT's ``harders`` rule, whose curve is micro's
+    there, the lag rule's is not (``liftbench calibrate`` measures both on a network's own
+    geometry and chooses per kind)."""
 
     straight: Gap = field(Gap(critical_gap=6.8, follow_up=2.5, approach_delay=1.5))
     left: Gap = field(Gap(critical_gap=7.7, follow_up=2.9, approach_delay=0.9))
     right: Gap = field(Gap(critical_gap=9.3, follow_up=2.5, approach_delay=1.1, rule="harders"))
     permissive: Gap = field(Gap(critical_gap=6.3, follow_up=2.5, approach_delay=0.9))
-    uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1, rule="harders"))
+    uturn: Gap = field(Gap(critical_gap=14.2, follow_up=3.4, approach_delay=1.1))
+    permissive_uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1, rule="harders"))
 
     def table(self) -> dict[str, tuple[float, float, float, str]]:
-        """kind (a direction, permissive or uturn) -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""
+        """kind -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""
+        kinds = ("straight", "left", "right", "permissive", "uturn", "permissive_uturn")
         return {k: (g.critical_gap, g.follow_up, g.approach_delay, g.rule) for k, g in
-                (("straight", self.straight), ("left", self.left), ("right", self.right),
-                 ("permissive", self.permissive), ("uturn", self.uturn))}
+                ((k, getattr(self, k)) for k in kinds)}
 
 
 @dataclass(frozen=True, kw_only=True)

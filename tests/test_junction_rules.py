@@ -318,3 +318,26 @@ def test_gate_rule_counts_and_the_rule_chosen():
         _fit_gap_rules(row, [{"majors": m, "capacity": c / 1800.0 * 3600.0} for m, c in runs], FLOWS, 1, 300.0,
                        1800.0, 60.0)
         assert row.lift_rule == rule
+
+
+@pytest.mark.parametrize("direction, control", [("straight", "minor"), ("left", "minor"), ("right", "minor"),
+                                                ("uturn", "minor"), ("left", "permissive"), ("uturn", "permissive")])
+def test_the_gap_tests_major_streams_are_the_movements_foes(tmp_path, direction, control):
+    """On each gap-acceptance test junction, the streams fed as the major flow are ones SUMO
+    makes the measured movement yield to (read by LIFT from the net's right of way): a
+    turnaround from the minor road yields to the major road's turns into its exit, not to
+    the major road straight through, so that is what its test feeds."""
+    from lift_bench.calibration.junctions import TARGETS, link_states, major_routes
+    from lift_bench.models.lift.priority import gap_kind
+
+    m = JunctionMovement(direction, control, 13.89, 1, 9.0, 6.5)
+    target = f"{TARGETS[direction]}out"
+    signal = None
+    if control == "permissive":
+        probe = build(tmp_path / "probe", m, CAR, [], None, 1.0, traffic_light=True)
+        signal = ((100.0, link_states(probe.net, {("N", "Sout")}, {("S", target)})),)
+    net = read_network(build(tmp_path, m, CAR, [], signal, 100.0).net, L_EFF, TAU_J, 0.0)
+    right = net.movements[("S", target)].right
+    assert right is not None and right.kind == gap_kind(direction, control == "permissive")
+    for route in major_routes(m).values():
+        assert tuple(route.split()) in right.foes, (route, right.foes)

@@ -32,8 +32,8 @@ MOVING = 0.1  # m/s
 TARGETS = {"straight": "N", "left": "W", "right": "E", "uturn": "S"}
 # the major streams a minor movement from S yields to at a priority junction (the major
 # road runs W-E both ways): a right turn merges into W->E; a left turn crosses W->E and merges
-# into E->W; straight on and a turnaround cross both
-MAJORS = {"right": ("W",), "left": ("W", "E"), "straight": ("W", "E"), "uturn": ("W", "E")}
+# into E->W; straight on crosses both (a turnaround: ``major_routes``)
+MAJORS = {"right": ("W",), "left": ("W", "E"), "straight": ("W", "E")}
 
 
 @dataclass(frozen=True)
@@ -193,7 +193,7 @@ def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder
 def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder: Path, seed: int,
                    major_flow: float, warmup: float = 300.0, measured: float = 1800.0) -> dict:
     """Worker body: the minor movement's capacity (veh/h) against ``major_flow`` (veh/h,
-    Poisson, seeded, split evenly over its major streams ``MAJORS``): the crossings of S's
+    Poisson, seeded, split evenly over its major streams ``major_routes``): the crossings of S's
     stop line per hour of a saturated minor stream, after a warm-up; and the times the
     major vehicles crossed their stop lines (the stream the minor one saw, no longer
     Poisson once the road has spaced it). A permissive movement
@@ -203,8 +203,8 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
     rng = np.random.default_rng(seed)
     target = f"{TARGETS[m.direction]}out"
     lines = [element("route", id="minor", edges=f"S {target}")]
-    streams = {"W": "W Eout", "E": "E Wout"} if m.control == "minor" else {"N": "N Sout"}
-    majors = MAJORS[m.direction] if m.control == "minor" else ("N",)
+    streams = major_routes(m)
+    majors = tuple(streams)
     for arm in majors:
         lines.append(element("route", id=f"major{arm}", edges=streams[arm]))
     departures = [(float(t), f"m{k}", "minor", k % m.lanes)  # saturated: a vehicle a second on each lane
@@ -232,6 +232,18 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
     minor = [t for vid, t in observer.crossings.items() if vid.startswith("m") and t >= warmup]
     crossed = sorted(round(t, 2) for vid, t in observer.crossings.items() if not vid.startswith("m"))
     return {"capacity": len(minor) / measured * 3600.0, "majors": crossed}
+
+
+def major_routes(m: JunctionMovement) -> dict[str, str]:
+    """The route (its edges) of each major arm fed in ``m``'s gap-acceptance test: a
+    permissive movement's the opposite approach N's straight on; a minor one's the major
+    road W-E straight through (``MAJORS``), or, for a turnaround into Sout, the major road's
+    turns into Sout."""
+    if m.control != "minor":
+        return {"N": "N Sout"}
+    if m.direction == "uturn":
+        return {"W": "W Sout", "E": "E Sout"}
+    return {arm: {"W": "W Eout", "E": "E Wout"}[arm] for arm in MAJORS[m.direction]}
 
 
 def _lanes(arm: str, lanes: int) -> list[str]:

@@ -21,16 +21,17 @@ RULE_NAMES = {"lag": "lag rule", "harders": "Harders gate"}  # LIFT's two gap ru
 MINOR = set("m=sw")  # unsignalized connection states that yield
 STOP = set("sw")  # ... and that stop first
 DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "uturn", "r": "right", "R": "right"}
-GAP_KINDS = ("straight", "left", "right", "permissive", "uturn")  # a preset's ``gaps`` keys
+GAP_KINDS = ("straight", "left", "right", "permissive", "uturn", "permissive_uturn")  # a preset's ``gaps`` keys
 
 
 def gap_kind(direction: str, signalized: bool) -> str:
-    """The gap-acceptance parameters' key of a yielding movement: a turnaround's own (it
-    stands in the junction for a gap in the opposite stream, minor link or green ``g``), a
-    permissive green's (``permissive``), else a minor link's direction."""
-    if direction == "uturn":
-        return "uturn"
-    return "permissive" if signalized else direction
+    """The gap-acceptance parameters' key of a yielding movement: at a signal's permissive
+    green ``g`` a turn's (``permissive``) or a turnaround's (``permissive_uturn``: it stands
+    in the junction for a gap in the opposite stream), at a minor link its direction
+    (``uturn`` for a turnaround, which yields to the major road's turns into its exit)."""
+    if signalized:
+        return "permissive_uturn" if direction == "uturn" else "permissive"
+    return direction
 
 
 @dataclass(frozen=True, slots=True)
