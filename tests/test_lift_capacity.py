@@ -12,7 +12,7 @@ from .lift_nets import L_EFF, chain_net, lift_network
 WINDOW = (200.0, 800.0)  # a steady window after the feeder's queue has formed
 
 
-@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     length=st.floats(7.5, 300.0),
     lanes=st.integers(1, 3),

@@ -157,13 +157,20 @@ def readme_block(heading: str) -> str:
 
 
 def test_the_readmes_own_network_commands_work_as_written(tmp_path):
-    """Exactly the README's commands, in an empty folder, with every installed model."""
+    """Exactly the README's commands, in an empty folder, with every installed model: the
+    run, compare's densest edges, heat map and network metrics, the report in the run's
+    folder and the scenario's index."""
     commands = readme_block("## Your own network")
     assert "liftbench run my.sumocfg" in commands
     bin_dir = Path(sys.executable).parent
     proc = subprocess.run(["bash", "-euo", "pipefail", "-c", commands], cwd=tmp_path, capture_output=True, text=True,
                           env={"PATH": f"{bin_dir}:/usr/bin:/bin", "HOME": str(tmp_path)})
     assert proc.returncode == 0, proc.stderr[-2000:]
-    manifest = json.loads((tmp_path / "results" / "my" / "latest" / "manifest.json").read_text())
-    assert manifest["models"] == list(models.MODELS)
-    assert (tmp_path / "results" / "my" / "report.md").is_file()
+    run = (tmp_path / "results" / "my" / "latest").resolve()
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["models"] == list(models.MODELS) and manifest["kind"] == "sumo"
+    assert "edges shown: the 12 of 48 edges with the largest mean micro density" in proc.stdout
+    assert "vht_h" in proc.stdout and (run / "compare-300s-t60" / "heatmap.png").is_file()
+    page = (run / "report.md").read_text()
+    assert "## What to know before reading the numbers" in page and "heat map" in page
+    assert "report.md" in (tmp_path / "results" / "my" / "report.md").read_text()

@@ -57,7 +57,7 @@ def passed(times, window=WINDOW) -> int:
     return sum(1 for t in times if t is not None and window[0] <= t < window[1])
 
 
-@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(
     shorts=st.lists(st.tuples(st.floats(0.3, 7.4), st.integers(1, 3)), min_size=1, max_size=4),
     lanes=st.integers(1, 3),

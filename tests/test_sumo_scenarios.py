@@ -125,7 +125,9 @@ def test_rebuild_is_byte_identical(user_folder, built_mine, tmp_path):
 
 
 def test_a_run_of_a_sumocfg_drives_every_departure_in_every_model(user_folder, tmp_path):
-    """As a new user: run, compare and report, naming the sumocfg, in a folder of one's own."""
+    """As a new user, naming the sumocfg, in a folder of one's own: every model drives each
+    of its 37 departures (types and routes drawn from distributions); compare and report on
+    a sumocfg are the README's own-network test's (test_osm)."""
     cfg = str(user_folder / "my.sumocfg")
     proc = liftbench("run", cfg, "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -136,15 +138,6 @@ def test_a_run_of_a_sumocfg_drives_every_departure_in_every_model(user_folder, t
     assert any("vehicle types" in n for n in manifest["notes"]) and "note: " in proc.stderr
     for model in manifest["models"]:
         assert (run / model / "tripinfo.xml").read_text().count("<tripinfo ") == 37, model
-    proc = liftbench("compare", cfg, cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    assert "edges shown: the 12 of 24 edges with the largest mean micro density" in proc.stdout
-    assert "vht_h" in proc.stdout and (run / "compare-300s-t60" / "heatmap.png").is_file()
-    proc = liftbench("report", cfg, "--no-progress", cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    page = (run / "report.md").read_text()
-    assert "report.md" in (tmp_path / "results" / "my" / "report.md").read_text()
-    assert "## What to know before reading the numbers" in page and "heat map" in page
 
 
 def test_permissive_greens_are_noted_and_protected_ones_are_not(tmp_path):
