@@ -341,3 +341,28 @@ def test_the_gap_tests_major_streams_are_the_movements_foes(tmp_path, direction,
     assert right is not None and right.kind == gap_kind(direction, control == "permissive")
     for route in major_routes(m).values():
         assert tuple(route.split()) in right.foes, (route, right.foes)
+
+
+def test_a_heavy_major_stream_holds_the_gate_until_its_flow_has_decayed(crossing):
+    """Behind a major platoon of 300 vehicles at capacity (its averaged flow near 0.6 veh/s,
+    where Harders' headway against it is some 80 s for a straight minor, and far longer when
+    it is heavier) the minor vehicles crossing it still go, each once the headway of the
+    averaged flow then has passed since the one before: found, not lost to a bracket that
+    was too short or a bisection that never ends."""
+    net = read_network(crossing, L_EFF, TAU_J, 0.0)
+    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders"))
+    majors = [Departure(f"M{k}", TAU_F * k, ("W", "Eout")) for k in range(300)]
+    minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(20)]
+    result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps, major_window=60.0).run(3600.0)
+    major, minor = exits(result, "W"), exits(result, "S")
+    assert len(major) == 300 and len(minor) == 20
+
+    def flow(s):  # the engine's average, replayed from the major crossings before s
+        rate, at = 0.0, 0.0
+        for t in (t for t in major if t <= s):
+            rate, at = rate * math.exp(-(t - at) / 60.0) + 1.0 / 60.0, t
+        return rate * math.exp(-(s - at) / 60.0)
+
+    headways = [(b - a, 1.0 / harders_veh_s(flow(b), 6.8, 2.5)) for a, b in zip(minor, minor[1:]) if b > major[0]]
+    assert [h for h, _ in headways] == pytest.approx([h for _, h in headways], abs=1e-4)
+    assert max(h for h, _ in headways) > 60.0  # one waited longer than the window itself

@@ -518,22 +518,29 @@ class Engine:
         """The first time s >= ``t`` at which s - ``previous`` is at least the headway of
         Harders' capacity (over the movement's lanes) against its foes' flow at s. The flow
         only decays between their crossings (each reschedules the head), so the headway only
-        shrinks with s and the time is found by bisection."""
+        shrinks with s: the time is bracketed by doubling steps of the averaging window (a
+        heavy flow's headway can be astronomically long until it has decayed) and then
+        found by bisection, to a microsecond."""
         window, t_c, t_f = self.major_window, movement.critical_gap, movement.follow_up * movement.lanes
         foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
 
-        def late(s: float) -> float:  # how far s falls short of the headway (> 0: too early)
+        def late(s: float) -> bool:  # s falls short of the headway
             major = sum(rate * math.exp(-max(0.0, s - at) / window) for rate, at in foes)
-            return previous + 1.0 / (movement.lanes * harders(major, t_c, t_f)) - s
+            capacity = movement.lanes * harders(major, t_c, t_f)
+            return capacity <= 0.0 or s - previous < 1.0 / capacity - EPS
 
-        if late(t) <= EPS:
+        if not late(t):
             return t
-        low, high = t, t + late(t)
-        for _ in range(40):
-            if high - low <= 1e-6:
-                break
+        low, step = t, window
+        high = t + step
+        while late(high):  # the flow falls by e^-(step / window) per step: a few dozen at most
+            low, step = high, 2.0 * step
+            high = t + step
+        while high - low > 1e-6:
             mid = 0.5 * (low + high)
-            if late(mid) > 0.0:
+            if not low < mid < high:  # the floats between them are exhausted
+                break
+            if late(mid):
                 low = mid
             else:
                 high = mid
