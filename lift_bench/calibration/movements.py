@@ -15,9 +15,10 @@ internal lane, length and speed. On it micro is measured three ways:
 - free flow (every type): the time a lone vehicle loses through the junction, beside the
   braking and accelerating that LIFT's ``speed_changes`` rule counts;
 - gap acceptance (types that yield): the capacity of a saturated minor stream against a
-  Poisson major stream of 0 to 1800 veh/h, and the critical gap and follow-up time of the
-  Harders curve fitted to it (LIFT's and lwr's ``gaps``), with LIFT's and lwr's own
-  capacities on the same test junction beside it.
+  Poisson major stream of 0 to 1800 veh/h; the critical gap and follow-up time of the
+  Harders curve fitted to it (lwr's ``gaps``) and of each of LIFT's two rules fitted on the
+  major crossings micro's minor stream saw, the nearer rule chosen (LIFT's ``gaps``), with
+  LIFT's and lwr's own capacities on the same test junction beside it.
 
 Nothing here reads a run's results.
 """
