@@ -121,18 +121,18 @@ class Gaps:
     permissive green's apart (``permissive``: a turn through the opposite stream;
     ``permissive_uturn``: a turnaround). The defaults are SUMO micro's
     (Krauss, the paper's micro settings) on urban test junctions at 50 km/h, fitted to
-    Harders' formula (a minor turnaround's on the test city, a permissive one's on a
-    netgenerate grid, both at 3.65 m/s); a right minor link (a minor road joining a major
-    one) and a permissive turnaround take LIFT's ``harders`` rule, whose curve is micro's
-    there, the lag rule's is not (``liftbench calibrate`` measures both on a network's own
-    geometry and chooses per kind)."""
+    Harders' formula (a minor turnaround's, on the test city, to its lag rule; a permissive
+    one's on a netgenerate grid; both at 3.65 m/s); a right minor link (a minor road joining a
+    major one) takes LIFT's ``harders`` rule, whose curve is micro's there, the lag rule's is
+    not (``liftbench calibrate`` measures both on a network's own geometry and chooses per
+    kind; a permissive green keeps the lag rule)."""
 
     straight: Gap = field(Gap(critical_gap=6.8, follow_up=2.5, approach_delay=1.5))
     left: Gap = field(Gap(critical_gap=7.7, follow_up=2.9, approach_delay=0.9))
     right: Gap = field(Gap(critical_gap=9.3, follow_up=2.5, approach_delay=1.1, rule="harders"))
     permissive: Gap = field(Gap(critical_gap=6.3, follow_up=2.5, approach_delay=0.9))
     uturn: Gap = field(Gap(critical_gap=14.2, follow_up=3.4, approach_delay=1.1))
-    permissive_uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1, rule="harders"))
+    permissive_uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1))
 
     def table(self) -> dict[str, tuple[float, float, float, str]]:
         """kind -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""

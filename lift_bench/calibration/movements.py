@@ -359,7 +359,11 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
 def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measured: float, window: float) -> None:
     """A yielding type's capacities (``runs``: micro's, in order of flow, ``seeds`` each),
     Harders' formula fitted to them, LIFT's two rules fitted to the major crossings, and the
-    rule whose replay is nearer micro's counts (``_misfit``)."""
+    rule whose replay is nearer micro's counts (``_misfit``). At a permissive green the lag
+    rule always: there the opposite stream comes as the platoon its own green releases,
+    which the gate's average (a minute) sees only once it has passed, letting the turners
+    into it; the test's steady stream cannot show that (on the netgenerate grid the gate on
+    its turnarounds left lift's VHT 6.3 % short of micro's, the lag rule 4.9 %)."""
     t, end = row.type, warmup + measured
     row.capacities = {q: float(np.mean([r["capacity"] for r in runs[i * seeds:(i + 1) * seeds]]))
                       for i, q in enumerate(flows)}
@@ -370,7 +374,8 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
     lag = [lag_rule_counts(m, warmup, end, [row.lag_critical_gap], row.lag_follow_up / t.lanes)[0] for m, _ in crossings]
     gate = [gate_rule_counts(m, warmup, end, [row.gate_critical_gap], row.gate_follow_up, window, t.lanes)[0]
             for m, _ in crossings]
-    row.lift_rule = "harders" if _misfit(gate, crossings, seeds) < _misfit(lag, crossings, seeds) else "lag"
+    nearer = _misfit(gate, crossings, seeds) < _misfit(lag, crossings, seeds)
+    row.lift_rule = "harders" if nearer and t.control != "permissive" else "lag"
 
 
 def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
