@@ -32,8 +32,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     p = params.lift
     network = network_of(built, p, stop_offset=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
-    gaps = (params.lwr.gaps or p.gaps).table() if p.yielding else None
-    notes = (unmodelled(built.net, gaps) + vehicle_notes(built) + short_edge_notes(network)
+    notes = (unmodelled(built.net, _gaps(params)) + vehicle_notes(built) + short_edge_notes(network)
              + green_notes(never, [], "lift and lwr", None))
     return notes, {**short_edge_facts(network), "never_green": never}
 
@@ -45,9 +44,17 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD, params.lwr.min_step)
     engine = LwrEngine(network, read_departures(built.departures, network), p.tau_f, dt, horizon,
                        built.signals_at_route_ends, period=BASE_PERIOD, movement_speeds=p.movement_speeds,
-                       gaps=(params.lwr.gaps or p.gaps).table() if p.yielding else None,
-                       major_window=params.lwr.major_window)
+                       gaps=_gaps(params), major_window=params.lwr.major_window)
     return network, engine.run(progress), mix.length
+
+
+def _gaps(params: ModelParams) -> dict | None:
+    """lwr's gap table (its own section's, else the lift section's), every kind by Harders'
+    capacity whatever LIFT's rule for it is; None without yielding."""
+    if not params.lift.yielding:
+        return None
+    table = (params.lwr.gaps or params.lift.gaps).table()
+    return {kind: (gap, follow, approach, "harders") for kind, (gap, follow, approach, _) in table.items()}
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress, xml: bool = False) -> None:

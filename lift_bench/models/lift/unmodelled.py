@@ -40,8 +40,9 @@ def notes(net_file: Path, gaps: dict | None = None) -> list[str]:
         else:
             table = ", ".join(f"{d} {c:g} s / {f:g} s ({RULE_NAMES[rule]})" for d, (c, f, _, rule) in gaps.items())
             out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
-                       f"right of way puts first (critical gap / follow-up and lift's rule: {table}; lwr: Harders' "
-                       "capacity); a stop sign stops first, and a zipper merges first come, first served")
+                       f"right of way puts first (critical gap / follow-up and the model's rule, per kind: {table}; "
+                       "lwr's is always Harders' capacity); a stop sign stops first, and a zipper merges first come, "
+                       "first served")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
