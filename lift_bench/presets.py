@@ -89,6 +89,7 @@ class MesoParams:
                   "docs/known-sumo-issues.md)",
     )
 
+
 def _one_of(options):
     def check(value) -> str | None:
         return None if value in options else f"must be one of {', '.join(options)}"
