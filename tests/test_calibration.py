@@ -235,13 +235,12 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     assert float(rows[("left", "permissive")]["internal_speed_m_s"]) == pytest.approx(float(np.median(lefts)), abs=0.01)
     params = load_preset(preset).for_scenario("user")
     left = rows[("left", "permissive")]
-    # LIFT's gaps fitted to the rule chosen (its lag rule or its Harders gate) on micro's major
-    # streams, lwr's to Harders' formula
-    rule = left["lift_rule"]
-    fitted = {"lag": "lag", "harders": "gate"}[rule]
-    assert params.lift.gaps.permissive.rule == rule
-    assert params.lift.gaps.permissive.critical_gap == pytest.approx(float(left[f"{fitted}_critical_gap_s"]), abs=0.01)
-    assert params.lift.gaps.permissive.follow_up == pytest.approx(float(left[f"{fitted}_follow_up_s"]), abs=0.01)
+    # LIFT's gaps fitted to its lag rule on micro's major streams (a permissive green keeps it;
+    # the Harders gate is fitted beside it), lwr's to Harders' formula
+    assert left["lift_rule"] == "lag" and float(left["gate_critical_gap_s"]) > 0
+    assert params.lift.gaps.permissive.rule == "lag"
+    assert params.lift.gaps.permissive.critical_gap == pytest.approx(float(left["lag_critical_gap_s"]), abs=0.01)
+    assert params.lift.gaps.permissive.follow_up == pytest.approx(float(left["lag_follow_up_s"]), abs=0.01)
     assert params.lwr.gaps.permissive.critical_gap == pytest.approx(float(left["critical_gap_s"]), abs=0.01)
     assert params.lwr.gaps.permissive.follow_up == pytest.approx(float(left["follow_up_s"]), abs=0.01)
     straight = rows[("straight", "signalized")]
