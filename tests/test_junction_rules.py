@@ -11,7 +11,7 @@ import pytest
 import sumolib
 
 from lift_bench.calibration.junctions import JunctionMovement, Vehicle, build
-from lift_bench.calibration.movements import fit_gaps, fit_lag_rule, harders, lag_rule_counts
+from lift_bench.calibration.gap_fits import fit_gaps, fit_lag_rule, harders, lag_rule_counts
 from lift_bench.models.lift import Departure, Engine, read_network
 from lift_bench.models.lift.network import speed_change_delay
 from lift_bench.models.lift.signals import Signal
@@ -301,7 +301,8 @@ def test_gate_rule_counts_and_the_rule_chosen():
     steady stream (a major every 4 s, 0.25 veh/s), Harders' capacity at its flow once the
     average has settled. Its fit recovers its own parameters from counts it made, and of
     the two rules the calibration takes the one that made the counts."""
-    from lift_bench.calibration.movements import FLOWS, Row, MovementType, _fit_gap_rules, fit_gate_rule, gate_rule_counts
+    from lift_bench.calibration.gap_fits import fit_gate_rule, gate_rule_counts
+    from lift_bench.calibration.movements import FLOWS, MovementType, Row, _fit_gap_rules
 
     assert gate_rule_counts([], 0.0, 100.0, [7.0], 2.5, 60.0)[0] == pytest.approx(40.0)
     steady = np.arange(0.0, 4000.0, 4.0)

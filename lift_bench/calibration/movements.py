@@ -40,6 +40,7 @@ from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import startup_headways
+from .gap_fits import fit_gaps, fit_gate_rule, fit_lag_rule, gate_rule_counts, harders, lag_rule_counts, misfit
 from .junctions import JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
@@ -178,135 +179,6 @@ class Table:
     yellow: float = 0.0  # s, the network's (median) yellow, after the saturation tests' greens
 
 
-def harders(flow, critical_gap: float, follow_up: float):
-    """Harders' capacity (veh/h) against major flows (veh/h)."""
-    q = np.asarray(flow, dtype=float) / 3600.0
-    with np.errstate(divide="ignore", invalid="ignore"):
-        c = np.where(q > 0, q * np.exp(-q * critical_gap) / -np.expm1(-q * follow_up), 1.0 / follow_up)
-    return c * 3600.0
-
-
-def fit_gaps(flows, capacities) -> tuple[float, float]:
-    """(critical gap, follow-up) of the Harders curve nearest the measured capacities (least
-    squares of relative errors, ``_relative``). The follow-up is what a free road leaves:
-    3600 / the capacity at zero major flow, where one was measured; then the critical gap
-    alone is fitted."""
-    from scipy.optimize import least_squares
-
-    q, c = np.asarray(flows, float), np.asarray(capacities, float)
-    scale = _relative(c)
-    if (q == 0).any() and c[q == 0].mean() > 0:
-        follow = 3600.0 / float(c[q == 0].mean())
-        fit = least_squares(lambda p: (harders(q, p[0], follow) - c) / scale, x0=[6.0], bounds=([0.5], [30.0]))
-        return float(fit.x[0]), follow
-    fit = least_squares(lambda p: (harders(q, *p) - c) / scale, x0=[6.0, 2.5], bounds=([0.5, 0.5], [30.0, 10.0]))
-    return float(fit.x[0]), float(fit.x[1])
-
-
-def _relative(capacities) -> np.ndarray:
-    """The scale of each capacity's error in a fit: the capacity itself, but at least a tenth
-    of the largest (the zero-flow one), so that the fit is one of relative errors across the
-    range without the near-blocked end, where a vehicle more or less is most of it, ruling."""
-    c = np.asarray(capacities, dtype=float)
-    return np.maximum(c, max(0.1 * float(c.max()), 1.0))
-
-
-def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float) -> np.ndarray:
-    """Crossings in [start, end) of a saturated minor stream under LIFT's lag rule (it goes
-    a critical gap after the last major crossing, its followers a follow-up apart, until
-    the next major crossing) against the major crossing times ``majors``, for each of
-    ``critical_gaps``."""
-    m = np.concatenate(([-1e9], np.sort(np.asarray(majors, dtype=float)), [1e9]))
-    t_c = np.asarray(critical_gaps, dtype=float)[None, :]
-    first = m[:-1, None] + t_c
-    first = np.where(first < start, first + np.ceil((start - first) / follow_up) * follow_up, first)
-    upper = np.minimum(m[1:], end)[:, None]
-    return np.maximum(0.0, np.ceil((upper - first) / follow_up - 1e-9)).sum(axis=0)
-
-
-def gate_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float, window: float,
-                     lanes: int = 1, step: float = 0.5) -> np.ndarray:
-    """Crossings in [start, end) of a saturated minor stream under LIFT's ``harders`` rule
-    (its headway that of Harders' capacity against the major flow averaged exponentially
-    over ``window``) against the major crossing times ``majors``, for each of
-    ``critical_gaps``: the integral of the capacity over the window, on a ``step`` grid (a
-    stream whose headway follows a slowly varying average)."""
-    from scipy.signal import lfilter
-
-    edges = np.arange(0.0, end + step / 2, step)
-    arrivals = np.histogram(np.asarray(majors, dtype=float), bins=edges)[0].astype(float)
-    flow = lfilter([1.0 / window], [1.0, -math.exp(-step / window)], arrivals)  # veh/s at each step's end
-    measured = flow[edges[1:] > start]
-    t_c = np.asarray(critical_gaps, dtype=float)
-    return lanes * harders(measured[:, None] * 3600.0, t_c[None, :], follow_up).sum(axis=0) / 3600.0 * step
-
-
-def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1) -> tuple[float, float]:
-    """(critical gap, follow-up) with which LIFT's ``harders`` rule, replayed on the major
-    crossings micro's minor stream saw (``gate_rule_counts``), crosses as many minor vehicles
-    as micro did: as ``fit_lag_rule``, the follow-up the free road's, then the critical gap
-    on a coarse grid and a fine one. Fitted on micro's own streams, the fit sees what the
-    average of a real stream costs or gives (Harders' formula is convex in the flow)."""
-    observed = np.asarray([count for _, count in runs], dtype=float)
-    scale = _relative(observed)[:, None]
-    free = [count for majors, count in runs if len(majors) == 0 and count > 0]
-    follow = [lanes * (end - start) / float(np.mean(free))] if free else np.arange(1.0, 5.0001, 0.1)
-    score, at = math.inf, (math.nan, math.nan)
-    for grid in (np.arange(1.0, 15.0001, 0.1), None):
-        if grid is None:
-            grid = np.arange(max(0.5, at[0] - 0.1), at[0] + 0.1001, 0.01)
-        for t_f in follow:
-            counts = np.stack([gate_rule_counts(majors, start, end, grid, t_f, window, lanes) for majors, _ in runs])
-            error = (((counts - observed[:, None]) / scale) ** 2).sum(axis=0)
-            k = int(np.argmin(error))
-            if error[k] < score:
-                score, at = float(error[k]), (float(grid[k]), float(t_f))
-    return at
-
-
-def _misfit(counts, runs, seeds: int) -> float:
-    """How far a rule's replayed counts are from micro's over ``runs`` (in order of major
-    flow, ``seeds`` runs each): the largest error of the mean count of a flow, relative to
-    ``_relative``'s scale (the capacity, at least a tenth of the zero-flow one)."""
-    model = np.asarray(counts, dtype=float).reshape(-1, seeds).mean(axis=1)
-    observed = np.asarray([count for _, count in runs], dtype=float).reshape(-1, seeds).mean(axis=1)
-    return float(np.max(np.abs(model - observed) / _relative(observed)))
-
-
-def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:
-    """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
-    crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
-    squares of relative errors over ``runs``, each (major crossing times, minor crossings)): LIFT's major
-    streams are spaced by the road as micro's are, so fitting its own rule to them, not a
-    Poisson formula, is what makes its capacity micro's. The follow-up is the free road's
-    (the window over the crossings of the runs without a major vehicle), where there are
-    such runs; then the critical gap alone is fitted. A coarse grid, then a fine one."""
-    observed = np.asarray([count for _, count in runs], dtype=float)
-    scale = _relative(observed)[:, None]
-    free = [count for majors, count in runs if len(majors) == 0 and count > 0]
-    if free:
-        t_f = lanes * (end - start) / float(np.mean(free))
-        t_c, _ = _best_lag(runs, observed, scale, start, end, lanes, np.arange(1.0, 15.0001, 0.1), [t_f])
-        return _best_lag(runs, observed, scale, start, end, lanes, np.arange(max(0.5, t_c - 0.1), t_c + 0.1001, 0.01),
-                         [t_f])
-    t_c, t_f = _best_lag(runs, observed, scale, start, end, lanes, np.arange(1.0, 15.0001, 0.1),
-                         np.arange(1.0, 5.0001, 0.1))
-    return _best_lag(runs, observed, scale, start, end, lanes, np.arange(max(0.5, t_c - 0.1), t_c + 0.1001, 0.01),
-                     np.arange(max(0.5, t_f - 0.1), t_f + 0.1001, 0.01))
-
-
-def _best_lag(runs, observed, scale, start, end, lanes, critical, follow) -> tuple[float, float]:
-    """The (critical gap, follow-up) of the grid whose lag-rule counts are nearest."""
-    score, at = math.inf, (math.nan, math.nan)
-    for t_f in follow:
-        counts = np.stack([lag_rule_counts(majors, start, end, critical, t_f / lanes) for majors, _ in runs])
-        error = (((counts - observed[:, None]) / scale) ** 2).sum(axis=0)
-        k = int(np.argmin(error))
-        if error[k] < score:
-            score, at = float(error[k]), (float(critical[k]), float(t_f))
-    return at
-
-
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
                   flows=FLOWS, warmup: float = 300.0, measured: float = 1800.0, run_tasks=None,
                   signal: tuple[float, float] = (60.0, 0.0), window: float = 60.0) -> Table:
@@ -359,7 +231,7 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
 def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measured: float, window: float) -> None:
     """A yielding type's capacities (``runs``: micro's, in order of flow, ``seeds`` each),
     Harders' formula fitted to them, LIFT's two rules fitted to the major crossings, and the
-    rule whose replay is nearer micro's counts (``_misfit``). At a permissive green the lag
+    rule whose replay is nearer micro's counts (``misfit``). At a permissive green the lag
     rule always: there the opposite stream comes as the platoon its own green releases,
     which the gate's average (a minute) sees only once it has passed, letting the turners
     into it; the test's steady stream cannot show that (on the netgenerate grid the gate on
@@ -374,7 +246,7 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
     lag = [lag_rule_counts(m, warmup, end, [row.lag_critical_gap], row.lag_follow_up / t.lanes)[0] for m, _ in crossings]
     gate = [gate_rule_counts(m, warmup, end, [row.gate_critical_gap], row.gate_follow_up, window, t.lanes)[0]
             for m, _ in crossings]
-    nearer = _misfit(gate, crossings, seeds) < _misfit(lag, crossings, seeds)
+    nearer = misfit(gate, crossings, seeds) < misfit(lag, crossings, seeds)
     row.lift_rule = "harders" if nearer and t.control != "permissive" else "lag"
 
 
