@@ -7,8 +7,8 @@ optional ``default`` section; a scenario uses its own section, else its kind's, 
 
 from __future__ import annotations
 
+import dataclasses
 import math
-
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -136,10 +136,9 @@ class Gaps:
     permissive_uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1))
 
     def table(self) -> dict[str, tuple[float, float, float, str]]:
-        """kind -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""
-        kinds = ("straight", "left", "right", "permissive", "uturn", "permissive_uturn")
-        return {k: (g.critical_gap, g.follow_up, g.approach_delay, g.rule) for k, g in
-                ((k, getattr(self, k)) for k in kinds)}
+        """kind (each field's name) -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""
+        return {f.name: (g.critical_gap, g.follow_up, g.approach_delay, g.rule)
+                for f in dataclasses.fields(self) for g in (getattr(self, f.name),)}
 
 
 @dataclass(frozen=True, kw_only=True)

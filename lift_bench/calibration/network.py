@@ -14,7 +14,7 @@ from pathlib import Path
 from .. import workers
 from ..config import Scenario
 from ..errors import UserError
-from ..models.lift.priority import GAP_KINDS, RULE_NAMES
+from ..models.lift.priority import RULE_NAMES
 from ..presets import ModelParams
 from ..scenarios import build
 from .junctions import Vehicle
@@ -117,12 +117,12 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
     lift, paper = cal.params.lift, cal.paper.lift
     for name in ("tau_f", "tau_j", "reaction", "stop_offset", "startup_headways", "yellow_used"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
-    for direction in GAP_KINDS:
+    for direction in lift.gaps.table():
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)
         rows.append((f"lift gaps.{direction}", f"{g.critical_gap} / {g.follow_up} / {g.approach_delay} {g.rule}",
                      f"{p.critical_gap} / {p.follow_up} / {p.approach_delay} {p.rule}"))
     lwr, paper_lwr = cal.params.lwr.gaps or lift.gaps, cal.paper.lwr.gaps or paper.gaps
-    for direction in GAP_KINDS:
+    for direction in lwr.table():
         g, p = getattr(lwr, direction), getattr(paper_lwr, direction)
         rows.append((f"lwr gaps.{direction}", f"{g.critical_gap} / {g.follow_up}", f"{p.critical_gap} / {p.follow_up}"))
     for name in ("tauff", "taufj", "taujf", "taujj"):

@@ -21,7 +21,6 @@ RULE_NAMES = {"lag": "lag rule", "harders": "Harders gate"}  # LIFT's two gap ru
 MINOR = set("m=sw")  # unsignalized connection states that yield
 STOP = set("sw")  # ... and that stop first
 DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "uturn", "r": "right", "R": "right"}
-GAP_KINDS = ("straight", "left", "right", "permissive", "uturn", "permissive_uturn")  # a preset's ``gaps`` keys
 
 
 def gap_kind(direction: str, signalized: bool) -> str:
