@@ -367,3 +367,27 @@ def test_a_heavy_major_stream_holds_the_gate_until_its_flow_has_decayed(crossing
     headways = [(b - a, 1.0 / harders_veh_s(flow(b), 6.8, 2.5)) for a, b in zip(minor, minor[1:]) if b > major[0]]
     assert [h for h, _ in headways] == pytest.approx([h for _, h in headways], abs=1e-4)
     assert max(h for h, _ in headways) > 60.0  # one waited longer than the window itself
+
+
+def test_a_permissive_turner_lets_the_opposite_queue_that_stood_at_the_red_go_first(tmp_path):
+    """A red of 60 s, then a green: N's left turner (a permissive 'g') and S's straight queue
+    (a 'G', its foe) both stood at the red. The lag rule alone, which sees only crossings
+    that have happened, lets the turner go at the onset, as early as S's first vehicle; it
+    waits for that one, then for the critical gap after S's last crossing of the discharge:
+    with S's 4 vehicles crossing at 61, 62.67, 64.34, 66.01 s (the reaction, then tau_f),
+    the turner crosses at 66.01 + 6.3 s. Without S's queue it goes at 61 s."""
+    from lift_bench.calibration.junctions import link_states
+
+    m = JunctionMovement("straight", "signalized", 13.89, 1, 14.4, 13.89)
+    probe = build(tmp_path / "probe", m, CAR, [], None, 1.0, traffic_light=True)
+    green = link_states(probe.net, {("S", "Nout")}, {("N", "Eout")})
+    net = read_network(build(tmp_path, m, CAR, [], ((60.0, "r" * len(green)), (120.0, green)), 180.0).net,
+                       L_EFF, TAU_J, 0.0)
+    assert ("S", "Nout") in net.movements[("N", "Eout")].right.foes
+    turner = [Departure("t", 0.0, ("N", "Eout"))]
+    queue = [Departure(f"s{k}", 2.0 * k, ("S", "Nout")) for k in range(4)]
+    alone = Engine(net, turner, TAU_F, REACTION, 0.0, gaps=GAPS).run(180.0)
+    assert exits(alone, "N") == pytest.approx([61.0])
+    both = Engine(net, turner + queue, TAU_F, REACTION, 0.0, gaps=GAPS).run(180.0)
+    assert exits(both, "S") == pytest.approx([61.0 + TAU_F * k for k in range(4)])
+    assert exits(both, "N") == pytest.approx([61.0 + 3 * TAU_F + 6.3])

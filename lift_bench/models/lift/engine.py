@@ -163,6 +163,7 @@ class _Turn:
     gate: bool = False  # the ``harders`` rule: a capacity gate, not the lag rule
     lanes: int = 1
     foes: tuple = ()  # the _Turns it yields to
+    source: "_Link | None" = None  # the link it leaves (as a foe: where its head stands)
     last: float = -INF  # exact due time of its last crossing
     rate: float = 0.0  # as a foe: its exponentially averaged flow (veh/s) at ``rate_time``
     rate_time: float = 0.0
@@ -243,7 +244,7 @@ class Engine:
         if key not in cache:
             movement = self.network.movements[key]
             signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
-            turn = cache[key] = _Turn(movement.internal_time, signal, movement.turn)
+            turn = cache[key] = _Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
@@ -429,6 +430,10 @@ class Engine:
         else:
             link.exit_room = room = self._route_links[vehicle][leg + 1].entry_supply(movement.internal_time)
             self._set_exit(link, head, movement, own if own >= room else room)
+            if movement.yielders and movement.right is None and movement.signal is not None:
+                for waiting, turn in movement.yielders:  # a new head at the red they must let go first
+                    if waiting.head_move is turn and waiting is not link:
+                        self._schedule_exit(waiting)
 
     def _refresh_exit(self, link: _Link, down: _Link) -> None:
         """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
@@ -504,6 +509,11 @@ class Engine:
                         earliest = gap
             if movement.right.stop and head.ready + self.reaction > earliest:
                 earliest = head.ready + self.reaction
+            if signal is not None:
+                for foe in movement.foes:  # one the green released goes first, then a critical gap
+                    released = self._released_foe(foe, supply) + movement.critical_gap
+                    if released > earliest:
+                        earliest = released
             if earliest <= supply + EPS:
                 return due, supply, onset
             if signal is None:
@@ -513,6 +523,21 @@ class Engine:
             if due == INF:
                 break
         return due, supply, onset
+
+    @staticmethod
+    def _released_foe(foe: _Turn, t: float) -> float:
+        """The exit due time of ``foe``'s head if it stood at the red and its green, begun by
+        ``t``, has let nobody cross yet (-inf otherwise). A yielding head at a green lets it
+        go first and waits the critical gap after it, as if it had crossed: SUMO's permissive
+        left turner waits for the opposite queue, which the lag rule, seeing only crossings
+        that have happened, would let it beat at every onset."""
+        link = foe.source
+        if link.head_move is not foe or link.exit_key is None:
+            return -INF
+        onset = link.exit_onset
+        if not -INF < onset <= t + EPS or link.queue[0].ready >= onset or link.prev_exit >= onset:
+            return -INF
+        return link.exit_key[1]
 
     def _gate(self, previous: float, movement: _Turn, t: float) -> float:
         """The first time s >= ``t`` at which s - ``previous`` is at least the headway of
