@@ -163,6 +163,11 @@ class LiftParams:
         doc="seconds of the yellow after a green that count as green (micro's vehicles that cannot stop go on; "
             "calibrate measures it); yellow_is_green counts all of it",
     )
+    yellow_kinematic: bool = field(
+        False, doc="a signal's yellow counts as green for as long as a vehicle at its link's speed can no longer "
+                   "stop before the line (its braking distance at the vehicles' decel), per movement; over "
+                   "yellow_used",
+    )
     stop_offset: float | None = field(
         None, check=all_of(non_negative, at_most(50.0, " m")),
         doc="front of the first standing vehicle to the stop line (m); None: the paper's storage rule",
@@ -185,6 +190,11 @@ class LiftParams:
     speed_changes: bool = field(
         True, doc="a vehicle loses the time of braking to a movement's lower speed and of accelerating after it, "
                   "and of a start from standing (the vehicles' accel and decel)",
+    )
+    queue_starts: bool = field(
+        False, doc="with speed_changes, a vehicle that left a queue at a red loses, after the stop line, the time "
+                   "of accelerating from the speed it reached in the queue to its movement's (the n-th of a "
+                   "discharge from n - 1 jam spacings back)",
     )
     yielding: bool = field(True, doc="movements yield as SUMO's right of way says (gap acceptance, ``gaps``)")
     gaps: Gaps = field(Gaps(), doc="critical gap and follow-up time of yielding movements, per direction")

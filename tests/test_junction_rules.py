@@ -391,3 +391,61 @@ def test_a_permissive_turner_lets_the_opposite_queue_that_stood_at_the_red_go_fi
     both = Engine(net, turner + queue, TAU_F, REACTION, 0.0, gaps=GAPS).run(180.0)
     assert exits(both, "S") == pytest.approx([61.0 + TAU_F * k for k in range(4)])
     assert exits(both, "N") == pytest.approx([61.0 + 3 * TAU_F + 6.3])
+
+
+def test_a_vehicle_behind_a_slow_turner_in_its_one_lane_crosses_at_the_turners_headway(tmp_path):
+    """With movement_speeds, a straight vehicle right behind a left turner on A's one lane
+    crosses the turner's own headway after it (l_eff / v_turn + tau_j, above tau_f: it cannot
+    pass it and follows it at its speed), a turner behind a straight vehicle its own
+    headway, and a straight one behind a straight one tau_f: 61, +h, +h, +tau_f."""
+    net_file = tee_net(tmp_path, [(50, "GG"), (10, "rr")])
+    net = lift_network(net_file)
+    headway = L_EFF / net.movements[("A", "T")].speed + TAU_J
+    assert headway > TAU_F + 0.2
+    order = [("A", "T"), ("A", "S"), ("A", "T"), ("A", "S"), ("A", "S")]
+    queue = [Departure(f"v{k}", 45.0 + 0.5 * k, route) for k, route in enumerate(order)]
+    times = exits(Engine(net, queue, TAU_F, REACTION, 0.0, movement_speeds=True).run(200), "A")
+    assert np.diff(times) == pytest.approx([headway, headway, headway, TAU_F])
+
+
+def test_the_yellow_a_vehicle_cannot_stop_in_by_hand(tmp_path):
+    """v / 2b straight on (13.89 m/s at 4.5 m/s^2: 1.543 s); braking to an 8 m/s turn over
+    the last (v^2 - u^2) / 2b metres, u^2 / 2bv + (v - u) / b = 0.512 + 1.309 s. With
+    ``yellow_decel`` each signalized movement's green runs on for its own time, at most the
+    yellow: A -> T (the tee's left turn) longer than A -> S."""
+    from lift_bench.models.lift.network import unstoppable_time
+
+    assert unstoppable_time(13.89, 13.89, 4.5) == pytest.approx(13.89 / 9.0)
+    assert unstoppable_time(13.89, 8.0, 4.5) == pytest.approx(64.0 / (9.0 * 13.89) + 5.89 / 4.5)
+    assert unstoppable_time(13.89, 20.0, 4.5) == pytest.approx(13.89 / 9.0)
+    net_file = tee_net(tmp_path, [(20, "GG"), (3, "yy"), (30, "rr")])
+    kinematic = read_network(net_file, L_EFF, TAU_J, 0.0, yellow_decel=4.5)
+    plain = read_network(net_file, L_EFF, TAU_J, 0.0)
+    for to in ("S", "T"):
+        movement = kinematic.movements[("A", to)]
+        used = unstoppable_time(12.5, min(movement.speed, 12.5), 4.5)
+        (window,) = movement.signal.windows
+        assert window == pytest.approx((0.0, 20.0 + used))
+        assert plain.movements[("A", to)].signal.windows == ((0.0, 20.0),)
+    assert kinematic.movements[("A", "T")].signal.windows[0][1] > kinematic.movements[("A", "S")].signal.windows[0][1]
+
+
+def test_a_start_from_a_queue_at_a_red_costs_its_acceleration_after_the_line(tmp_path):
+    """queue_starts: the n-th vehicle of a discharge from a red is ready at the end of the
+    next link (u - v_n)^2 / 2au later than at once at u, v_n = sqrt(2a (n - 1) l_eff): 2.40 s
+    for the first at 12.5 m/s and 2.6 m/s^2, 0.60 s for the second, none once v_n >= u; the
+    platoon behind the first cannot pass it, so each arrives those 2.40 s later, while the
+    crossings of the stop line do not move."""
+    net = read_network(tee_net(tmp_path, [(50, "GG"), (10, "rr")]), L_EFF, TAU_J, 0.0, kinematics=(2.6, 4.5))
+    queue = [Departure(f"v{k}", 45.0 + 0.5 * k, ("A", "S")) for k in range(6)]
+    engines = [Engine(net, queue, TAU_F, REACTION, 0.0, accel=2.6, queue_starts=q) for q in (False, True)]
+    runs = [engine.run(300) for engine in engines]
+    assert exits(runs[0], "A") == pytest.approx(exits(runs[1], "A"))
+    u = net.movements[("A", "S")].speed
+    assert u == pytest.approx(12.5)
+    lost = [max(0.0, u - math.sqrt(2 * 2.6 * n * L_EFF)) ** 2 / (2 * 2.6 * u) for n in range(6)]
+    assert lost[:2] == pytest.approx([2.404, 0.602], abs=1e-3) and lost[-1] == 0.0
+    ready = [v.ready for v in sorted(runs[1].visits["S"], key=lambda v: v.vehicle)]
+    free = [v.ready for v in sorted(runs[0].visits["S"], key=lambda v: v.vehicle)]
+    assert np.array(ready) - np.array(free) == pytest.approx(lost)
+    assert np.array(runs[1].arrived) - np.array(runs[0].arrived) == pytest.approx([lost[0]] * 6)

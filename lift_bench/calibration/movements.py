@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..models.lift.network import speed_change_delay
+from ..models.lift.network import speed_change_delay, unstoppable_time
 from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
 from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
@@ -292,16 +292,17 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                                reaction=round(max(0.0, s.first_lost_time.mean), 3),
                                stop_offset=round(max(0.0, s.stop_offset.mean), 3), movement_speeds=True,
                                speed_changes=True, yielding=True, gaps=gaps,
-                               startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0)
+                               startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0,
+                               yellow_kinematic=True, queue_starts=True)
     reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
                        f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
                        f"tau_j, reaction, start-up headways and stop offset from {ref.type.direction} "
                        f"{ref.type.control} at {ref.type.speed:g} m/s ({ref.type.count} movements, the most common "
-                       f"straight type); yellow_used stays 0 (micro's vehicles took {s.yellow_crossings.mean:.2f} "
-                       f"per {table.yellow:g} s yellow at the end of a saturated test green, "
-                       f"{s.yellow_crossings.mean * ref.saturation_headway:.2f} s of it at the saturation headway, "
-                       f"but a network's discharges mostly end behind queues, and on the built-in grid counting "
-                       f"it made lift's VHT 17 % short of micro's, against 5.9 % over without it); gaps fitted to LIFT's rules on micro's major streams "
+                       f"straight type); a yellow counts as green while a vehicle can no longer stop before the line "
+                       f"(yellow_kinematic: {unstoppable_time(ref.type.speed, ref.type.internal_speed, vehicle.decel):.2f} s "
+                       f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
+                       f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
+                       f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
                        f"(per kind the nearer of the lag rule and the Harders gate), lwr's to Harders' formula")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)

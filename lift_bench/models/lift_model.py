@@ -75,7 +75,8 @@ def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) ->
     mix = built.vehicle_mix
     return read_network(built.net, mix.effective_length, p.tau_j, p.yellow_green,
                         p.stop_offset if stop_offset else None, route_set(built.departures), p.tau_f,
-                        (mix.accel, mix.decel) if p.speed_changes else None)
+                        (mix.accel, mix.decel) if p.speed_changes else None,
+                        mix.decel if p.yellow_kinematic and not p.yellow_is_green else None)
 
 
 def route_set(departures: Path) -> set[tuple[str, ...]]:
@@ -98,7 +99,8 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
                     observer=sums, movement_speeds=p.movement_speeds,
                     gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
-                    accel=mix.accel if p.speed_changes else None, major_window=p.major_window)
+                    accel=mix.accel if p.speed_changes else None, major_window=p.major_window,
+                    queue_starts=p.queue_starts)
     return network, engine.run(horizon, progress), mix.length, sums
 
 

@@ -79,6 +79,7 @@ class _Link:
     visits: list = field(default_factory=list)  # every Visit, in entry order (none kept with an observer)
     prev_entry: float = -INF  # exact due time of the last entry: the headway clock
     prev_exit: float = -INF  # exact due time of the last exit
+    prev_move: object = None  # the movement the last exit took (the leader of the next)
     discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
     exit_version: int = 0
     entry_version: int = 0
@@ -164,6 +165,7 @@ class _Turn:
     lanes: int = 1
     foes: tuple = ()  # the _Turns it yields to
     source: "_Link | None" = None  # the link it leaves (as a foe: where its head stands)
+    speed: float = INF  # the speed it crosses the stop line at, free (m/s): its own and its link's slower
     last: float = -INF  # exact due time of its last crossing
     rate: float = 0.0  # as a foe: its exponentially averaged flow (veh/s) at ``rate_time``
     rate_time: float = 0.0
@@ -194,10 +196,12 @@ class Engine:
     def __init__(self, network: Network, departures, tau_f: float, reaction: float, dt: float, *,
                  tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False,
                  observer=None, movement_speeds: bool = False, gaps: dict | None = None,
-                 turn_startup: bool = False, accel: float | None = None, major_window: float = 60.0):
+                 turn_startup: bool = False, accel: float | None = None, major_window: float = 60.0,
+                 queue_starts: bool = False):
         self.network = network
         self.turn_startup = turn_startup
         self.accel = accel  # speed changes cost time (``Movement.delay``, a start from standing); None: free
+        self.queue_starts = queue_starts and accel is not None  # a start at a red costs time after the line
         self.tau_f = tau_f
         self.movement_speeds = movement_speeds
         self.gaps = gaps  # kind -> (critical gap, follow-up, approach delay, rule); None: no movement yields
@@ -245,6 +249,7 @@ class Engine:
             movement = self.network.movements[key]
             signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
             turn = cache[key] = _Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
+            turn.speed = min(movement.speed, self.network.links[key[0]].speed)
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
@@ -333,12 +338,16 @@ class Engine:
         elif link.discharged:
             link.discharged += 1
         link.prev_exit = due
+        link.prev_move = self._route_moves[visit.vehicle][visit.leg]
         link.exit_times.append(due)
         down = self._route_links[visit.vehicle][visit.leg + 1]
         if down is not None:
             movement = self._route_moves[visit.vehicle][visit.leg]
             was_empty = not down.queue
-            self._store(down, visit.vehicle, visit.leg + 1, t, due, due + movement.internal_time)
+            arrive = due + movement.internal_time
+            if self.queue_starts and link.discharged:
+                arrive += self._queue_start_loss(link, movement)
+            self._store(down, visit.vehicle, visit.leg + 1, t, due, arrive)
             self._reschedule((link, down) if was_empty else (link,), link, down)
             if movement.yielders:
                 movement.last = due
@@ -593,9 +602,23 @@ class Engine:
             return startup / lanes
         if turning:
             return self.tau_turn / lanes
-        if movement is not None and movement.headway > link.headway:
-            return movement.headway
-        return link.headway
+        headway = link.headway
+        if movement is not None and movement.headway > headway:
+            headway = movement.headway
+        leader = link.prev_move
+        if lanes == 1 and leader is not None and leader.headway > headway:
+            headway = leader.headway  # behind a slow turner in its one lane: at its speed
+        return headway
+
+    def _queue_start_loss(self, link: _Link, movement: _Turn) -> float:
+        """The time the n-th vehicle of a discharge that started at a red loses after the stop
+        line, accelerating at ``accel`` from the speed it reached over the n - 1 jam spacings
+        before it (per lane) to its movement's u: (u - v)^2 / 2au, v = sqrt(2a (n - 1) l_eff);
+        the headways at the line are the start-up's, the rest is lost on the way on (2.7 s for
+        the first at 13.89 m/s and 2.6 m/s^2, 0.8 s for the second, nothing from the fifth)."""
+        u, a = movement.speed, self.accel
+        v = math.sqrt(2.0 * a * ((link.discharged - 1) // link.lanes) * self.network.effective_length)
+        return 0.0 if v >= u or u == INF else (u - v) ** 2 / (2.0 * a * u)
 
     def _due(self, supply: float) -> float:
         """The step at which an event due at ``supply`` happens: the first step at or after

@@ -119,7 +119,7 @@ def storage(length: float, lanes: int, effective_length: float, stop_offset: flo
 
 def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_green: float,
                  stop_offset: float | None = None, routes=None, tau_f: float | None = None,
-                 kinematics: tuple[float, float] | None = None) -> Network:
+                 kinematics: tuple[float, float] | None = None, yellow_decel: float | None = None) -> Network:
     """Read links (the net's road edges: their car lanes only), movements between them
     and signal plans from ``net_file``.
 
@@ -135,7 +135,9 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
     x ceil((d + L / v) / tau_f), d the longest internal lane into it, and never fewer than
     one vehicle per lane (``capacity_storage``); only links of a few metres reach it. With
     ``kinematics`` (the vehicles' acceleration and deceleration), each movement's ``delay``
-    (``speed_change_delay``)."""
+    (``speed_change_delay``). With ``yellow_decel``, each signalized movement counts as green
+    the part of its yellow a vehicle cannot stop in (``unstoppable_time``) instead of
+    ``yellow_green`` seconds."""
     net = read_net(net_file)
     normal = sorted(road_edges(net), key=lambda e: e.getID())
     roads = {e.getID(): e for e in normal}
@@ -154,17 +156,19 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
         for target, connections in outgoing[group[-1]]:
             conn = min(connections, key=lambda c: c.getFromLane().getIndex())
             length, time = internal_path(net, conn)
+            speed = length / time if time > 0 else math.inf
             signal = None
             if conn.getTLSID():
                 phases, offset = programs[conn.getTLSID()]
-                signal = Signal.from_phases(phases, conn.getTLLinkIndex(), offset, yellow_green)
+                used = yellow_green if yellow_decel is None else unstoppable_time(
+                    roads[group[-1]].getSpeed(), speed, yellow_decel)
+                signal = Signal.from_phases(phases, conn.getTLLinkIndex(), offset, used)
             turn = conn.getDirection() != "s"
             target_link = edge_link[target.getID()]
             node = roads[group[-1]].getToNode()
             if node.getID() not in indexes:
                 indexes[node.getID()] = link_indexes(node)
             right = _yield(node, indexes[node.getID()], conn, connections, lid, edge_link, programs)
-            speed = length / time if time > 0 else math.inf
             parts = (0.0,) * 4 if kinematics is None else speed_change_parts(
                 link_length[lid], roads[group[-1]].getSpeed(), speed, link_length[target_link], target.getSpeed(),
                 *kinematics)
@@ -272,6 +276,18 @@ def short_edges(roads: dict, outgoing: dict, incoming: dict, effective_length: f
             for e in group:
                 group_of[e] = group
     return sorted(set(group_of.values()))
+
+
+def unstoppable_time(approach: float, through: float, decel: float) -> float:
+    """How long before the stop line a vehicle can no longer stop at ``decel`` (m/s^2): the
+    seconds it takes from its braking distance v^2 / 2b at its link's speed ``approach`` to the
+    line, braking to the movement's speed ``through`` over the last (v^2 - u^2) / 2b metres:
+    u^2 / (2 b v) + (v - u) / b; v / 2b straight on. A vehicle that reaches the line within
+    that time of the yellow's onset goes on, as SUMO micro's do (1.54 s at 13.89 m/s and
+    4.5 m/s^2, 1.82 s through an 8 m/s left turn)."""
+    v = approach
+    u = min(through, v)
+    return u * u / (2.0 * decel * v) + (v - u) / decel
 
 
 def speed_change_delay(before: float, through: float, after: float, accel: float, decel: float) -> float:
