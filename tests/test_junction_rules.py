@@ -397,7 +397,8 @@ def test_a_vehicle_behind_a_slow_turner_in_its_one_lane_crosses_at_the_turners_h
     """With movement_speeds, a straight vehicle right behind a left turner on A's one lane
     crosses the turner's own headway after it (l_eff / v_turn + tau_j, above tau_f: it cannot
     pass it and follows it at its speed), a turner behind a straight vehicle its own
-    headway, and a straight one behind a straight one tau_f: 61, +h, +h, +tau_f."""
+    headway, and a straight one behind a straight one tau_f: 61, +h, +h, +tau_f; in a
+    start-up each the longer of its start-up headway and those."""
     net_file = tee_net(tmp_path, [(50, "GG"), (10, "rr")])
     net = lift_network(net_file)
     headway = L_EFF / net.movements[("A", "T")].speed + TAU_J
@@ -406,6 +407,11 @@ def test_a_vehicle_behind_a_slow_turner_in_its_one_lane_crosses_at_the_turners_h
     queue = [Departure(f"v{k}", 45.0 + 0.5 * k, route) for k, route in enumerate(order)]
     times = exits(Engine(net, queue, TAU_F, REACTION, 0.0, movement_speeds=True).run(200), "A")
     assert np.diff(times) == pytest.approx([headway, headway, headway, TAU_F])
+    # in a start-up too: the start-up headway, or the turner's where that is longer
+    startup = (2.72, 2.0, 1.77)
+    times = exits(Engine(net, queue, TAU_F, REACTION, 0.0, movement_speeds=True, startup_headways=startup).run(200),
+                  "A")
+    assert np.diff(times) == pytest.approx([2.72, max(2.0, headway), max(1.77, headway), TAU_F])
 
 
 def test_the_yellow_a_vehicle_cannot_stop_in_by_hand(tmp_path):

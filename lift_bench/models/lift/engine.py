@@ -592,22 +592,25 @@ class Engine:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
         vehicle of a discharge that started at a red (with ``turn_startup``, on a turn at
         least ``tau_turn``, as the authors' code has it), then tau_f (``tau_turn`` on a turning movement), each
-        divided by the lanes; with ``movement_speeds``, at least the movement's own."""
+        divided by the lanes; with ``movement_speeds``, at least the movement's own and, on a
+        one-lane link, the movement's of the vehicle before (which it cannot pass: it
+        reaches the line at that one's speed), start-up or not."""
         lanes = link.lanes
         turning = self.tau_turn is not None and movement is not None and movement.turn
         if 1 <= link.discharged <= len(self.startup_headways):
-            startup = self.startup_headways[link.discharged - 1]
-            if turning and self.turn_startup and startup < self.tau_turn:
-                startup = self.tau_turn
-            return startup / lanes
-        if turning:
+            headway = self.startup_headways[link.discharged - 1]
+            if turning and self.turn_startup and headway < self.tau_turn:
+                headway = self.tau_turn
+            headway /= lanes
+        elif turning:
             return self.tau_turn / lanes
-        headway = link.headway
+        else:
+            headway = link.headway
         if movement is not None and movement.headway > headway:
             headway = movement.headway
         leader = link.prev_move
         if lanes == 1 and leader is not None and leader.headway > headway:
-            headway = leader.headway  # behind a slow turner in its one lane: at its speed
+            headway = leader.headway
         return headway
 
     def _queue_start_loss(self, link: _Link, movement: _Turn) -> float:
