@@ -68,15 +68,17 @@ def vehicle_notes(built: BuiltScenario) -> list[str]:
     return feature_notes(read_build_info(built.folder).get("vehicle_features", {}))
 
 
-def network_of(built: BuiltScenario, p: LiftParams, stop_offset: bool = True) -> Network:
+def network_of(built: BuiltScenario, p: LiftParams, drivers: bool = True) -> Network:
     """The network as the LIFT-family models read it: the route file's vehicle size, the
-    departures' routes (``read_network``), LIFT's FD; the stop offset only if asked (it is
-    LIFT's calibration to micro, not kinematic-wave theory)."""
+    departures' routes (``read_network``), LIFT's FD; the stop offset and the kinematic
+    yellow only with ``drivers`` (they are LIFT's calibration to micro's drivers, as its
+    start-up is, not kinematic-wave theory)."""
     mix = built.vehicle_mix
+    kinematic_yellow = drivers and p.yellow_kinematic and not p.yellow_is_green
     return read_network(built.net, mix.effective_length, p.tau_j, p.yellow_green,
-                        p.stop_offset if stop_offset else None, route_set(built.departures), p.tau_f,
+                        p.stop_offset if drivers else None, route_set(built.departures), p.tau_f,
                         (mix.accel, mix.decel) if p.speed_changes else None,
-                        mix.decel if p.yellow_kinematic and not p.yellow_is_green else None)
+                        mix.decel if kinematic_yellow else None)
 
 
 def route_set(departures: Path) -> set[tuple[str, ...]]:

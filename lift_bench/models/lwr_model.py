@@ -3,7 +3,10 @@
 It shares LIFT's network reader, departures and fundamental diagram (the preset's ``lift``
 section: tau_f, tau_j, yellow_is_green; the route file's vehicle length), so lift and lwr
 are judged on one FD, the one ``fd`` draws. A stop offset is LIFT's calibration to micro's
-stop-line storage, not kinematic-wave theory, so lwr stores k_j L everywhere.
+stop-line storage, not kinematic-wave theory, so lwr stores k_j L everywhere; the kinematic
+yellow (``yellow_kinematic``, micro's drivers who cannot stop) is too, the counterpart of the
+start-up lwr does not have either, so lwr's greens end with the yellow's onset (plus
+``yellow_used``, a plan's explicit effective green).
 """
 
 from __future__ import annotations
@@ -24,13 +27,13 @@ from .lwr.output import write_outputs
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
     """Everything that can make an lwr run fail on its input, checked before any model runs."""
-    check_routes(network_of(built, params.lift, stop_offset=False), route_set(built.departures), built.net.name)
+    check_routes(network_of(built, params.lift, drivers=False), route_set(built.departures), built.net.name)
 
 
 def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
     """What lwr leaves out on this network and how it reads its short edges (as LIFT)."""
     p = params.lift
-    network = network_of(built, p, stop_offset=False)
+    network = network_of(built, p, drivers=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
     notes = (unmodelled(built.net, _gaps(params)) + vehicle_notes(built) + short_edge_notes(network)
              + green_notes(never, [], "lift and lwr", None))
@@ -40,7 +43,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
 def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress=None):
     p = params.lift
     mix = built.vehicle_mix
-    network = network_of(built, p, stop_offset=False)
+    network = network_of(built, p, drivers=False)
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD, params.lwr.min_step)
     engine = LwrEngine(network, read_departures(built.departures, network), p.tau_f, dt, horizon,
                        built.signals_at_route_ends, period=BASE_PERIOD, movement_speeds=p.movement_speeds,

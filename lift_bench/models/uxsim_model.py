@@ -82,7 +82,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
 def _planned(built: BuiltScenario, params: ModelParams):
     """(the network as LIFT reads it, its UXsim plan, the departures on its links)."""
     p = params.lift
-    network = network_of(built, p, stop_offset=False)
+    network = network_of(built, p, drivers=False)
     departures = read_departures(built.departures, network)
     return network, plan(built.net, network, p.yellow_is_green, p.tau_j, [d.route for d in departures]), departures
 
