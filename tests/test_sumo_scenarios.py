@@ -148,6 +148,12 @@ def test_permissive_greens_are_noted_and_protected_ones_are_not(tmp_path):
                                                               "right": (9.3, 2.5, 1.1, "harders")})
     assert "yield in SUMO" in note and "lift and lwr yield there too" in note
     assert "left 7.7 s / 2.9 s (lag rule)" in note and "right 9.3 s / 2.5 s (Harders gate)" in note
+    # lwr's note names its own rule: Harders' capacity for every kind, not LIFT's gate
+    from lift_bench.models.lwr_model import RULES, _gaps
+    from lift_bench.presets import load_preset
+
+    (note,) = notes(grid_files(tmp_path / "o", "opposites"), _gaps(load_preset("paper").for_scenario("grid")), RULES)
+    assert "Harders gate" not in note and "left 7.7 s / 2.9 s (Harders' capacity)" in note
 
 
 def test_actuated_signals_are_noted(tmp_path):

@@ -35,7 +35,8 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     p = params.lift
     network = network_of(built, p, drivers=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
-    notes = (unmodelled(built.net, _gaps(params)) + vehicle_notes(built) + short_edge_notes(network)
+    notes = (unmodelled(built.net, _gaps(params), RULES) + vehicle_notes(built)
+             + short_edge_notes(network)
              + green_notes(never, [], "lift and lwr", None))
     return notes, {**short_edge_facts(network), "never_green": never}
 
@@ -49,6 +50,9 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
                        built.signals_at_route_ends, period=BASE_PERIOD, movement_speeds=p.movement_speeds,
                        gaps=_gaps(params), major_window=params.lwr.major_window)
     return network, engine.run(progress), mix.length
+
+
+RULES = {"harders": "Harders' capacity"}  # what lwr's note calls its one rule (LIFT's gate is another)
 
 
 def _gaps(params: ModelParams) -> dict | None:

@@ -22,8 +22,10 @@ MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
 EXAMPLES = 3
 
 
-def notes(net_file: Path, gaps: dict | None = None) -> list[str]:
-    """``gaps`` (direction -> critical gap, follow-up, ...; None: lift and lwr do not yield)."""
+def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAMES) -> list[str]:
+    """``gaps`` (direction -> critical gap, follow-up, ..., rule; None: lift and lwr do not
+    yield); ``rule_names``: what the model calls each rule (lwr's "harders" is Harders'
+    capacity, not LIFT's gate)."""
     net = sumolib.net.readNet(str(net_file), withPrograms=True)
     programs = {t.getID(): first_program(t) for t in net.getTrafficLights()}
     programs = {tls: p for tls, p in programs.items() if p is not None}
@@ -38,7 +40,7 @@ def notes(net_file: Path, gaps: dict | None = None) -> list[str]:
             out.append(f"{what}: lift and lwr have no yielding and serve them as unhindered, so a difference on "
                        "these links is a model limitation, not a bug")
         else:
-            table = ", ".join(f"{d} {c:g} s / {f:g} s ({RULE_NAMES[rule]})" for d, (c, f, _, rule) in gaps.items())
+            table = ", ".join(f"{d} {c:g} s / {f:g} s ({rule_names[rule]})" for d, (c, f, _, rule) in gaps.items())
             out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
                        f"right of way puts first (critical gap / follow-up and the model's rule, per kind: {table}; "
                        "lwr's is always Harders' capacity); a stop sign stops first, and a zipper merges first come, "
