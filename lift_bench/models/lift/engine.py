@@ -25,8 +25,8 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from ...errors import UserError
-from .network import LinkSpec, Network
-from .priority import harders
+from .network import LinkSpec, Network, queue_start_loss
+from .priority import gate_time
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
 INF = math.inf
@@ -345,8 +345,9 @@ class Engine:
             movement = self._route_moves[visit.vehicle][visit.leg]
             was_empty = not down.queue
             arrive = due + movement.internal_time
-            if self.queue_starts and link.discharged:
-                arrive += self._queue_start_loss(link, movement)
+            if self.queue_starts and link.discharged:  # the n-th of a start at a red
+                arrive += queue_start_loss(movement.speed, self.accel, (link.discharged - 1) // link.lanes,
+                                           self.network.effective_length)
             self._store(down, visit.vehicle, visit.leg + 1, t, due, arrive)
             self._reschedule((link, down) if was_empty else (link,), link, down)
             if movement.yielders:
@@ -504,12 +505,14 @@ class Engine:
         is checked against the signal again. Gap acceptance with the lag to the last major
         vehicle: on Poisson major flows its capacity is Harders' formula. With the ``harders``
         rule (``gate``) instead, it crosses a headway after its link's last exit, the headway
-        of Harders' capacity against its foes' averaged flow then (``_gate``)."""
+        of Harders' capacity against its foes' averaged flow then (``gate_time``)."""
         for _ in range(50):
             if not movement.right.at(supply):
                 return due, supply, onset
             if movement.gate:
-                earliest = self._gate(link.prev_exit, movement, supply)
+                foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
+                earliest = gate_time(link.prev_exit, foes, movement.lanes, movement.critical_gap,
+                                     movement.follow_up * movement.lanes, self.major_window, supply)
             else:
                 earliest = link.prev_exit + movement.follow_up
                 for foe in movement.foes:
@@ -548,38 +551,6 @@ class Engine:
             return -INF
         return link.exit_key[1]
 
-    def _gate(self, previous: float, movement: _Turn, t: float) -> float:
-        """The first time s >= ``t`` at which s - ``previous`` is at least the headway of
-        Harders' capacity (over the movement's lanes) against its foes' flow at s. The flow
-        only decays between their crossings (each reschedules the head), so the headway only
-        shrinks with s: the time is bracketed by doubling steps of the averaging window (a
-        heavy flow's headway can be astronomically long until it has decayed) and then
-        found by bisection, to a microsecond."""
-        window, t_c, t_f = self.major_window, movement.critical_gap, movement.follow_up * movement.lanes
-        foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
-
-        def late(s: float) -> bool:  # s falls short of the headway
-            major = sum(rate * math.exp(-max(0.0, s - at) / window) for rate, at in foes)
-            capacity = movement.lanes * harders(major, t_c, t_f)
-            return capacity <= 0.0 or s - previous < 1.0 / capacity - EPS
-
-        if not late(t):
-            return t
-        low, step = t, window
-        high = t + step
-        while late(high):  # the flow falls by e^-(step / window) per step: a few dozen at most
-            low, step = high, 2.0 * step
-            high = t + step
-        while high - low > 1e-6:
-            mid = 0.5 * (low + high)
-            if not low < mid < high:  # the floats between them are exhausted
-                break
-            if late(mid):
-                low = mid
-            else:
-                high = mid
-        return high
-
     def _exit_signal(self, link: _Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it
         leaves freely, as SUMO's vehicles arrive before the stop line), unless the scenario
@@ -612,16 +583,6 @@ class Engine:
         if lanes == 1 and leader is not None and leader.headway > headway:
             headway = leader.headway
         return headway
-
-    def _queue_start_loss(self, link: _Link, movement: _Turn) -> float:
-        """The time the n-th vehicle of a discharge that started at a red loses after the stop
-        line, accelerating at ``accel`` from the speed it reached over the n - 1 jam spacings
-        before it (per lane) to its movement's u: (u - v)^2 / 2au, v = sqrt(2a (n - 1) l_eff);
-        the headways at the line are the start-up's, the rest is lost on the way on (2.7 s for
-        the first at 13.89 m/s and 2.6 m/s^2, 0.8 s for the second, nothing from the fifth)."""
-        u, a = movement.speed, self.accel
-        v = math.sqrt(2.0 * a * ((link.discharged - 1) // link.lanes) * self.network.effective_length)
-        return 0.0 if v >= u or u == INF else (u - v) ** 2 / (2.0 * a * u)
 
     def _due(self, supply: float) -> float:
         """The step at which an event due at ``supply`` happens: the first step at or after

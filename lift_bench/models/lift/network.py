@@ -290,6 +290,18 @@ def unstoppable_time(approach: float, through: float, decel: float) -> float:
     return u * u / (2.0 * decel * v) + (v - u) / decel
 
 
+def queue_start_loss(speed: float, accel: float, position: int, effective_length: float) -> float:
+    """The time a vehicle that left a queue at a red loses after the stop line, accelerating
+    at ``accel`` to its movement's ``speed`` u from the speed it reached over the
+    ``position`` jam spacings it stood behind the line (per lane): (u - v)^2 / 2au,
+    v = sqrt(2a position l_eff); 2.7 s for the first at 13.89 m/s and 2.6 m/s^2, 0.8 s for
+    the second, nothing from the fifth (the start-up headways are the stop line's part)."""
+    if speed == math.inf:
+        return 0.0
+    v = math.sqrt(2.0 * accel * position * effective_length)
+    return 0.0 if v >= speed else (speed - v) ** 2 / (2.0 * accel * speed)
+
+
 def speed_change_delay(before: float, through: float, after: float, accel: float, decel: float) -> float:
     """The time a vehicle loses passing a movement at free flow: braking from ``before`` (its
     link's speed) to the slowest of the three at rate ``decel``, accelerating to ``after``

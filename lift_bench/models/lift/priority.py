@@ -1,6 +1,7 @@
 """Right of way at a junction: which movements yield, to which, and when, read once from the
 net's ``<request>`` rows (their ``response``: the links a link must let go first) and each
-connection's state.
+connection's state; and the capacity a yielding stream has (Harders' formula, the gate
+LIFT builds on it).
 
 A movement yields when SUMO makes it yield: at a junction without a signal, a minor link
 (``m``), one of equal rank (``=``, right before left) or a stop (``s``, ``w``: it stops
@@ -90,3 +91,36 @@ def harders(major: float, critical_gap: float, follow_up: float) -> float:
     if major <= 1e-12:
         return 1.0 / follow_up
     return major * math.exp(-major * critical_gap) / -math.expm1(-major * follow_up)
+
+
+def gate_time(previous: float, foes, lanes: int, critical_gap: float, follow_up: float, window: float,
+              t: float) -> float:
+    """The Harders gate: the first time s >= ``t`` at which s - ``previous`` is at least the
+    headway of Harders' capacity (over ``lanes``, each one ``follow_up``) against the foes'
+    flow at s, each foe (rate veh/s, at time) an exponential average over ``window`` that
+    only decays after its time. The flow only decays between foe crossings (each reschedules
+    the head), so the headway only shrinks with s: the time is bracketed by doubling steps of
+    the window (a heavy flow's headway can be astronomically long until it has decayed),
+    then found by bisection, to a microsecond."""
+
+    def late(s: float) -> bool:  # s falls short of the headway
+        major = sum(rate * math.exp(-max(0.0, s - at) / window) for rate, at in foes)
+        capacity = lanes * harders(major, critical_gap, follow_up)
+        return capacity <= 0.0 or s - previous < 1.0 / capacity - 1e-9
+
+    if not late(t):
+        return t
+    low, step = t, window
+    high = t + step
+    while late(high):  # the flow falls by e^-(step / window) per step: a few dozen at most
+        low, step = high, 2.0 * step
+        high = t + step
+    while high - low > 1e-6:
+        mid = 0.5 * (low + high)
+        if not low < mid < high:  # the floats between them are exhausted
+            break
+        if late(mid):
+            low = mid
+        else:
+            high = mid
+    return high
