@@ -21,7 +21,9 @@ from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
 
 
-STANDING = ("", "0", "0.0", "0.00")  # departSpeed values of a start from a standstill (SUMO's default: 0)
+# departSpeed values of a start from a standstill; none given is SUMO 1.28's default.departspeed
+# "avg", the lane's average speed (its speed limit on an empty lane), not 0
+STANDING = ("0", "0.0", "0.00")
 
 
 def read_departures(path: Path, network=None) -> list[Departure]:
