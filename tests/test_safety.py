@@ -287,19 +287,20 @@ def test_an_edited_sweep_file_is_refused_naming_its_key(tmp_path, edit, says):
 # --- what lift, lwr and uxsim leave out of a vehicle ------------------------------------
 
 def test_what_the_engines_leave_out_of_a_vehicle_is_counted_in_the_notes(tmp_path):
-    """Stops, a mid-edge departure, a departure speed, an arrival position, a lane index and
-    a rerouting device: each is counted in the run's notes and the manifest; a vehicle
-    that asks for none of them is not."""
+    """Stops, a mid-edge departure, a departure speed, an arrival position, a lane index, a
+    rerouting device and a spread of desired speeds (SUMO's default type has one): each is
+    counted in the run's notes and the manifest; a vehicle that asks for none of them is not."""
     from tests.lift_nets import chain_net
 
     net = chain_net(tmp_path / "net", [("A", 300.0, 2), ("B", 300.0, 2)])
     (tmp_path / "r.xml").write_text("""<routes>
         <vType id="rr"><param key="has.rerouting.device" value="true"/></vType>
+        <vType id="fixed" speedDev="0"/>
         <vehicle id="stops" depart="1"><route edges="A B"/><stop lane="B_0" endPos="200" duration="120"/></vehicle>
         <vehicle id="mid" depart="2" departPos="150" departSpeed="5"><route edges="A B"/></vehicle>
         <vehicle id="early" depart="3" arrivalPos="100" departLane="1"><route edges="A B"/></vehicle>
         <vehicle id="rerouted" depart="4" type="rr"><route edges="A B"/></vehicle>
-        <vehicle id="plain" depart="5" departLane="best" departPos="base" departSpeed="max"><route edges="A B"/></vehicle>
+        <vehicle id="plain" depart="5" type="fixed" departLane="best" departPos="base" departSpeed="max"><route edges="A B"/></vehicle>
     </routes>""")
     (tmp_path / "s.yaml").write_text(f"name: feat\nkind: sumo\nnet: {net}\nroutes: [r.xml]\nhorizon: 600\n")
     proc = liftbench("run", str(tmp_path / "s.yaml"), "--models", "micro,lift,lwr", "--out", str(tmp_path / "out"),
@@ -314,6 +315,9 @@ def test_what_the_engines_leave_out_of_a_vehicle_is_counted_in_the_notes(tmp_pat
         "1 vehicle(s) arrive before the edge's end (arrivalPos): lift, lwr and uxsim leave at its end",
         "1 vehicle(s) depart on a given lane: lift, lwr and uxsim pool an edge's lanes",
         "1 vehicle(s) carry a rerouting device: SUMO may change their routes, lift, lwr and uxsim drive the given ones",
+        "4 vehicle(s) draw a desired speed of their own (their vType's speed factor spread; SUMO's default speedDev "
+        "0.1 where it sets none): in micro slow drivers lead platoons, lift, lwr and uxsim drive every vehicle at the "
+        "speed limit",
     ]), notes
     assert all(f"note: {n}" in proc.stderr for n in notes)
 

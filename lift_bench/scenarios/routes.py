@@ -41,7 +41,7 @@ class RouteVehicle:
     route: str  # the group travel times are reported for (see ``write_departures``)
     depart_lane: str
     features: tuple[str, ...] = ()  # what SUMO drives of it that LIFT, lwr and uxsim do not (``FEATURES``)
-    depart_speed: str = ""  # as given ("": SUMO's default, from a standstill)
+    depart_speed: str = ""  # as given ("": SUMO's default, the lane's average speed)
 
 
 # What a vehicle may ask of SUMO that LIFT, lwr and uxsim do not do, in words for the run's
@@ -58,6 +58,9 @@ FEATURES = {
     "arrivalSpeed": "arrive at a given speed: lift, lwr and uxsim keep theirs",
     "via": "give via edges: every model drives the route duarouter made through them",
     "rerouting": "carry a rerouting device: SUMO may change their routes, lift, lwr and uxsim drive the given ones",
+    "speedFactor": "draw a desired speed of their own (their vType's speed factor spread; SUMO's default speedDev "
+                   "0.1 where it sets none): in micro slow drivers lead platoons, lift, lwr and uxsim drive every "
+                   "vehicle at the speed limit",
 }
 _MATCHED = {  # the values of each attribute that the engines' rules already match
     "departLane": {"", "best", "first", "free", "allowed", "random"},
@@ -69,8 +72,10 @@ _MATCHED = {  # the values of each attribute that the engines' rules already mat
 }
 
 
-def _features(el, route_stops: bool, vtype_reroutes: bool) -> tuple[str, ...]:
+def _features(el, route_stops: bool, vtype_reroutes: bool, vtype_spreads: bool) -> tuple[str, ...]:
     found = [name for name, matched in _MATCHED.items() if el.get(name, "") not in matched]
+    if vtype_spreads:
+        found.append("speedFactor")
     if el.find("stop") is not None or route_stops:
         found.append("stops")
     if el.get("via"):
@@ -78,6 +83,19 @@ def _features(el, route_stops: bool, vtype_reroutes: bool) -> tuple[str, ...]:
     if vtype_reroutes or _reroutes(el):
         found.append("rerouting")
     return tuple(sorted(found))
+
+
+def _spreads_speed(vtype) -> bool:
+    """Whether a vType's vehicles draw different speed factors (None: SUMO's default type):
+    a speedFactor distribution with a spread, else a speedDev above 0, SUMO's default 0.1
+    for cars where none is given (a plain speedFactor is the mean it spreads around)."""
+    if vtype is None:
+        return True
+    factor = vtype.get("speedFactor", "")
+    if factor.startswith("norm"):
+        parts = factor[factor.find("(") + 1:factor.rfind(")")].split(",")
+        return len(parts) > 1 and parts[1].strip() not in ("0", "0.0", "0.00")
+    return vtype.get("speedDev", "0.1").strip() not in ("0", "0.0", "0.00")
 
 
 def _reroutes(el) -> bool:
@@ -198,9 +216,11 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
     source = routes.name
     named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5, *PASSENGER_KINEMATICS)}, []
     stops, reroute = set(), set()  # named routes with stops, vTypes with a rerouting device
+    spread = {DEFAULT_VTYPE: _spreads_speed(None)}  # vType -> its vehicles draw their own speed factor
     for _, el in ET.iterparse(routes, events=("end",)):
         if el.tag == "vType":
             vtypes[el.get("id")] = _vtype(el, source)
+            spread[el.get("id")] = _spreads_speed(el)
             if _reroutes(el):
                 reroute.add(el.get("id"))
         elif el.tag == "route" and el.get("id"):
@@ -224,7 +244,7 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
-                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute),
+                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, spread[vtype]),
                                          el.get("departSpeed", "")))
             el.clear()
     return vehicles, vtypes
