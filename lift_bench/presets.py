@@ -196,6 +196,11 @@ class LiftParams:
                    "of accelerating from the speed it reached in the queue to its movement's (the n-th of a "
                    "discharge from n - 1 jam spacings back)",
     )
+    speed_factors: bool = field(
+        False, doc="each vehicle drives its links at its own desired speed, a speed factor drawn (seeded) from its "
+                   "vType's spread as SUMO draws them (SUMO's default speedDev 0.1 where a type sets none); a fast "
+                   "vehicle behind a slow one waits behind it",
+    )
     yielding: bool = field(True, doc="movements yield as SUMO's right of way says (gap acceptance, ``gaps``)")
     gaps: Gaps = field(Gaps(), doc="critical gap and follow-up time of yielding movements, per direction")
     major_window: float = field(60.0, check=_seconds(600.0), doc="with a gap rule ``harders``: the time (s) over "

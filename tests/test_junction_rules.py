@@ -455,3 +455,28 @@ def test_a_start_from_a_queue_at_a_red_costs_its_acceleration_after_the_line(tmp
     free = [v.ready for v in sorted(runs[0].visits["S"], key=lambda v: v.vehicle)]
     assert np.array(ready) - np.array(free) == pytest.approx(lost)
     assert np.array(runs[1].arrived) - np.array(runs[0].arrived) == pytest.approx([lost[0]] * 6)
+
+
+def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_behind_a_slow_one(tmp_path):
+    """A vehicle with speed factor 0.5 needs twice its links' free time; one at 1.2 behind it
+    on the one-lane link cannot pass it and leaves a tau_f after it; the draws follow the
+    vType's normc(mean, dev, min, max) within its bounds, the same for the same seed."""
+    from lift_bench.models.lift_model import with_speed_factors
+    from lift_bench.scenarios.routes import VehicleMix, VehicleType, speed_factor
+    import xml.etree.ElementTree as ET
+
+    net = lift_network(tee_net(tmp_path, [(100, "GG")]))
+    w = net.links["A"].length / net.links["A"].speed
+    slow = [Departure("s", 0.0, ("A", "S"), speed_factor=0.5)]
+    assert exits(Engine(net, slow, TAU_F, REACTION, 0.0).run(300), "A") == pytest.approx([2 * w])
+    both = slow + [Departure("f", 1.0, ("A", "S"), speed_factor=1.2)]
+    assert exits(Engine(net, both, TAU_F, REACTION, 0.0).run(300), "A") == pytest.approx([2 * w, 2 * w + TAU_F])
+    assert speed_factor(None) == (1.0, 0.1, 0.2, 2.0)
+    assert speed_factor(ET.fromstring('<vType id="t" speedFactor="normc(1.1,0.2,0.9,1.3)"/>')) == (1.1, 0.2, 0.9, 1.3)
+    assert speed_factor(ET.fromstring('<vType id="t" speedDev="0"/>'))[1] == 0.0
+    mix = VehicleMix((VehicleType("t", 5.0, 2.5, 2000, speed_factor=(1.1, 0.2, 0.9, 1.3)),))
+    departures = [Departure(f"v{k}", float(k), ("A", "S"), vtype="t") for k in range(2000)]
+    drawn = np.array([d.speed_factor for d in with_speed_factors(departures, mix, 7)])
+    assert drawn.min() >= 0.9 and drawn.max() <= 1.3 and 1.05 < drawn.mean() < 1.15 and drawn.std() > 0.1
+    again = np.array([d.speed_factor for d in with_speed_factors(departures, mix, 7)])
+    assert (drawn == again).all()

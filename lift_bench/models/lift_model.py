@@ -8,7 +8,10 @@ mean, see ``scenarios.routes.VehicleMix``), so it runs on any SUMO network.
 from __future__ import annotations
 
 import csv
+import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
@@ -42,6 +45,27 @@ def read_departures(path: Path, network=None) -> list[Departure]:
         return [Departure(row["id"], float(row["depart"]), route(row["edges"]), row["type"],
                           row.get("depart_speed", "") in STANDING)
                 for row in csv.DictReader(fh)]
+
+
+def with_speed_factors(departures: list[Departure], mix, seed: int) -> list[Departure]:
+    """``departures`` each with a speed factor drawn from its vType's normc(mean, dev, min,
+    max) (a normal redrawn until it falls within the bounds, as SUMO's), in departure order
+    from a generator seeded by the scenario's seed: the spread SUMO gives its vehicles,
+    not its draws."""
+    factors = {t.id: t.speed_factor for t in mix.types}
+    rng = np.random.default_rng(seed)
+    out = []
+    for d in departures:
+        mean, dev, lo, hi = factors.get(d.vtype, (1.0, 0.0, 1.0, 1.0))
+        f = mean
+        if dev > 0:
+            for _ in range(100):
+                f = rng.normal(mean, dev)
+                if lo <= f <= hi:
+                    break
+            f = min(max(f, lo), hi)
+        out.append(dataclasses.replace(d, speed_factor=float(f)) if f != 1.0 else d)
+    return out
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
@@ -97,6 +121,8 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     mix = built.vehicle_mix
     network = network_of(built, p)
     departures = read_departures(built.departures, network)
+    if p.speed_factors:
+        departures = with_speed_factors(departures, mix, built.seed)
     log = StayLog(stays, departures, network, horizon) if period and stays is not None else None
     sums = EdgeSums(network, period, horizon, departures, log) if period else None
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,

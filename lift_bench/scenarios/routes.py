@@ -85,17 +85,18 @@ def _features(el, route_stops: bool, vtype_reroutes: bool, vtype_spreads: bool) 
     return tuple(sorted(found))
 
 
-def _spreads_speed(vtype) -> bool:
-    """Whether a vType's vehicles draw different speed factors (None: SUMO's default type):
-    a speedFactor distribution with a spread, else a speedDev above 0, SUMO's default 0.1
-    for cars where none is given (a plain speedFactor is the mean it spreads around)."""
-    if vtype is None:
-        return True
-    factor = vtype.get("speedFactor", "")
+def speed_factor(vtype) -> tuple[float, float, float, float]:
+    """A vType's speed factor as SUMO draws it, normc(mean, dev, min, max) (None: SUMO's default
+    type): its speedFactor distribution, else a plain speedFactor (1 if none) spread by its
+    speedDev, SUMO's default 0.1 for cars where none is given, within [0.2, 2]."""
+    factor = "" if vtype is None else vtype.get("speedFactor", "")
     if factor.startswith("norm"):
-        parts = factor[factor.find("(") + 1:factor.rfind(")")].split(",")
-        return len(parts) > 1 and parts[1].strip() not in ("0", "0.0", "0.00")
-    return vtype.get("speedDev", "0.1").strip() not in ("0", "0.0", "0.00")
+        parts = [float(x) for x in factor[factor.find("(") + 1:factor.rfind(")")].split(",")]
+        mean, dev = parts[0], parts[1] if len(parts) > 1 else 0.0
+        lo, hi = (parts[2], parts[3]) if len(parts) > 3 else (0.2, 2.0)
+        return mean, dev, lo, hi
+    dev = "0.1" if vtype is None else vtype.get("speedDev", "0.1")
+    return float(factor or 1.0), float(dev), 0.2, 2.0
 
 
 def _reroutes(el) -> bool:
@@ -131,6 +132,7 @@ class VehicleType:
     vehicles: int
     accel: float = PASSENGER_KINEMATICS[0]
     decel: float = PASSENGER_KINEMATICS[1]
+    speed_factor: tuple[float, float, float, float] = (1.0, 0.0, 1.0, 1.0)  # SUMO's normc(mean, dev, min, max)
 
     @property
     def effective_length(self) -> float:
@@ -196,8 +198,9 @@ def _float(element, key: str, default: float | None, source: str) -> float:
         raise UserError(f"{source}: {element.tag} {element.get('id')!r}: {key}={value!r} is not a number") from None
 
 
-def _vtype(element, source: str) -> tuple[float, float, float, float]:
-    """(length, minGap, accel, decel) of a vType, SUMO's defaults for its vClass where it gives none."""
+def _vtype(element, source: str) -> tuple:
+    """(length, minGap, accel, decel, speed factor) of a vType, SUMO's defaults for its vClass
+    where it gives none."""
     vclass = element.get("vClass", "passenger")
     default_length = VCLASS_LENGTH.get(vclass)
     if default_length is None and element.get("length") is None:
@@ -205,22 +208,25 @@ def _vtype(element, source: str) -> tuple[float, float, float, float]:
                         "(give length and minGap to use it)")
     default_gap = 0.5 if vclass == "bicycle" else 2.5
     accel, decel = VCLASS_KINEMATICS.get(vclass, PASSENGER_KINEMATICS)
+    try:
+        factor = speed_factor(element)
+    except ValueError:
+        raise UserError(f"{source}: vType {element.get('id')!r}: speedFactor/speedDev "
+                        f"{element.get('speedFactor', '')!r}/{element.get('speedDev', '')!r} is not a number or normc(...)")
     return (_float(element, "length", default_length, source), _float(element, "minGap", default_gap, source),
-            _float(element, "accel", accel, source), _float(element, "decel", decel, source))
+            _float(element, "accel", accel, source), _float(element, "decel", decel, source), factor)
 
 
 def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[list[RouteVehicle], dict]:
     """The vehicles of a built route file in file order, and its vTypes (id -> (length,
-    minGap, accel, decel)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
+    minGap, accel, decel, speed factor)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
     else ``first>last`` edge."""
     source = routes.name
-    named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5, *PASSENGER_KINEMATICS)}, []
+    named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5, *PASSENGER_KINEMATICS, speed_factor(None))}, []
     stops, reroute = set(), set()  # named routes with stops, vTypes with a rerouting device
-    spread = {DEFAULT_VTYPE: _spreads_speed(None)}  # vType -> its vehicles draw their own speed factor
     for _, el in ET.iterparse(routes, events=("end",)):
         if el.tag == "vType":
             vtypes[el.get("id")] = _vtype(el, source)
-            spread[el.get("id")] = _spreads_speed(el)
             if _reroutes(el):
                 reroute.add(el.get("id"))
         elif el.tag == "route" and el.get("id"):
@@ -244,7 +250,7 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
-                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, spread[vtype]),
+                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, vtypes[vtype][4][1] > 0),
                                          el.get("departSpeed", "")))
             el.clear()
     return vehicles, vtypes
@@ -279,7 +285,7 @@ def mix_of(vehicles: list[RouteVehicle], vtypes: dict) -> VehicleMix:
     counts: dict[str, int] = {}
     for v in vehicles:
         counts[v.type] = counts.get(v.type, 0) + 1
-    return VehicleMix(tuple(VehicleType(t, vtypes[t][0], vtypes[t][1], n, vtypes[t][2], vtypes[t][3])
+    return VehicleMix(tuple(VehicleType(t, vtypes[t][0], vtypes[t][1], n, vtypes[t][2], vtypes[t][3], vtypes[t][4])
                             for t, n in sorted(counts.items())))
 
 

@@ -39,7 +39,8 @@ class Departure:
     depart: float
     route: tuple[str, ...]
     vtype: str = "DEFAULT_VEHTYPE"  # only reported (tripinfo): the engine has one vehicle size
-    standing: bool = False  # departs from a standstill (SUMO's default departSpeed 0)
+    standing: bool = False  # departs from a standstill (departSpeed 0)
+    speed_factor: float = 1.0  # its desired speed over the speed limit (SUMO's speedFactor)
 
 
 @dataclass(slots=True)
@@ -215,6 +216,9 @@ class Engine:
         self.now = 0.0  # the step being processed
         self.links = {lid: _Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
         self.departures = tuple(departures)
+        # per vehicle, 1 / its speed factor, where any vehicle has one (None: all drive at the limit)
+        self._slowness = ([1.0 / d.speed_factor for d in self.departures]
+                          if any(d.speed_factor != 1.0 for d in self.departures) else None)
         self.entered: list = [None] * len(self.departures)
         self.arrived: list = [None] * len(self.departures)
         self._heap: list = []
@@ -370,7 +374,7 @@ class Engine:
         self._reschedule(new_heads, None, link)
 
     def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
-        ready = arrive + link.free_time
+        ready = arrive + (link.free_time if self._slowness is None else link.free_time * self._slowness[vehicle])
         if self.accel is not None:  # slower to the stop line: speed changes, a standing start
             ready += self._route_delays[vehicle][leg]
             if leg == 0 and self.departures[vehicle].standing:
