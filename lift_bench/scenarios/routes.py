@@ -85,18 +85,27 @@ def _features(el, route_stops: bool, vtype_reroutes: bool, vtype_spreads: bool) 
     return tuple(sorted(found))
 
 
+DEFAULT_SPEED_FACTOR = (1.0, 0.1, 0.2, 2.0)  # SUMO's for cars: normc(1, 0.1, 0.2, 2)
+
+
 def speed_factor(vtype) -> tuple[float, float, float, float]:
     """A vType's speed factor as SUMO draws it, normc(mean, dev, min, max) (None: SUMO's default
-    type): its speedFactor distribution, else a plain speedFactor (1 if none) spread by its
-    speedDev, SUMO's default 0.1 for cars where none is given, within [0.2, 2]."""
-    factor = "" if vtype is None else vtype.get("speedFactor", "")
-    if factor.startswith("norm"):
-        parts = [float(x) for x in factor[factor.find("(") + 1:factor.rfind(")")].split(",")]
-        mean, dev = parts[0], parts[1] if len(parts) > 1 else 0.0
-        lo, hi = (parts[2], parts[3]) if len(parts) > 3 else (0.2, 2.0)
-        return mean, dev, lo, hi
-    dev = "0.1" if vtype is None else vtype.get("speedDev", "0.1")
-    return float(factor or 1.0), float(dev), 0.2, 2.0
+    type): its norm/normc speedFactor, else a plain speedFactor (1 if none) spread by its
+    speedDev, SUMO's default 0.1 for cars where none is given, within [0.2, 2]; a
+    distribution of another kind, SUMO's default spread (only lift's ``speed_factors``
+    draws from it, and the notes count it)."""
+    if vtype is None:
+        return DEFAULT_SPEED_FACTOR
+    factor = vtype.get("speedFactor", "").strip()
+    try:
+        if factor.startswith("norm"):
+            parts = [float(x) for x in factor[factor.find("(") + 1:factor.rfind(")")].split(",")]
+            mean, dev = parts[0], parts[1] if len(parts) > 1 else 0.0
+            lo, hi = (parts[2], parts[3]) if len(parts) > 3 else (0.2, 2.0)
+            return mean, dev, lo, hi
+        return float(factor or 1.0), float(vtype.get("speedDev", "0.1")), 0.2, 2.0
+    except ValueError:
+        return DEFAULT_SPEED_FACTOR
 
 
 def _reroutes(el) -> bool:
@@ -208,13 +217,8 @@ def _vtype(element, source: str) -> tuple:
                         "(give length and minGap to use it)")
     default_gap = 0.5 if vclass == "bicycle" else 2.5
     accel, decel = VCLASS_KINEMATICS.get(vclass, PASSENGER_KINEMATICS)
-    try:
-        factor = speed_factor(element)
-    except ValueError:
-        raise UserError(f"{source}: vType {element.get('id')!r}: speedFactor/speedDev "
-                        f"{element.get('speedFactor', '')!r}/{element.get('speedDev', '')!r} is not a number or normc(...)")
     return (_float(element, "length", default_length, source), _float(element, "minGap", default_gap, source),
-            _float(element, "accel", accel, source), _float(element, "decel", decel, source), factor)
+            _float(element, "accel", accel, source), _float(element, "decel", decel, source), speed_factor(element))
 
 
 def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[list[RouteVehicle], dict]:
