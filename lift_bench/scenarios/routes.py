@@ -253,8 +253,9 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
                 raise UserError(f"{source}: vehicle {vid!r}: vType {vtype!r} is not defined")
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
+            spreads = vtypes[vtype][4][1] > 0  # its speed factor's deviation
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
-                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, vtypes[vtype][4][1] > 0),
+                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, spreads),
                                          el.get("departSpeed", "")))
             el.clear()
     return vehicles, vtypes

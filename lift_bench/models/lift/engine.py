@@ -166,7 +166,7 @@ class _Turn:
     lanes: int = 1
     foes: tuple = ()  # the _Turns it yields to
     source: "_Link | None" = None  # the link it leaves (as a foe: where its head stands)
-    speed: float = INF  # the speed it crosses the stop line at, free (m/s): its internal lane's or its link's, the slower
+    speed: float = INF  # its free speed over the stop line (m/s): its internal lane's or its link's, the slower
     last: float = -INF  # exact due time of its last crossing
     rate: float = 0.0  # as a foe: its exponentially averaged flow (veh/s) at ``rate_time``
     rate_time: float = 0.0
