@@ -49,9 +49,9 @@ def read_departures(path: Path, network=None) -> list[Departure]:
 
 def with_speed_factors(departures: list[Departure], mix, seed: int) -> list[Departure]:
     """``departures`` each with a speed factor drawn from its vType's normc(mean, dev, min,
-    max) (a normal redrawn until it falls within the bounds, as SUMO's), in departure order
-    from a generator seeded by the scenario's seed: the spread SUMO gives its vehicles,
-    not its draws."""
+    max) (a normal redrawn until it falls within the bounds, clipped after 100 tries), in
+    departure order from a generator seeded by the scenario's seed: the spread SUMO gives
+    its vehicles, not SUMO's own draws."""
     factors = {t.id: t.speed_factor for t in mix.types}
     rng = np.random.default_rng(seed)
     out = []
