@@ -253,7 +253,7 @@ class Engine:
             movement = self.network.movements[key]
             signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
             turn = cache[key] = _Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
-            turn.speed = min(movement.speed, self.network.links[key[0]].speed)
+            turn.speed = min(movement.speed, turn.source.spec.speed)
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
@@ -267,7 +267,7 @@ class Engine:
                     turn.delay += approach
                 turn.foes = tuple(self._movement(foe, cache) for foe in right.foes)
                 for foe in turn.foes:
-                    foe.yielders.append((self.links[key[0]], turn))
+                    foe.yielders.append((turn.source, turn))
         return cache[key]
 
     # --- stepping: the two methods that define the semantics ---------------------------
@@ -358,9 +358,7 @@ class Engine:
                 movement.last = due
                 decay = math.exp(-max(0.0, due - movement.rate_time) / self.major_window)
                 movement.rate, movement.rate_time = movement.rate * decay + 1.0 / self.major_window, due
-                for waiting, turn in movement.yielders:  # their gap is gone: later
-                    if waiting.head_move is turn and waiting is not link:
-                        self._schedule_exit(waiting)
+                self._reschedule_yielders(movement, link)  # their gap is gone: later
         else:
             self.arrived[visit.vehicle] = t
             self._reschedule((link,), link, None)
@@ -445,9 +443,13 @@ class Engine:
             link.exit_room = room = self._route_links[vehicle][leg + 1].entry_supply(movement.internal_time)
             self._set_exit(link, head, movement, own if own >= room else room)
             if movement.yielders and movement.right is None and movement.signal is not None:
-                for waiting, turn in movement.yielders:  # a new head at the red they must let go first
-                    if waiting.head_move is turn and waiting is not link:
-                        self._schedule_exit(waiting)
+                self._reschedule_yielders(movement, link)  # a new head at the red they must let go first
+
+    def _reschedule_yielders(self, movement: _Turn, link: _Link) -> None:
+        """Schedule afresh the heads (off links other than ``link``) that yield to ``movement``."""
+        for waiting, turn in movement.yielders:
+            if waiting.head_move is turn and waiting is not link:
+                self._schedule_exit(waiting)
 
     def _refresh_exit(self, link: _Link, down: _Link) -> None:
         """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
