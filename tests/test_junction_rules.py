@@ -13,7 +13,7 @@ import sumolib
 from lift_bench.calibration.junctions import JunctionMovement, Vehicle, build
 from lift_bench.calibration.gap_fits import fit_gaps, fit_lag_rule, harders, lag_rule_counts
 from lift_bench.models.lift import Departure, Engine, read_network
-from lift_bench.models.lift.network import speed_change_delay
+from lift_bench.models.lift.kinematics import speed_change_delay
 from lift_bench.models.lift.signals import Signal
 from lift_bench.models.lift.priority import harders as harders_veh_s
 from lift_bench.models.lwr import LwrEngine
@@ -82,7 +82,7 @@ def test_speed_changes_are_lost_where_the_vehicle_brakes_and_accelerates():
     = 0.2713 s, the other 0.1656 s of its 0.4369 s upstream; accelerating takes 29.0 m, so a
     200 m target link takes all 0.7561 s of it, a 10 m one (sqrt(6.5^2 + 2 x 2.6 x 10) - 6.5) / 2.6
     - 10 / 13.89 = 0.5140 s. The parts add up to the whole."""
-    from lift_bench.models.lift.network import speed_change_parts
+    from lift_bench.models.lift.kinematics import speed_change_parts
 
     parts = speed_change_parts(5.0, 13.89, 6.5, 200.0, 13.89, 2.6, 4.5)
     assert parts == pytest.approx((0.2713, 0.1656, 0.7561, 0.0), abs=1e-3)
@@ -419,7 +419,7 @@ def test_the_yellow_a_vehicle_cannot_stop_in_by_hand(tmp_path):
     the last (v^2 - u^2) / 2b metres, u^2 / 2bv + (v - u) / b = 0.512 + 1.309 s. With
     ``yellow_decel`` each signalized movement's green runs on for its own time, at most the
     yellow: A -> T (the tee's left turn) longer than A -> S."""
-    from lift_bench.models.lift.network import unstoppable_time
+    from lift_bench.models.lift.kinematics import unstoppable_time
 
     assert unstoppable_time(13.89, 13.89, 4.5) == pytest.approx(13.89 / 9.0)
     assert unstoppable_time(13.89, 8.0, 4.5) == pytest.approx(64.0 / (9.0 * 13.89) + 5.89 / 4.5)

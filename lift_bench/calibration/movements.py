@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..models.lift.network import speed_change_delay, unstoppable_time
+from ..models.lift.kinematics import speed_change_delay, unstoppable_time
 from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
 from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements

@@ -25,7 +25,8 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from ...errors import UserError
-from .network import LinkSpec, Network, queue_start_loss
+from .kinematics import queue_start_loss
+from .network import LinkSpec, Network
 from .priority import gate_time
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)

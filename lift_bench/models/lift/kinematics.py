@@ -1,0 +1,64 @@
+"""The time a vehicle loses to its own kinematics, at its accel and decel: braking to a
+movement's lower speed and accelerating after it (``speed_change_delay``, split where it
+happens by ``speed_change_parts``), starting from a queue at a red (``queue_start_loss``),
+and how long before the stop line it can no longer stop for a yellow (``unstoppable_time``).
+Pure formulas: the network reader and the engine apply them.
+"""
+
+from __future__ import annotations
+
+import math
+
+
+def unstoppable_time(approach: float, through: float, decel: float) -> float:
+    """How long before the stop line a vehicle can no longer stop at ``decel`` (m/s^2): the
+    seconds it takes from its braking distance v^2 / 2b at its link's speed ``approach`` to the
+    line, braking to the movement's speed ``through`` over the last (v^2 - u^2) / 2b metres:
+    u^2 / (2 b v) + (v - u) / b; v / 2b straight on. A vehicle that reaches the line within
+    that time of the yellow's onset goes on, as SUMO micro's do (1.54 s at 13.89 m/s and
+    4.5 m/s^2, 1.82 s through an 8 m/s left turn)."""
+    v = approach
+    u = min(through, v)
+    return u * u / (2.0 * decel * v) + (v - u) / decel
+
+
+def queue_start_loss(speed: float, accel: float, position: int, effective_length: float) -> float:
+    """The time a vehicle that left a queue at a red loses after the stop line, accelerating
+    at ``accel`` to its movement's ``speed`` u from the speed it reached over the
+    ``position`` jam spacings it stood behind the line (per lane): (u - v)^2 / 2au,
+    v = sqrt(2a position l_eff); 2.7 s for the first at 13.89 m/s and 2.6 m/s^2, 0.8 s for
+    the second, nothing from the fifth (the start-up headways are the stop line's part)."""
+    if speed == math.inf:
+        return 0.0
+    v = math.sqrt(2.0 * accel * position * effective_length)
+    return 0.0 if v >= speed else (speed - v) ** 2 / (2.0 * accel * speed)
+
+
+def speed_change_delay(before: float, through: float, after: float, accel: float, decel: float) -> float:
+    """The time a vehicle loses passing a movement at free flow: braking from ``before`` (its
+    link's speed) to the slowest of the three at rate ``decel``, accelerating to ``after``
+    at ``accel`` (m/s, m/s^2): (v1 - v)^2 / (2 b v1) + (v2 - v)^2 / (2 a v2). SUMO micro's
+    lone vehicles lose this (1.2 s through a 6.5 m/s right turn from 13.9 m/s)."""
+    slowest = min(before, through, after)
+    return (before - slowest) ** 2 / (2 * decel * before) + (after - slowest) ** 2 / (2 * accel * after)
+
+
+def speed_change_parts(length: float, before: float, through: float, target_length: float, after: float,
+                       accel: float, decel: float) -> tuple[float, float, float, float]:
+    """``speed_change_delay`` split where a vehicle loses it: (braking on the last ``length``
+    m of its link, braking further upstream, accelerating on the first ``target_length`` m
+    of the link after the movement, further downstream). A speed change between u and the
+    slowest speed v at rate r takes (u^2 - v^2) / 2r metres; over its x metres nearest the
+    junction it costs (sqrt(v^2 + 2 r x) - v) / r - x / u, most of it where the vehicle is
+    slowest. SUMO's vehicles brake before a link of a few metres, not on it: charged all at
+    the stop line, a 5 m edge before a turn held them four times as long as micro's."""
+    slowest = min(before, through, after)
+
+    def near(x: float, u: float, rate: float) -> float:
+        x = min(x, (u * u - slowest * slowest) / (2.0 * rate))
+        return (math.sqrt(slowest * slowest + 2.0 * rate * x) - slowest) / rate - x / u
+
+    braking = (before - slowest) ** 2 / (2 * decel * before)
+    accelerating = (after - slowest) ** 2 / (2 * accel * after)
+    here, there = near(length, before, decel), near(target_length, after, accel)
+    return here, max(0.0, braking - here), there, max(0.0, accelerating - there)
