@@ -197,9 +197,10 @@ class LiftParams:
                    "discharge from n - 1 jam spacings back)",
     )
     speed_factors: bool = field(
-        False, doc="each vehicle drives its links at its own desired speed, a speed factor drawn (seeded) from its "
-                   "vType's spread as SUMO draws them (SUMO's default speedDev 0.1 where a type sets none); a fast "
-                   "vehicle behind a slow one waits behind it",
+        True, doc="each vehicle drives its links at its own desired speed, its speedFactor (the scenario draws one, "
+                  "seeded, for each vehicle of a vType with a spread, SUMO's default speedDev 0.1 where a type sets "
+                  "none, and writes it into the route file, so micro drives the same); a fast vehicle behind a slow "
+                  "one waits behind it; off: every vehicle at the speed limit",
     )
     yielding: bool = field(True, doc="movements yield as SUMO's right of way says (gap acceptance, ``gaps``)")
     gaps: Gaps = field(Gaps(), doc="critical gap and follow-up time of yielding movements, per direction")

@@ -459,10 +459,12 @@ def test_a_start_from_a_queue_at_a_red_costs_its_acceleration_after_the_line(tmp
 
 def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_behind_a_slow_one(tmp_path):
     """A vehicle with speed factor 0.5 needs twice its links' free time; one at 1.2 behind it
-    on the one-lane link cannot pass it and leaves a tau_f after it; the draws follow the
-    vType's normc(mean, dev, min, max) within its bounds, the same for the same seed."""
-    from lift_bench.models.lift_model import with_speed_factors
-    from lift_bench.scenarios.routes import VehicleMix, VehicleType, speed_factor
+    on the one-lane link cannot pass it and leaves a tau_f after it. The scenario's draws
+    follow each vType's normc(mean, dev, min, max) within its bounds, the same for the same
+    seed; a vehicle with its own factor, or of a type without a spread, keeps its file's;
+    lift reads them back from departures.csv only with ``speed_factors``."""
+    from lift_bench.models.lift_model import read_departures
+    from lift_bench.scenarios.routes import read_vehicles, speed_factor, write_departures, write_speed_factors
     import xml.etree.ElementTree as ET
 
     net = lift_network(tee_net(tmp_path, [(100, "GG")]))
@@ -474,9 +476,28 @@ def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_
     assert speed_factor(None) == (1.0, 0.1, 0.2, 2.0)
     assert speed_factor(ET.fromstring('<vType id="t" speedFactor="normc(1.1,0.2,0.9,1.3)"/>')) == (1.1, 0.2, 0.9, 1.3)
     assert speed_factor(ET.fromstring('<vType id="t" speedDev="0"/>'))[1] == 0.0
-    mix = VehicleMix((VehicleType("t", 5.0, 2.5, 2000, speed_factor=(1.1, 0.2, 0.9, 1.3)),))
-    departures = [Departure(f"v{k}", float(k), ("A", "S"), vtype="t") for k in range(2000)]
-    drawn = np.array([d.speed_factor for d in with_speed_factors(departures, mix, 7)])
+
+    def routes(seed: int) -> ET.Element:
+        root = ET.fromstring('<routes><vType id="t" speedFactor="normc(1.1,0.2,0.9,1.3)"/>'
+                             '<vType id="fixed" speedDev="0"/>'
+                             + "".join(f'<vehicle id="v{k}" type="t" depart="{k}"><route edges="A S"/></vehicle>'
+                                       for k in range(2000))
+                             + '<vehicle id="own" type="t" depart="2000" speedFactor="0.7"><route edges="A S"/></vehicle>'
+                             '<vehicle id="none" type="fixed" depart="2001"><route edges="A S"/></vehicle></routes>')
+        write_speed_factors(root, seed)
+        return root
+
+    root = routes(7)
+    drawn = np.array([float(el.get("speedFactor")) for el in root.findall("vehicle")[:2000]])
     assert drawn.min() >= 0.9 and drawn.max() <= 1.3 and 1.05 < drawn.mean() < 1.15 and drawn.std() > 0.1
-    again = np.array([d.speed_factor for d in with_speed_factors(departures, mix, 7)])
-    assert (drawn == again).all()
+    assert ET.tostring(routes(7)) == ET.tostring(root) and ET.tostring(routes(8)) != ET.tostring(root)
+    assert root.find("vehicle[@id='own']").get("speedFactor") == "0.7"
+    assert root.find("vehicle[@id='none']").get("speedFactor") is None
+    ET.ElementTree(root).write(tmp_path / "r.rou.xml")
+    vehicles, _ = read_vehicles(tmp_path / "r.rou.xml")
+    write_departures(vehicles, tmp_path / "departures.csv")
+    read = read_departures(tmp_path / "departures.csv", speed_factors=True)
+    assert [d.speed_factor for d in read[:2000]] == pytest.approx(drawn, abs=1e-9)
+    assert [d.speed_factor for d in read[2000:]] == [0.7, 1.0]
+    assert {d.speed_factor for d in read_departures(tmp_path / "departures.csv")} == {1.0}
+    assert all("speedFactor" in v.features for v in vehicles[:2001]) and "speedFactor" not in vehicles[2001].features

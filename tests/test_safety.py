@@ -12,6 +12,7 @@ import signal
 import subprocess
 import sys
 import time
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -315,11 +316,15 @@ def test_what_the_engines_leave_out_of_a_vehicle_is_counted_in_the_notes(tmp_pat
         "1 vehicle(s) arrive before the edge's end (arrivalPos): lift, lwr and uxsim leave at its end",
         "1 vehicle(s) depart on a given lane: lift, lwr and uxsim pool an edge's lanes",
         "1 vehicle(s) carry a rerouting device: SUMO may change their routes, lift, lwr and uxsim drive the given ones",
-        "4 vehicle(s) draw a desired speed of their own (their vType's speed factor spread; SUMO's default speedDev "
-        "0.1 where it sets none): in micro slow drivers lead platoons, lift, lwr and uxsim drive every vehicle at the "
-        "speed limit",
+        "4 vehicle(s) drive at a desired speed of their own (a speedFactor, drawn for each from its vType's spread, "
+        "SUMO's default speedDev 0.1 where it sets none, and written into the scenario): micro, meso and meso-ltm "
+        "drive it, slow drivers leading platoons; lwr and uxsim drive every vehicle at the speed limit (lift too "
+        "with speed_factors off)",
     ]), notes
     assert all(f"note: {n}" in proc.stderr for n in notes)
+    routes = ET.parse(tmp_path / "out" / "feat" / "latest" / "scenario" / "feat.rou.xml").getroot()
+    factors = {v.get("id"): v.get("speedFactor") for v in routes.iter("vehicle")}
+    assert factors["plain"] is None and all(float(f) != 1.0 for k, f in factors.items() if k != "plain"), factors
 
 
 def test_an_edge_error_names_the_run_not_its_latest_link(corridor_run, tmp_path):

@@ -8,10 +8,7 @@ mean, see ``scenarios.routes.VehicleMix``), so it runs on any SUMO network.
 from __future__ import annotations
 
 import csv
-import dataclasses
 from pathlib import Path
-
-import numpy as np
 
 from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
@@ -29,10 +26,11 @@ from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
 STANDING = ("0", "0.0", "0.00")
 
 
-def read_departures(path: Path, network=None) -> list[Departure]:
+def read_departures(path: Path, network=None, speed_factors: bool = False) -> list[Departure]:
     """The departures, vehicles on one route sharing its tuple (a route's edge ids are
     held once, not once per vehicle); with a ``network``, routes are of its links (a merged
-    chain's edges are one link)."""
+    chain's edges are one link); with ``speed_factors``, each with its speed factor (else
+    all at the limit)."""
     routes: dict[str, tuple[str, ...]] = {}
 
     def route(edges: str) -> tuple[str, ...]:
@@ -43,29 +41,9 @@ def read_departures(path: Path, network=None) -> list[Departure]:
 
     with open(path, newline="") as fh:
         return [Departure(row["id"], float(row["depart"]), route(row["edges"]), row["type"],
-                          row.get("depart_speed", "") in STANDING)
+                          row.get("depart_speed", "") in STANDING,
+                          float(row.get("speed_factor") or 1.0) if speed_factors else 1.0)
                 for row in csv.DictReader(fh)]
-
-
-def with_speed_factors(departures: list[Departure], mix, seed: int) -> list[Departure]:
-    """``departures`` each with a speed factor drawn from its vType's normc(mean, dev, min,
-    max) (a normal redrawn until it falls within the bounds, clipped after 100 tries), in
-    departure order from a generator seeded by the scenario's seed: the spread SUMO gives
-    its vehicles, not SUMO's own draws."""
-    factors = {t.id: t.speed_factor for t in mix.types}
-    rng = np.random.default_rng(seed)
-    out = []
-    for d in departures:
-        mean, dev, lo, hi = factors.get(d.vtype, (1.0, 0.0, 1.0, 1.0))
-        f = mean
-        if dev > 0:
-            for _ in range(100):
-                f = rng.normal(mean, dev)
-                if lo <= f <= hi:
-                    break
-            f = min(max(f, lo), hi)
-        out.append(dataclasses.replace(d, speed_factor=float(f)) if f != 1.0 else d)
-    return out
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
@@ -81,17 +59,20 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     network = network_of(built, p)
     never, short = unusable_greens(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends)
     gaps = p.gaps.table() if p.yielding else None
-    notes = (unmodelled(built.net, gaps) + vehicle_notes(built) + short_edge_notes(network)
+    modelled = ("speedFactor",) if p.speed_factors else ()
+    notes = (unmodelled(built.net, gaps) + vehicle_notes(built, modelled) + short_edge_notes(network)
              + green_notes(never, short, "lift and lwr", p.reaction))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
 
 
-def vehicle_notes(built: BuiltScenario) -> list[str]:
-    """What the departures ask of SUMO that lift, lwr and uxsim do not do (``routes.FEATURES``;
-    none known for a scenario put together without a build record)."""
+def vehicle_notes(built: BuiltScenario, modelled: tuple[str, ...] = ()) -> list[str]:
+    """What the departures ask of SUMO that lift, lwr and uxsim do not do (``routes.FEATURES``
+    but those the model does, ``modelled``; none known for a scenario put together without
+    a build record)."""
     if not (built.folder / BUILD_INFO).is_file():
         return []
-    return feature_notes(read_build_info(built.folder).get("vehicle_features", {}))
+    features = read_build_info(built.folder).get("vehicle_features", {})
+    return feature_notes({f: n for f, n in features.items() if f not in modelled})
 
 
 def network_of(built: BuiltScenario, p: LiftParams, drivers: bool = True) -> Network:
@@ -120,9 +101,7 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     without, it keeps them all."""
     mix = built.vehicle_mix
     network = network_of(built, p)
-    departures = read_departures(built.departures, network)
-    if p.speed_factors:
-        departures = with_speed_factors(departures, mix, built.seed)
+    departures = read_departures(built.departures, network, p.speed_factors)
     log = StayLog(stays, departures, network, horizon) if period and stays is not None else None
     sums = EdgeSums(network, period, horizon, departures, log) if period else None
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,

@@ -12,6 +12,8 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import UserError
 
 DEFAULT_VTYPE = "DEFAULT_VEHTYPE"
@@ -42,6 +44,7 @@ class RouteVehicle:
     depart_lane: str
     features: tuple[str, ...] = ()  # what SUMO drives of it that LIFT, lwr and uxsim do not (``FEATURES``)
     depart_speed: str = ""  # as given ("": SUMO's default, the lane's average speed)
+    speed_factor: float = 1.0  # its desired speed over the limit: its own speedFactor, else its vType's mean
 
 
 # What a vehicle may ask of SUMO that LIFT, lwr and uxsim do not do, in words for the run's
@@ -58,9 +61,10 @@ FEATURES = {
     "arrivalSpeed": "arrive at a given speed: lift, lwr and uxsim keep theirs",
     "via": "give via edges: every model drives the route duarouter made through them",
     "rerouting": "carry a rerouting device: SUMO may change their routes, lift, lwr and uxsim drive the given ones",
-    "speedFactor": "draw a desired speed of their own (their vType's speed factor spread; SUMO's default speedDev "
-                   "0.1 where it sets none): in micro slow drivers lead platoons, lift, lwr and uxsim drive every "
-                   "vehicle at the speed limit",
+    "speedFactor": "drive at a desired speed of their own (a speedFactor, drawn for each from its vType's spread, "
+                   "SUMO's default speedDev 0.1 where it sets none, and written into the scenario): micro, meso and "
+                   "meso-ltm drive it, slow drivers leading platoons; lwr and uxsim drive every vehicle at the speed "
+                   "limit (lift too with speed_factors off)",
 }
 _MATCHED = {  # the values of each attribute that the engines' rules already match
     "departLane": {"", "best", "first", "free", "allowed", "random"},
@@ -106,6 +110,34 @@ def speed_factor(vtype) -> tuple[float, float, float, float]:
         return float(factor or 1.0), float(vtype.get("speedDev", "0.1")), 0.2, 2.0
     except ValueError:
         return DEFAULT_SPEED_FACTOR
+
+
+def draw_speed_factor(rng: np.random.Generator, mean: float, dev: float, lo: float, hi: float) -> float:
+    """One draw of normc(mean, dev, lo, hi): a normal redrawn until it falls within the
+    bounds, clipped after 100 tries."""
+    f = mean
+    for _ in range(100):
+        f = rng.normal(mean, dev)
+        if lo <= f <= hi:
+            break
+    return min(max(f, lo), hi)
+
+
+def write_speed_factors(root: ET.Element, seed: int) -> None:
+    """Give each vehicle of a route file's tree (``root``, its vTypes first), in file order,
+    a speedFactor drawn (seeded) from its vType's spread, as SUMO would draw one at its
+    insertion: written into the scenario, every model that drives desired speeds drives
+    the same ones (SUMO's own draws are its RNG's, which no other model can repeat). A
+    vehicle with a speedFactor of its own, or of a type without a spread, keeps its file's."""
+    rng = np.random.default_rng(seed)
+    factors = {DEFAULT_VTYPE: speed_factor(None)}
+    for el in root:
+        if el.tag == "vType":
+            factors[el.get("id")] = speed_factor(el)
+        elif el.tag == "vehicle" and el.get("speedFactor") is None:
+            mean, dev, lo, hi = factors.get(el.get("type", DEFAULT_VTYPE), (1.0, 0.0, 1.0, 1.0))
+            if dev > 0:
+                el.set("speedFactor", f"{draw_speed_factor(rng, mean, dev, lo, hi):.4f}")
 
 
 def _reroutes(el) -> bool:
@@ -253,10 +285,14 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
                 raise UserError(f"{source}: vehicle {vid!r}: vType {vtype!r} is not defined")
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
-            spreads = vtypes[vtype][4][1] > 0  # its speed factor's deviation
+            mean, dev = vtypes[vtype][4][:2]
+            factor = _float(el, "speedFactor", mean, source)
+            if not 0 < factor < 100:
+                raise UserError(f"{source}: vehicle {vid!r}: speedFactor={factor:g} must be > 0")
+            spreads = dev > 0 or factor != 1.0
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
                                          el.get("departLane", ""), _features(el, route_stops, vtype in reroute, spreads),
-                                         el.get("departSpeed", "")))
+                                         el.get("departSpeed", ""), factor))
             el.clear()
     return vehicles, vtypes
 
@@ -297,6 +333,7 @@ def mix_of(vehicles: list[RouteVehicle], vtypes: dict) -> VehicleMix:
 def write_departures(vehicles: list[RouteVehicle], path: Path) -> None:
     with open(path, "w", newline="") as fh:
         writer = csv.writer(fh, lineterminator="\n")
-        writer.writerow(["id", "route", "depart", "depart_lane", "depart_speed", "type", "edges"])
+        writer.writerow(["id", "route", "depart", "depart_lane", "depart_speed", "speed_factor", "type", "edges"])
         for v in vehicles:
-            writer.writerow([v.id, v.route, f"{v.depart:.2f}", v.depart_lane, v.depart_speed, v.type, " ".join(v.edges)])
+            writer.writerow([v.id, v.route, f"{v.depart:.2f}", v.depart_lane, v.depart_speed, f"{v.speed_factor:g}",
+                             v.type, " ".join(v.edges)])

@@ -9,7 +9,8 @@ vehicle types they may define) are copied into ``inputs/``. SUMO's own ``duarout
 expands trips, flows, route and type distributions into one explicit ``<vehicle>`` per
 departure with its route written out, seeded, so every model drives the same vehicles.
 Vehicles departing at or after the horizon are dropped, as every model would never
-insert them.
+insert them. Each vehicle of a vType with a speed spread gets its speed factor drawn
+(seeded) and written in, so that every model drives the same desired speeds.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from ..config import (MAX_DEPARTURES, Scenario, SumoBody, SumoFiles, common_fiel
 from ..errors import UserError
 from ..schema import ConfigError, build as build_schema
 from ..sumo_tools import road_edges, run_tool
-from .routes import RouteGroups
+from .routes import RouteGroups, write_speed_factors
 
 INPUTS = "inputs"
 
@@ -171,7 +172,7 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
         args += ["--additional-files", ",".join(str(p.relative_to(out.parent)) for p in additional)]
     run_tool("duarouter", args, cwd=out.parent)
     out.with_suffix(".alt.xml").unlink(missing_ok=True)
-    _keep_before(out, horizon)
+    _finish_routes(out, horizon, seed)
 
 
 def input_groups(routes: tuple[Path, ...], horizon: float) -> RouteGroups:
@@ -222,10 +223,11 @@ def flow_size(flow: ET.Element, horizon: float) -> float:
     return 0.0
 
 
-def _keep_before(path: Path, horizon: float) -> None:
-    """Drop vehicles departing at or after the horizon and SUMO's header comment, and put
-    every vType first: duarouter writes each before its first vehicle, SUMO loads routes
-    in steps, and the micro model sets its preset on every type at the start."""
+def _finish_routes(path: Path, horizon: float, seed: int) -> None:
+    """Drop vehicles departing at or after the horizon and SUMO's header comment, put
+    every vType first (duarouter writes each before its first vehicle, SUMO loads routes
+    in steps, and the micro model sets its preset on every type at the start), and draw
+    the speed factors (``write_speed_factors``)."""
     tree = ET.parse(path)
     root = tree.getroot()
     root.attrib.clear()  # the schema location: SUMO does not need it
@@ -243,6 +245,7 @@ def _keep_before(path: Path, horizon: float) -> None:
                             "numeric departure times") from None
         if depart >= horizon:
             root.remove(el)
+    write_speed_factors(root, seed)
     ET.indent(tree, space="    ")
     tree.write(path, encoding="UTF-8", xml_declaration=True)
     with open(path, "a") as fh:
