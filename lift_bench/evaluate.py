@@ -310,11 +310,19 @@ class FdResult:
     failed: list[str]  # a line per model that failed in the run
 
 
-def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.FundamentalDiagram]:
+def fundamental_diagrams(run: Run, edges, preset: str | None) -> dict[str, analysis.FundamentalDiagram]:
+    """Each edge's triangular FD from ``preset``'s LIFT tau_f and tau_j, or (None) from the
+    ones the run recorded: a run made with a preset file names it by its stem, which
+    need not load again from anywhere else."""
     import sumolib
 
     scenario, kind = run.manifest["scenario"], run.manifest.get("kind")
-    lift = load_preset(preset, scenario, kind).for_scenario(scenario, kind).lift
+    if preset is None:
+        recorded = run.manifest["params"]["lift"]
+        tau_f, tau_j = float(recorded["tau_f"]), float(recorded["tau_j"])
+    else:
+        lift = load_preset(preset, scenario, kind).for_scenario(scenario, kind).lift
+        tau_f, tau_j = lift.tau_f, lift.tau_j
     try:
         effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
         net = sumolib.net.readNet(str(run.net))
@@ -323,7 +331,7 @@ def fundamental_diagrams(run: Run, edges, preset: str) -> dict[str, analysis.Fun
                         f"({type(exc).__name__}: {exc})") from None
     return {
         e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), road_lanes(net.getEdge(e)),
-                                       effective_length, lift.tau_f, lift.tau_j)
+                                       effective_length, tau_f, tau_j)
         for e in edges
     }
 
@@ -342,8 +350,9 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
         name += f"-params-{Path(preset).stem}"
     selection = run.edges(edges, ref)
     edges = selection.edges
-    preset = preset or run.manifest["preset"]
-    fds = fundamental_diagrams(run, edges, preset)
+    own = not preset or preset == run.manifest["preset"]
+    fds = fundamental_diagrams(run, edges, None if own else preset)
+    preset = run.manifest["preset"] if own else preset
     runs = pooled.runs if pooled is not None else [run]
     states = pd.concat([r.aggregated(models, edges, agg) for r in runs], ignore_index=True)
     states = states[states["sampled_seconds"] > 0]  # an empty interval is no traffic state

@@ -118,6 +118,13 @@ def test_calibrate_writes_a_preset_that_loads_and_runs(tmp_path):
     assert run.returncode == 0, run.stderr
     manifest = yaml.safe_load((tmp_path / "res" / "corridor" / "latest" / "manifest.json").read_text())
     assert manifest["params"]["lift"]["tau_f"] == params.lift.tau_f
+    # the run's own FD comes from what the run recorded: its preset file's stem names no preset
+    fd = liftbench("fd", str(tmp_path / "res" / "corridor" / "latest"), "--edges", "L1", "--models", "lift")
+    assert fd.returncode == 0, fd.stderr
+    (table,) = (tmp_path / "res" / "corridor" / "latest").glob("fd-*/fd_metrics.csv")
+    capacity = float(table.read_text().splitlines()[1].split(",")[2])
+    assert capacity * params.lift.tau_f / 3600.0 == pytest.approx(round(capacity * params.lift.tau_f / 3600.0), abs=1e-3)
+    assert capacity != pytest.approx(round(capacity * 1.67 / 3600.0) * 3600.0 / 1.67, abs=1.0)  # not the paper's
 
 
 def test_calibrate_motorway_bottleneck(tmp_path):
