@@ -9,7 +9,7 @@ the stop line it leaves a space behind that travels back to the upstream end in 
 tau_j * L / l_eff (the backward wave speed w = l_eff / tau_j). A link accepts a vehicle when
 tau_f / n has passed since its last entry and LTM's receiving condition holds: entries <=
 exits one space trip earlier + S, with the fraction of S used between exits (see
-``_Link.entry_supply``) — so a queue spills back upstream exactly at the kinematic-wave
+``state.Link.entry_supply``) — so a queue spills back upstream exactly at the kinematic-wave
 speed, which is what MESO misses, and a link at capacity passes n / tau_f whatever its length.
 
 The head vehicle of a link crosses the stop line at the earliest time that satisfies all
@@ -28,7 +28,8 @@ order of earliest supply, then all due admissions from the origins' demand queue
 = 0 the same rules run as an exact continuous-time event model (the original LIFT).
 """
 
-from .engine import Departure, Engine, LiftResult
+from .engine import Engine
 from .network import Network, check_routes, read_network, unusable_greens
+from .state import Departure, LiftResult
 
 __all__ = ["Departure", "Engine", "LiftResult", "Network", "check_routes", "read_network", "unusable_greens"]

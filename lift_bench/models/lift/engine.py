@@ -22,167 +22,14 @@ import heapq
 import itertools
 import math
 from collections import deque
-from dataclasses import dataclass, field
 
 from ...errors import UserError
 from .kinematics import queue_start_loss
-from .network import LinkSpec, Network
+from .network import Network
 from .priority import gate_time
+from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
-INF = math.inf
-EPS = 1e-9  # float tolerance on times (s)
-
-
-@dataclass(frozen=True)
-class Departure:
-    id: str
-    depart: float
-    route: tuple[str, ...]
-    vtype: str = "DEFAULT_VEHTYPE"  # only reported (tripinfo): the engine has one vehicle size
-    standing: bool = False  # departs from a standstill (departSpeed 0)
-    speed_factor: float = 1.0  # its desired speed over the speed limit (SUMO's speedFactor)
-
-
-@dataclass(slots=True)
-class Visit:
-    """One vehicle's stay on one link (times in s; ``exit`` None while still on the link).
-
-    ``entry`` is the step at which the vehicle was stored on the link (its stop-line crossing
-    upstream, or its admission from the demand queue), ``entry_due`` the exact time its supply
-    allowed it; ``arrive`` when it physically reaches the link's upstream end (after the
-    internal lane), ``ready`` when it would reach the stop line at free speed, both counted
-    from ``entry_due``. ``exit`` is the step at which it crossed the stop line, ``exit_due``
-    the exact time its supply allowed it (equal to the steps when dt = 0). ``entry_seq``/``exit_seq`` order
-    simultaneous events as the engine did.
-    """
-
-    vehicle: int
-    leg: int
-    entry: float
-    entry_due: float
-    arrive: float
-    ready: float
-    entry_seq: int
-    exit: float | None = None
-    exit_due: float | None = None
-    exit_seq: int | None = None
-
-
-@dataclass(eq=False, slots=True)  # identity semantics: links go into sets
-class _Link:
-    spec: LinkSpec
-    headway: float  # tau_f / lanes: the minimum entry and exit headway
-    queue: deque = field(default_factory=deque)  # Visits on the link, FIFO
-    exit_times: deque = field(default_factory=deque)  # exact due times of the latest exits, oldest first
-    exits_dropped: int = 0  # exits older than exit_times[0], no longer needed
-    entries: int = 0
-    demand: deque | tuple = ()  # vehicles whose route starts here, not yet in (a deque where there are any)
-    visits: list = field(default_factory=list)  # every Visit, in entry order (none kept with an observer)
-    prev_entry: float = -INF  # exact due time of the last entry: the headway clock
-    prev_exit: float = -INF  # exact due time of the last exit
-    prev_move: object = None  # the movement the last exit took (the leader of the next)
-    discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
-    exit_version: int = 0
-    entry_version: int = 0
-    # the scheduled events, as pushed: (step, supply), None if none
-    exit_key: tuple | None = None
-    entry_key: tuple | None = None
-    # the head's exit supply before its signal, in two parts: its own (free-flow arrival,
-    # exit headway) and the room of its next link (-inf at its route's end); and the onset
-    # of the green its scheduled exit falls in (-inf without a signal)
-    exit_own: float = -INF
-    exit_room: float = -INF
-    exit_onset: float = -INF
-    entry_room: float = -INF  # the link's entry supply when its demand was last scheduled
-    head_next: "_Link | None" = None  # the link the head goes to next (None: none, or no head)
-    head_move: object = None  # the movement it takes there
-    preds: tuple = ()  # the _Links of spec.predecessors
-    # the spec's fields the events read, held on the link itself: one object less to reach
-    # per event (on a 15x15 grid, whose links no longer fit the cache, that is time)
-    id: str = field(init=False)
-    order: int = field(init=False)
-    lanes: int = field(init=False)
-    storage: float = field(init=False)
-    space_tt: float = field(init=False)
-    free_time: float = field(init=False)  # length / speed: from the upstream end to the stop line
-
-    def __post_init__(self):
-        spec = self.spec
-        self.id, self.order, self.lanes = spec.id, spec.order, spec.lanes
-        self.storage, self.space_tt, self.free_time = spec.storage, spec.space_tt, spec.length / spec.speed
-
-    def entry_supply(self, delay: float = 0.0) -> float:
-        """Earliest time the next vehicle may enter: headway since the last entry, and room.
-
-        Room is LTM's receiving condition N_up(t) <= N_down(t - L/w) + S with the real-valued
-        storage S (``LinkSpec.storage``): the m-th vehicle needs N_down to have reached
-        x = m - S one space trip L/w earlier. N_down is the exit count, its k-th step spread
-        over the exit headway before exit k (the flow that crosses the stop line at capacity
-        just before it), so the (k - x) remaining part of that step is passed (k - x) * h
-        before e_k; never before e_k itself, the exit that makes the room. Where S is an
-        integer this is today's rule, e_k + L/w with k = m - S; a fractional S no longer
-        rounds storage down, so a link at capacity passes n / tau_f whatever its length
-        (q_c (L/v + L/w) = k_j L, which floor(k_j L) fails on short links).
-
-        A vehicle that enters across a junction reaches the link's upstream end ``delay``
-        (its movement's internal lane) after it crossed the stop line, and needs the space
-        there only then. Counting the internal lane as travel time but not as room would
-        cost capacity even in free flow (q_c (d + L/v + L/w) > k_j L): 2880 instead of 2951
-        veh/h through the lane drop's 8.4 m merge lane before B, and 2 % on every corridor
-        link behind a 15 m intersection.
-        """
-        earliest = self.prev_entry + self.headway
-        x = self.entries + 1 - self.storage
-        if x <= EPS:
-            return earliest
-        k = math.ceil(x - EPS)
-        i = k - 1 - self.exits_dropped
-        if i >= len(self.exit_times):
-            return INF
-        e_k = self.exit_times[i]
-        gap = e_k - self.exit_times[i - 1] if i >= 1 else self.headway
-        ramp = min(self.headway, gap) * (k - x)
-        return max(earliest, e_k, e_k + self.space_tt - ramp - delay)
-
-
-@dataclass(eq=False, slots=True)
-class _Turn:
-    """A movement as the engine drives it: the network's, with its exit headway and, where it
-    yields, its gap-acceptance parameters, the turns it lets go first, and, for those, when
-    each last crossed and which yield to it."""
-
-    internal_time: float
-    signal: object
-    turn: bool
-    headway: float = 0.0  # its own minimum exit headway (s), its lanes counted; 0: the link's
-    delay: float = 0.0  # the time its speed changes (and yielding's approach) cost on its own link (s)
-    upstream: float = 0.0  # ... on the link before it (braking that starts further up)
-    downstream: float = 0.0  # ... on its target link (accelerating after it)
-    beyond: float = 0.0  # ... on the link after its target (accelerating that ends further down)
-    right: object = None  # its ``priority.Yield`` (None: it does not yield)
-    critical_gap: float = 0.0
-    follow_up: float = 0.0  # per lane count already
-    gate: bool = False  # the ``harders`` rule: a capacity gate, not the lag rule
-    lanes: int = 1
-    foes: tuple = ()  # the _Turns it yields to
-    source: "_Link | None" = None  # the link it leaves (as a foe: where its head stands)
-    speed: float = INF  # its free speed over the stop line (m/s): its internal lane's or its link's, the slower
-    last: float = -INF  # exact due time of its last crossing
-    rate: float = 0.0  # as a foe: its exponentially averaged flow (veh/s) at ``rate_time``
-    rate_time: float = 0.0
-    yielders: list = field(default_factory=list)  # (_Link, _Turn) of the turns that yield to it
-
-
-@dataclass(frozen=True)
-class LiftResult:
-    departures: tuple[Departure, ...]
-    visits: dict[str, list[Visit]]  # per link, every stay (empty lists when an observer took them)
-    entered: list  # per vehicle: time it entered its first link, or None
-    arrived: list  # per vehicle: time it left its last link, or None
-    horizon: float
-
-
 class Engine:
     """Discrete-time LIFT with step ``dt``; ``dt = 0`` runs the same rules as an exact
     continuous-time event model.
@@ -215,7 +62,7 @@ class Engine:
         self.startup_headways = tuple(startup_headways)
         self.signals_at_route_ends = signals_at_route_ends
         self.now = 0.0  # the step being processed
-        self.links = {lid: _Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
+        self.links = {lid: Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
         self.departures = tuple(departures)
         # per vehicle, 1 / its speed factor, where any vehicle has one (None: all drive at the limit)
         self._slowness = ([1.0 / d.speed_factor for d in self.departures]
@@ -245,7 +92,7 @@ class Engine:
             self._schedule_entry(link)
 
     def _movement(self, key, cache: dict):
-        """The network's movement as a _Turn (built once per key, with its foes): a signal
+        """The network's movement as a Turn (built once per key, with its foes): a signal
         whose greens all are too short for the start-up reaction fitted to them
         (``Signal.fitted``); with ``movement_speeds`` its exit headway max(tau_f, its own
         FD's l_eff / v + tau_j at its internal lane's speed) over the lanes it leaves from;
@@ -253,7 +100,7 @@ class Engine:
         if key not in cache:
             movement = self.network.movements[key]
             signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
-            turn = cache[key] = _Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
+            turn = cache[key] = Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
             turn.speed = min(movement.speed, turn.source.spec.speed)
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
@@ -325,7 +172,7 @@ class Engine:
 
     # --- events -------------------------------------------------------------------------
 
-    def _exit(self, link: _Link, t: float, due: float) -> None:
+    def _exit(self, link: Link, t: float, due: float) -> None:
         """The head crosses the stop line at step ``t`` (due at ``due``).
 
         Everything the model derives from the crossing (the headway clock, the space sent
@@ -364,7 +211,7 @@ class Engine:
             self.arrived[visit.vehicle] = t
             self._reschedule((link,), link, None)
 
-    def _admit(self, link: _Link, t: float, due: float) -> None:
+    def _admit(self, link: Link, t: float, due: float) -> None:
         link.entry_key = None  # this event
         vehicle = link.demand.popleft()
         self.entered[vehicle] = t
@@ -372,7 +219,7 @@ class Engine:
         self._store(link, vehicle, 0, t, due, due)
         self._reschedule(new_heads, None, link)
 
-    def _store(self, link: _Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
+    def _store(self, link: Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
         ready = arrive + (link.free_time if self._slowness is None else link.free_time * self._slowness[vehicle])
         if self.accel is not None:  # slower to the stop line: speed changes, a standing start
             ready += self._route_delays[vehicle][leg]
@@ -394,7 +241,7 @@ class Engine:
 
     # --- supplies -----------------------------------------------------------------------
 
-    def _reschedule(self, new_heads: tuple, freed: _Link | None, filled: _Link | None) -> None:
+    def _reschedule(self, new_heads: tuple, freed: Link | None, filled: Link | None) -> None:
         """Recompute the supplies an event can have moved, and nothing else.
 
         ``new_heads`` are links whose head changed (the one that exited, a downstream link
@@ -424,7 +271,7 @@ class Engine:
             if filled.demand and filled is not freed:
                 self._schedule_entry(filled)
 
-    def _schedule_exit(self, link: _Link) -> None:
+    def _schedule_exit(self, link: Link) -> None:
         """Compute the exit supply of ``link``'s (new) head and schedule it."""
         if not link.queue:
             link.exit_own = link.exit_room = -INF
@@ -446,13 +293,13 @@ class Engine:
             if movement.yielders and movement.right is None and movement.signal is not None:
                 self._reschedule_yielders(movement, link)  # a new head at the red they must let go first
 
-    def _reschedule_yielders(self, movement: _Turn, link: _Link) -> None:
+    def _reschedule_yielders(self, movement: Turn, link: Link) -> None:
         """Schedule afresh the heads (off links other than ``link``) that yield to ``movement``."""
         for waiting, turn in movement.yielders:
             if waiting.head_move is turn and waiting is not link:
                 self._schedule_exit(waiting)
 
-    def _refresh_exit(self, link: _Link, down: _Link) -> None:
+    def _refresh_exit(self, link: Link, down: Link) -> None:
         """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
         if its time before the signal did."""
         movement = link.head_move
@@ -462,7 +309,7 @@ class Engine:
         if (own if own >= room else room) != (own if own >= before else before):
             self._set_exit(link, link.queue[0], movement, own if own >= room else room)
 
-    def _set_exit(self, link: _Link, head, movement, t: float) -> None:
+    def _set_exit(self, link: Link, head, movement, t: float) -> None:
         """Schedule ``link``'s head (taking ``movement`` next) at the first allowed step at
         or after ``t``, its time before the signal, unless it is scheduled there already."""
         signal = None if head is None else self._exit_signal(link, movement)
@@ -481,7 +328,7 @@ class Engine:
                 heapq.heappush(self._heap, (key[0], EXIT, supply, link.order, next(self._seq), link,
                                             link.exit_version))
 
-    def _signal_step(self, link: _Link, signal, ready: float, t: float) -> tuple[float, float, float]:
+    def _signal_step(self, link: Link, signal, ready: float, t: float) -> tuple[float, float, float]:
         """(step at which the head may cross, its exact supply time, the onset of the green
         it crosses in) for a head at a signal whose time before the signal is ``t``.
 
@@ -503,7 +350,7 @@ class Engine:
             supply, on, off = allowed, next_on, next_off
         raise ValueError(f"link {link.spec.id}: no step of size {self.dt} falls in its green")
 
-    def _yield_step(self, link: _Link, head, movement: _Turn, signal, due: float, supply: float,
+    def _yield_step(self, link: Link, head, movement: Turn, signal, due: float, supply: float,
                     onset: float) -> tuple[float, float, float]:
         """(step, supply, onset) of a head whose movement yields (``priority``): while it
         yields at its supply, it crosses only when none of the movements it lets go first has
@@ -544,7 +391,7 @@ class Engine:
         return due, supply, onset
 
     @staticmethod
-    def _released_foe(foe: _Turn, t: float) -> float:
+    def _released_foe(foe: Turn, t: float) -> float:
         """The exit due time of ``foe``'s head if it stood at the red and its green, begun by
         ``t``, has let nobody cross yet (-inf otherwise). A yielding head at a green lets it
         go first and waits the critical gap after it, as if it had crossed: SUMO's permissive
@@ -558,7 +405,7 @@ class Engine:
             return -INF
         return link.exit_key[1]
 
-    def _exit_signal(self, link: _Link, movement):
+    def _exit_signal(self, link: Link, movement):
         """The signal the head obeys: its movement's; at the end of its route none (it
         leaves freely, as SUMO's vehicles arrive before the stop line), unless the scenario
         puts signals at route ends (the reference LIFT code does)."""
@@ -566,7 +413,7 @@ class Engine:
             return movement.signal
         return self._route_end_signals.get(link.spec.id) if self.signals_at_route_ends else None
 
-    def _exit_headway(self, link: _Link, movement) -> float:
+    def _exit_headway(self, link: Link, movement) -> float:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
         vehicle of a discharge that started at a red (with ``turn_startup``, on a turn at
         least ``tau_turn``, as the authors' code has it), then tau_f (``tau_turn`` on a turning movement), each
@@ -605,7 +452,7 @@ class Engine:
             return math.ceil(supply / self.dt - EPS) * self.dt
         return supply
 
-    def _schedule_entry(self, link: _Link) -> None:
+    def _schedule_entry(self, link: Link) -> None:
         """Schedule the admission of the first vehicle of ``link``'s demand, unless it is
         scheduled there already."""
         if link.demand:
@@ -628,7 +475,7 @@ class Engine:
         return sorted(links, key=lambda link: link.spec.order)
 
     def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple, tuple]:
-        """(the links of ``dep``'s route, the _Turns it takes off each), each ending in None,
+        """(the links of ``dep``'s route, the Turns it takes off each), each ending in None,
         and the time speed changes cost on each link (``_route_delays``); an edge or a turn
         the network lacks is the user's error. (On a city every random trip has a route of
         its own: this runs once per vehicle, so it is one pass.)"""

@@ -9,7 +9,7 @@ import numpy as np
 
 from ...edgedata import COUNTS, Writer
 from ..tripinfo import Trip, write_tripinfo
-from .engine import LiftResult
+from .state import LiftResult
 from .network import Network
 from .trajectory import ROW_FIELDS, LinkRows, RowSums, add_stays
 

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..lift.engine import Departure
+from ..lift.state import Departure
 from ..lift.network import LinkSpec, Network
 from ..lift.priority import harders
 
