@@ -463,6 +463,7 @@ def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_
     follow each vType's normc(mean, dev, min, max) within its bounds, the same for the same
     seed; a vehicle with its own factor, or of a type without a spread, keeps its file's;
     lift reads them back from departures.csv only with ``speed_factors``."""
+    from lift_bench.errors import UserError
     from lift_bench.models.lift_model import read_departures
     from lift_bench.scenarios.routes import read_vehicles, speed_factor, write_departures, write_speed_factors
     import xml.etree.ElementTree as ET
@@ -479,11 +480,12 @@ def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_
 
     def routes(seed: int) -> ET.Element:
         root = ET.fromstring('<routes><vType id="t" speedFactor="normc(1.1,0.2,0.9,1.3)"/>'
-                             '<vType id="fixed" speedDev="0"/>'
+                             '<vType id="fixed" speedDev="0"/><vType id="u" speedFactor="uniform(0.8,1.2)"/>'
                              + "".join(f'<vehicle id="v{k}" type="t" depart="{k}"><route edges="A S"/></vehicle>'
                                        for k in range(2000))
                              + '<vehicle id="own" type="t" depart="2000" speedFactor="0.7"><route edges="A S"/></vehicle>'
-                             '<vehicle id="none" type="fixed" depart="2001"><route edges="A S"/></vehicle></routes>')
+                             '<vehicle id="none" type="fixed" depart="2001"><route edges="A S"/></vehicle>'
+                             '<vehicle id="uniform" type="u" depart="2002"><route edges="A S"/></vehicle></routes>')
         write_speed_factors(root, seed)
         return root
 
@@ -493,11 +495,17 @@ def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_
     assert ET.tostring(routes(7)) == ET.tostring(root) and ET.tostring(routes(8)) != ET.tostring(root)
     assert root.find("vehicle[@id='own']").get("speedFactor") == "0.7"
     assert root.find("vehicle[@id='none']").get("speedFactor") is None
+    assert root.find("vehicle[@id='uniform']").get("speedFactor") is None  # SUMO draws a uniform itself
     ET.ElementTree(root).write(tmp_path / "r.rou.xml")
     vehicles, _ = read_vehicles(tmp_path / "r.rou.xml")
     write_departures(vehicles, tmp_path / "departures.csv")
     read = read_departures(tmp_path / "departures.csv", speed_factors=True)
     assert [d.speed_factor for d in read[:2000]] == pytest.approx(drawn, abs=1e-9)
-    assert [d.speed_factor for d in read[2000:]] == [0.7, 1.0]
+    assert [d.speed_factor for d in read[2000:]] == [0.7, 1.0, 1.0]
     assert {d.speed_factor for d in read_departures(tmp_path / "departures.csv")} == {1.0}
     assert all("speedFactor" in v.features for v in vehicles[:2001]) and "speedFactor" not in vehicles[2001].features
+    assert vehicles[2002].features == ("speedDistribution",)  # SUMO's own draws: lift's notes say it drives 1
+    root.find("vehicle[@id='own']").set("speedFactor", "-1")
+    ET.ElementTree(root).write(tmp_path / "bad.rou.xml")
+    with pytest.raises(UserError, match="speedFactor=-1 must be a positive number"):
+        read_vehicles(tmp_path / "bad.rou.xml")

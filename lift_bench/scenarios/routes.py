@@ -8,6 +8,7 @@ derived from that file, so the SUMO models and our engines read the same departu
 from __future__ import annotations
 
 import csv
+import math
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,6 +66,8 @@ FEATURES = {
                    "SUMO's default speedDev 0.1 where it sets none, and written into the scenario): micro, meso and "
                    "meso-ltm drive it, slow drivers leading platoons; lwr and uxsim drive every vehicle at the speed "
                    "limit (lift too with speed_factors off)",
+    "speedDistribution": "draw a desired speed from their vType's distribution, not a normal, which SUMO draws "
+                         "itself: micro, meso and meso-ltm drive it; lift, lwr and uxsim drive them at the speed limit",
 }
 _MATCHED = {  # the values of each attribute that the engines' rules already match
     "departLane": {"", "best", "first", "free", "allowed", "random"},
@@ -76,10 +79,10 @@ _MATCHED = {  # the values of each attribute that the engines' rules already mat
 }
 
 
-def _features(el, route_stops: bool, vtype_reroutes: bool, vtype_spreads: bool) -> tuple[str, ...]:
+def _features(el, route_stops: bool, vtype_reroutes: bool, spread: str | None) -> tuple[str, ...]:
     found = [name for name, matched in _MATCHED.items() if el.get(name, "") not in matched]
-    if vtype_spreads:
-        found.append("speedFactor")
+    if spread:
+        found.append(spread)
     if el.find("stop") is not None or route_stops:
         found.append("stops")
     if el.get("via"):
@@ -96,8 +99,19 @@ def speed_factor(vtype) -> tuple[float, float, float, float]:
     """A vType's speed factor as SUMO draws it, normc(mean, dev, min, max) (None: SUMO's default
     type): its norm/normc speedFactor, else a plain speedFactor (1 if none) spread by its
     speedDev, SUMO's default 0.1 for cars where none is given, within [0.2, 2]; a
-    distribution of another kind, SUMO's default spread (only lift's ``speed_factors``
-    draws from it, and the notes count it)."""
+    distribution of another kind, SUMO's default spread (the notes count it; the scenario
+    leaves its vehicles to SUMO's own draws, ``drawable``)."""
+    parsed = _parse_speed_factor(vtype)
+    return DEFAULT_SPEED_FACTOR if parsed is None else parsed
+
+
+def drawable(vtype) -> bool:
+    """Whether the scenario draws a vType's vehicles' speed factors (a normal, or a plain
+    factor spread by speedDev); a distribution of another kind SUMO draws itself."""
+    return _parse_speed_factor(vtype) is not None
+
+
+def _parse_speed_factor(vtype) -> tuple[float, float, float, float] | None:
     if vtype is None:
         return DEFAULT_SPEED_FACTOR
     factor = vtype.get("speedFactor", "").strip()
@@ -109,7 +123,7 @@ def speed_factor(vtype) -> tuple[float, float, float, float]:
             return mean, dev, lo, hi
         return float(factor or 1.0), float(vtype.get("speedDev", "0.1")), 0.2, 2.0
     except ValueError:
-        return DEFAULT_SPEED_FACTOR
+        return None
 
 
 def draw_speed_factor(rng: np.random.Generator, mean: float, dev: float, lo: float, hi: float) -> float:
@@ -128,14 +142,15 @@ def write_speed_factors(root: ET.Element, seed: int) -> None:
     a speedFactor drawn (seeded) from its vType's spread, as SUMO would draw one at its
     insertion: written into the scenario, every model that drives desired speeds drives
     the same ones (SUMO's own draws are its RNG's, which no other model can repeat). A
-    vehicle with a speedFactor of its own, or of a type without a spread, keeps its file's."""
+    vehicle with a speedFactor of its own, or of a type without a spread, keeps its file's,
+    and so does one of a type whose distribution is not a normal (``drawable``)."""
     rng = np.random.default_rng(seed)
     factors = {DEFAULT_VTYPE: speed_factor(None)}
     for el in root:
         if el.tag == "vType":
-            factors[el.get("id")] = speed_factor(el)
+            factors[el.get("id")] = speed_factor(el) if drawable(el) else None
         elif el.tag == "vehicle" and el.get("speedFactor") is None:
-            mean, dev, lo, hi = factors.get(el.get("type", DEFAULT_VTYPE), (1.0, 0.0, 1.0, 1.0))
+            mean, dev, lo, hi = factors.get(el.get("type", DEFAULT_VTYPE)) or (1.0, 0.0, 1.0, 1.0)
             if dev > 0:
                 el.set("speedFactor", f"{draw_speed_factor(rng, mean, dev, lo, hi):.4f}")
 
@@ -240,8 +255,8 @@ def _float(element, key: str, default: float | None, source: str) -> float:
 
 
 def _vtype(element, source: str) -> tuple:
-    """(length, minGap, accel, decel, speed factor) of a vType, SUMO's defaults for its vClass
-    where it gives none."""
+    """(length, minGap, accel, decel, speed factor, whether the scenario draws it) of a vType,
+    SUMO's defaults for its vClass where it gives none."""
     vclass = element.get("vClass", "passenger")
     default_length = VCLASS_LENGTH.get(vclass)
     if default_length is None and element.get("length") is None:
@@ -250,15 +265,32 @@ def _vtype(element, source: str) -> tuple:
     default_gap = 0.5 if vclass == "bicycle" else 2.5
     accel, decel = VCLASS_KINEMATICS.get(vclass, PASSENGER_KINEMATICS)
     return (_float(element, "length", default_length, source), _float(element, "minGap", default_gap, source),
-            _float(element, "accel", accel, source), _float(element, "decel", decel, source), speed_factor(element))
+            _float(element, "accel", accel, source), _float(element, "decel", decel, source), speed_factor(element),
+            drawable(element))
+
+
+def _desired_speed(el, vtype: tuple, source: str) -> tuple[float, str | None]:
+    """A vehicle's speed factor as lift reads it, and what its desired speed is among
+    ``FEATURES`` (None: the speed limit): its own speedFactor; else its type's mean, where
+    the scenario draws the type's spread; else 1, for a type whose distribution SUMO draws
+    itself (``drawable``)."""
+    (mean, dev, _, _), drawn = vtype[4], vtype[5]
+    if el.get("speedFactor") is not None:
+        factor = _float(el, "speedFactor", None, source)
+        if not (factor > 0 and math.isfinite(factor)):
+            raise UserError(f"{source}: vehicle {el.get('id')!r}: speedFactor={factor:g} must be a positive number")
+        return factor, "speedFactor" if factor != 1.0 else None
+    if not drawn:
+        return 1.0, "speedDistribution"
+    return mean, "speedFactor" if dev > 0 or mean != 1.0 else None
 
 
 def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[list[RouteVehicle], dict]:
     """The vehicles of a built route file in file order, and its vTypes (id -> (length,
-    minGap, accel, decel, speed factor)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
+    minGap, accel, decel, speed factor, drawn by the scenario)). A vehicle's ``route`` group is its group in ``groups``, else its named route,
     else ``first>last`` edge."""
     source = routes.name
-    named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5, *PASSENGER_KINEMATICS, speed_factor(None))}, []
+    named, vtypes, vehicles = {}, {DEFAULT_VTYPE: (5.0, 2.5, *PASSENGER_KINEMATICS, speed_factor(None), True)}, []
     stops, reroute = set(), set()  # named routes with stops, vTypes with a rerouting device
     for _, el in ET.iterparse(routes, events=("end",)):
         if el.tag == "vType":
@@ -285,13 +317,9 @@ def read_vehicles(routes: Path, groups: RouteGroups = RouteGroups()) -> tuple[li
                 raise UserError(f"{source}: vehicle {vid!r}: vType {vtype!r} is not defined")
             route = groups.of(vid) or el.get("route") or f"{edges[0]}>{edges[-1]}"
             route_stops = (inline is not None and inline.find("stop") is not None) or el.get("route") in stops
-            mean, dev = vtypes[vtype][4][:2]
-            factor = _float(el, "speedFactor", mean, source)
-            if not 0 < factor < 100:
-                raise UserError(f"{source}: vehicle {vid!r}: speedFactor={factor:g} must be > 0")
-            spreads = dev > 0 or factor != 1.0
+            factor, spread = _desired_speed(el, vtypes[vtype], source)
             vehicles.append(RouteVehicle(vid, _float(el, "depart", None, source), vtype, edges, route,
-                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, spreads),
+                                         el.get("departLane", ""), _features(el, route_stops, vtype in reroute, spread),
                                          el.get("departSpeed", ""), factor))
             el.clear()
     return vehicles, vtypes
