@@ -346,11 +346,11 @@ def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | 
     if ref in models:
         models = [ref, *(m for m in models if m != ref)]
     name = output_name("fd", agg, ref, run.reference, edges)
-    if preset and preset != run.manifest["preset"]:
+    own = not preset or preset == run.manifest["preset"]
+    if not own:
         name += f"-params-{Path(preset).stem}"
     selection = run.edges(edges, ref)
     edges = selection.edges
-    own = not preset or preset == run.manifest["preset"]
     fds = fundamental_diagrams(run, edges, None if own else preset)
     preset = run.manifest["preset"] if own else preset
     runs = pooled.runs if pooled is not None else [run]

@@ -100,18 +100,14 @@ def speed_factor(vtype) -> tuple[float, float, float, float]:
     type): its norm/normc speedFactor, else a plain speedFactor (1 if none) spread by its
     speedDev, SUMO's default 0.1 for cars where none is given, within [0.2, 2]; a
     distribution of another kind, SUMO's default spread (the notes count it; the scenario
-    leaves its vehicles to SUMO's own draws, ``drawable``)."""
+    leaves its vehicles to SUMO's own draws)."""
     parsed = _parse_speed_factor(vtype)
     return DEFAULT_SPEED_FACTOR if parsed is None else parsed
 
 
-def drawable(vtype) -> bool:
-    """Whether the scenario draws a vType's vehicles' speed factors (a normal, or a plain
-    factor spread by speedDev); a distribution of another kind SUMO draws itself."""
-    return _parse_speed_factor(vtype) is not None
-
-
 def _parse_speed_factor(vtype) -> tuple[float, float, float, float] | None:
+    """``speed_factor``'s normc, or None for a distribution of another kind, which the
+    scenario leaves to SUMO's own draws."""
     if vtype is None:
         return DEFAULT_SPEED_FACTOR
     factor = vtype.get("speedFactor", "").strip()
@@ -143,12 +139,12 @@ def write_speed_factors(root: ET.Element, seed: int) -> None:
     insertion: written into the scenario, every model that drives desired speeds drives
     the same ones (SUMO's own draws are its RNG's, which no other model can repeat). A
     vehicle with a speedFactor of its own, or of a type without a spread, keeps its file's,
-    and so does one of a type whose distribution is not a normal (``drawable``)."""
+    and so does one of a type whose distribution is not a normal."""
     rng = np.random.default_rng(seed)
     factors = {DEFAULT_VTYPE: speed_factor(None)}
     for el in root:
         if el.tag == "vType":
-            factors[el.get("id")] = speed_factor(el) if drawable(el) else None
+            factors[el.get("id")] = _parse_speed_factor(el)  # None: SUMO draws it
         elif el.tag == "vehicle" and el.get("speedFactor") is None:
             mean, dev, lo, hi = factors.get(el.get("type", DEFAULT_VTYPE)) or (1.0, 0.0, 1.0, 1.0)
             if dev > 0:
@@ -188,7 +184,6 @@ class VehicleType:
     vehicles: int
     accel: float = PASSENGER_KINEMATICS[0]
     decel: float = PASSENGER_KINEMATICS[1]
-    speed_factor: tuple[float, float, float, float] = (1.0, 0.0, 1.0, 1.0)  # SUMO's normc(mean, dev, min, max)
 
     @property
     def effective_length(self) -> float:
@@ -264,16 +259,17 @@ def _vtype(element, source: str) -> tuple:
                         "(give length and minGap to use it)")
     default_gap = 0.5 if vclass == "bicycle" else 2.5
     accel, decel = VCLASS_KINEMATICS.get(vclass, PASSENGER_KINEMATICS)
+    parsed = _parse_speed_factor(element)
     return (_float(element, "length", default_length, source), _float(element, "minGap", default_gap, source),
-            _float(element, "accel", accel, source), _float(element, "decel", decel, source), speed_factor(element),
-            drawable(element))
+            _float(element, "accel", accel, source), _float(element, "decel", decel, source),
+            DEFAULT_SPEED_FACTOR if parsed is None else parsed, parsed is not None)
 
 
 def _desired_speed(el, vtype: tuple, source: str) -> tuple[float, str | None]:
     """A vehicle's speed factor as lift reads it, and what its desired speed is among
     ``FEATURES`` (None: the speed limit): its own speedFactor; else its type's mean, where
     the scenario draws the type's spread; else 1, for a type whose distribution SUMO draws
-    itself (``drawable``)."""
+    itself."""
     (mean, dev, _, _), drawn = vtype[4], vtype[5]
     if el.get("speedFactor") is not None:
         factor = _float(el, "speedFactor", None, source)
@@ -354,7 +350,7 @@ def mix_of(vehicles: list[RouteVehicle], vtypes: dict) -> VehicleMix:
     counts: dict[str, int] = {}
     for v in vehicles:
         counts[v.type] = counts.get(v.type, 0) + 1
-    return VehicleMix(tuple(VehicleType(t, vtypes[t][0], vtypes[t][1], n, vtypes[t][2], vtypes[t][3], vtypes[t][4])
+    return VehicleMix(tuple(VehicleType(t, vtypes[t][0], vtypes[t][1], n, vtypes[t][2], vtypes[t][3])
                             for t, n in sorted(counts.items())))
 
 
