@@ -224,12 +224,20 @@ def clean(root: Path, dry_run: bool = False) -> Cleaning:
             removed += staging.remove_stale(parent, ".*.building", dry_run=True)
         for sweep in staging.folders(scenario / SWEEPS, "*"):
             removed += sweep_leftovers(sweep)
-    removed = [p for p in sorted(set(removed)) if p.resolve().is_relative_to(top) and p.resolve() != top]
+    removed = [p for p in sorted(set(removed)) if p.resolve().is_relative_to(top) and p.resolve() != top
+               and not _through_link(root, p)]
     if not dry_run:
         for path in removed:
             shutil.rmtree(path, ignore_errors=True)
         removed = [p for p in removed if not p.exists()]
     return Cleaning(removed, sorted(kept))
+
+
+def _through_link(root: Path, path: Path) -> bool:
+    """Whether ``path`` (under ``root``) reaches its folder through a link below ``root``
+    (a scenario's ``sweeps`` that links back into ``--out``, say): ``clean`` follows none."""
+    parts = path.relative_to(root).parts
+    return any((root.joinpath(*parts[:k])).is_symlink() for k in range(1, len(parts) + 1))
 
 
 def sweep_leftovers(sweep: Path) -> list[Path]:

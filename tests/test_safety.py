@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from lift_bench import staging, store, sweep, sweep_plan
@@ -108,6 +108,8 @@ NAMES = st.sampled_from([".failed-20261217-000000.000-s1", ".20261217-000000.000
 @given(layout=st.lists(st.tuples(st.integers(0, 6), NAMES, st.sampled_from(["file", "folder", "link-in", "link-out",
                                                                               "leftover", "marked"])),
                        min_size=1, max_size=25))
+@example(layout=[(0, ".failed-20261217-000000.000-s1", "folder"), (1, "sweeps", "link-in"),
+                 (1, ".dask-scratch", "marked")])  # a scenario's sweeps linking back into --out
 def test_clean_keeps_every_user_file_whatever_the_tree(tmp_path_factory, layout):
     """Random trees under ``--out`` of user files and folders with liftbench's names,
     links inside and outside it, and liftbench's own leftovers: after ``clean`` every user
