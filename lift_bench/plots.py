@@ -419,8 +419,9 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
         ax.plot(fine, r.fitted(fine), color="tab:gray", ls="--",
                 label=f"Harders (lwr's): t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
         for i, (model, values) in enumerate(r.models.items()):
-            gap, follow = r.lift_gaps
-            label = f"lift: {RULE_NAMES[r.lift_rule]} t_c {gap:.1f} s, t_f {follow:.1f} s" if model == "lift" else model
+            gap, follow, lag = r.lift_gaps
+            label = (f"lift: {RULE_NAMES[r.lift_rule]} t_c {gap:.1f} s, t_f {follow:.1f} s"
+                     + (f", lag >= {lag:g} s" if lag else "")) if model == "lift" else model
             ax.plot(list(values), list(values.values()), marker=".", label=label, **style(model, i))
         ax.set_xlabel("major flow (veh/h)")
         ax.set_ylabel("minor capacity (veh/h)")

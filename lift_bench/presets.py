@@ -108,12 +108,22 @@ class Gap:
     before a link they must yield at, whether a foe comes or not), and LIFT's rule with them:
     ``lag`` (a vehicle crosses a critical gap after the last major one) or ``harders`` (its
     stream's headway is that of Harders' capacity against the major streams' recent flow;
-    ``calibrate`` takes the one nearer micro's measured curve). lwr always uses the formula."""
+    ``calibrate`` takes the one nearer micro's measured curve). lwr always uses the formula.
+    With ``harders``, ``min_lag`` is the least time after the last major vehicle at which one
+    crosses: the formula sees only a flow, and a major stream near its capacity (its vehicles
+    a saturation headway apart) has a flow the formula gives gaps to but hardly a gap; 0 for
+    none."""
 
     critical_gap: float = field(check=_seconds())
     follow_up: float = field(check=_seconds())
     approach_delay: float = field(0.0, check=_seconds(zero=True))
     rule: str = field("lag", check=_one_of(GAP_RULES))
+    min_lag: float = field(0.0, check=_seconds(zero=True))
+
+    def validate(self) -> str | None:
+        if self.min_lag and self.rule != "harders":
+            return f"min_lag: only with rule harders (the lag rule's critical gap is its lag), not {self.rule}"
+        return None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -135,9 +145,10 @@ class Gaps:
     uturn: Gap = field(Gap(critical_gap=14.2, follow_up=3.4, approach_delay=1.1))
     permissive_uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1))
 
-    def table(self) -> dict[str, tuple[float, float, float, str]]:
-        """kind (each field's name) -> (critical gap, follow-up, approach delay (s), LIFT's rule)."""
-        return {f.name: (g.critical_gap, g.follow_up, g.approach_delay, g.rule)
+    def table(self) -> dict[str, tuple[float, float, float, str, float]]:
+        """kind (each field's name) -> (critical gap, follow-up, approach delay (s), LIFT's
+        rule, its gate's least lag (s))."""
+        return {f.name: (g.critical_gap, g.follow_up, g.approach_delay, g.rule, g.min_lag)
                 for f in dataclasses.fields(self) for g in (getattr(self, f.name),)}
 
 

@@ -92,6 +92,8 @@ def test_invalid_yaml_names_line(tmp_path):
         ("corridor: {lift: {tau_f: .inf, tau_j: 1}}", "corridor.lift.tau_f: must be a finite number"),
         ("corridor: {lift: {tau_f: 1.6, tau_j: 1}, lift: {tau_f: 2, tau_j: 1}}", "duplicate key 'lift'"),
         ("corridor: {micro: {step: 0.25, action_step: 0.6}}", "corridor.micro.action_step: 0.6 s must be a multiple"),
+        ("corridor: {lift: {tau_f: 1.6, tau_j: 1, gaps: {right: {critical_gap: 9, follow_up: 2.5, min_lag: 3}}}}",
+         "corridor.lift.gaps.right.min_lag: only with rule harders"),
     ],
 )
 def test_bad_preset(tmp_path, text, message):

@@ -21,8 +21,8 @@ from lift_bench.models.lwr import LwrEngine
 from .lift_nets import L_EFF, lift_network, tee_net
 
 TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
-GAPS = {"straight": (6.8, 2.5, 1.5, "lag"), "left": (7.7, 2.9, 0.9, "lag"), "right": (9.3, 2.5, 1.1, "lag"),
-        "permissive": (6.3, 2.5, 0.9, "lag")}
+GAPS = {"straight": (6.8, 2.5, 1.5, "lag", 0.0), "left": (7.7, 2.9, 0.9, "lag", 0.0), "right": (9.3, 2.5, 1.1, "lag", 0.0),
+        "permissive": (6.3, 2.5, 0.9, "lag", 0.0)}
 CAR = Vehicle(5.0, 2.5)
 
 
@@ -196,7 +196,7 @@ def test_harders_gate_by_hand(crossing):
 
     net = read_network(crossing, L_EFF, TAU_J, 0.0)
     w = net.links["W"].length / net.links["W"].speed
-    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders"))
+    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", 0.0))
     minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(60)]
     result = Engine(net, [Departure("M", 30.0 - w, ("W", "Eout"))] + minors, TAU_F, REACTION, 0.0, gaps=gaps,
                     major_window=60.0).run(120.0)
@@ -224,6 +224,30 @@ def test_harders_gate_by_hand(crossing):
     assert after[0] - major < 6.8
 
 
+def test_the_gate_waits_its_least_lag(crossing):
+    """The ``harders`` rule with a least lag of 4 s (straight minor 6.8 / 2.5 s): a major
+    platoon 3 s apart from 30 s, closer than the lag, holds the minor vehicles until 4 s
+    after its last one (the gate's headway since the minor before has long passed by then),
+    and none crosses within 4 s of a major vehicle; without the lag the gate lets minor
+    vehicles into the platoon."""
+    net = read_network(crossing, L_EFF, TAU_J, 0.0)
+    w = net.links["W"].length / net.links["W"].speed
+    majors = [Departure(f"M{k}", 30.0 + 3.0 * k - w, ("W", "Eout")) for k in range(8)]
+    minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(40)]
+    crossed = {}
+    for lag in (4.0, 0.0):
+        gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", lag))
+        result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps, major_window=60.0).run(120.0)
+        crossed[lag] = exits(result, "W"), exits(result, "S")
+    major, minor = crossed[4.0]
+    assert major == pytest.approx([30.0 + 3.0 * k for k in range(8)], abs=0.5)
+    assert not [t for t in minor if major[0] - 1e-9 <= t < major[-1] + 4.0 - 1e-9]
+    assert min(t for t in minor if t > major[-1]) == pytest.approx(major[-1] + 4.0)
+    assert all(t - max(m for m in major if m <= t) >= 4.0 - 1e-9 for t in minor if t > major[0])
+    major, minor = crossed[0.0]
+    assert [t for t in minor if major[0] < t < major[-1]]
+
+
 def test_harders_gate_passes_harders_capacity(merge):
     """LIFT with the ``harders`` rule on the merge, majors every 5 s for an hour (0.2 veh/s):
     the minor stream passes Harders' capacity at 0.2 veh/s (within 3 %), as lwr does."""
@@ -231,7 +255,7 @@ def test_harders_gate_passes_harders_capacity(merge):
     horizon = 3600.0
     majors = [Departure(f"M{k}", 5.0 * k, ("W", "Eout")) for k in range(int(horizon / 5.0))]
     minors = [Departure(f"m{k}", 0.5 * k, ("S", "Eout")) for k in range(int(horizon / 0.5))]
-    gaps = dict(GAPS, right=(9.3, 2.5, 1.1, "harders"))
+    gaps = dict(GAPS, right=(9.3, 2.5, 1.1, "harders", 0.0))
     result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps).run(horizon)
     minor = [t for t in exits(result, "S") if t >= 600.0]
     assert len(minor) / (horizon - 600.0) == pytest.approx(harders_veh_s(0.2, 9.3, 2.5), rel=0.03)
@@ -321,6 +345,29 @@ def test_gate_rule_counts_and_the_rule_chosen():
         assert row.lift_rule == rule
 
 
+def test_the_gate_with_a_least_lag_replayed_and_fitted():
+    """The gate with a least lag replayed: without a lag it counts what the integral of
+    Harders' capacity does, or up to 6 % more (the replay takes each headway at the flow
+    when the vehicle crosses, as LIFT does, and the flow decays between major vehicles, where
+    the integral averages the capacity over the headway); against a stream whose vehicles come
+    at least 1.6 s apart, a lag the formula does not see costs crossings, most at the
+    heaviest flow; and the fit recovers the critical gap and lag that made the counts."""
+    from lift_bench.calibration.gap_fits import fit_gate_lag, gate_lag_counts, gate_rule_counts
+    from lift_bench.calibration.movements import FLOWS
+
+    rng = np.random.default_rng(11)
+    streams = {q: np.cumsum(1.6 + rng.exponential(max(3600.0 / q - 1.6, 0.01), int(q * 0.6))) if q else np.array([])
+               for q in FLOWS}
+    for q, m in streams.items():
+        without = gate_lag_counts(m, 300.0, 2100.0, [8.0], [0.0], 2.6, 60.0)[0, 0]
+        integral = gate_rule_counts(m, 300.0, 2100.0, [8.0], 2.6, 60.0)[0]
+        assert integral - 1.0 <= without <= 1.06 * integral + 1.0
+    counts = {q: gate_lag_counts(m, 300.0, 2100.0, [8.0], [0.0, 3.0], 2.6, 60.0)[0] for q, m in streams.items()}
+    assert counts[1800.0][1] < 0.5 * counts[1800.0][0] and counts[300.0][1] > 0.9 * counts[300.0][0]
+    runs = [(m, float(counts[q][1])) for q, m in streams.items()]
+    assert fit_gate_lag(runs, 300.0, 2100.0, 60.0, 8.5, 2.6) == pytest.approx((8.0, 3.0), abs=0.06)
+
+
 @pytest.mark.parametrize("direction, control", [("straight", "minor"), ("left", "minor"), ("right", "minor"),
                                                 ("uturn", "minor"), ("left", "permissive"), ("uturn", "permissive")])
 def test_the_gap_tests_major_streams_are_the_movements_foes(tmp_path, direction, control):
@@ -351,7 +398,7 @@ def test_a_heavy_major_stream_holds_the_gate_until_its_flow_has_decayed(crossing
     averaged flow then has passed since the one before: found, not lost to a bracket that
     was too short or a bisection that never ends."""
     net = read_network(crossing, L_EFF, TAU_J, 0.0)
-    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders"))
+    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", 0.0))
     majors = [Departure(f"M{k}", TAU_F * k, ("W", "Eout")) for k in range(300)]
     minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(20)]
     result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps, major_window=60.0).run(3600.0)

@@ -144,8 +144,8 @@ def test_permissive_greens_are_noted_and_protected_ones_are_not(tmp_path):
     assert notes(grid_files(tmp_path / "i", "incoming")) == []
     (note,) = notes(grid_files(tmp_path / "o", "opposites"))
     assert "yield in SUMO" in note and "lift and lwr have no yielding" in note
-    (note,) = notes(grid_files(tmp_path / "o", "opposites"), {"left": (7.7, 2.9, 0.9, "lag"),
-                                                              "right": (9.3, 2.5, 1.1, "harders")})
+    (note,) = notes(grid_files(tmp_path / "o", "opposites"), {"left": (7.7, 2.9, 0.9, "lag", 0.0),
+                                                              "right": (9.3, 2.5, 1.1, "harders", 0.0)})
     assert "yield in SUMO" in note and "lift and lwr yield there too" in note
     assert "left 7.7 s / 2.9 s (lag rule)" in note and "right 9.3 s / 2.5 s (Harders gate)" in note
     # lwr's note names its own rule: Harders' capacity for every kind, not LIFT's gate

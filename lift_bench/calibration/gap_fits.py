@@ -72,6 +72,60 @@ def gate_rule_counts(majors, start: float, end: float, critical_gaps, follow_up:
     return lanes * harders(measured[:, None] * 3600.0, t_c[None, :], follow_up).sum(axis=0) / 3600.0 * step
 
 
+def gate_lag_counts(majors, start: float, end: float, critical_gaps, min_lags, follow_up: float, window: float,
+                    lanes: int = 1, step: float = 0.2) -> np.ndarray:
+    """Crossings in [start, end) of a saturated minor stream under LIFT's ``harders`` rule
+    with a least lag (a vehicle crosses once the headway of Harders' capacity against the
+    averaged major flow has passed since the last minor crossing and ``min_lag`` since the
+    last major one) against the major crossing times ``majors``: one count per (critical
+    gap, min lag). Replayed as events on a ``step`` grid: a crossing found at a grid time
+    is timed where its later constraint ended, so the grid does not round headways up."""
+    from scipy.signal import lfilter
+
+    times = np.arange(step, end + step / 2, step)
+    m = np.sort(np.asarray(majors, dtype=float))
+    arrivals = np.histogram(m, bins=np.concatenate(([0.0], times)))[0].astype(float)
+    flows = lfilter([1.0 / window], [1.0, -math.exp(-step / window)], arrivals) * 3600.0  # veh/h at each time
+    before = np.searchsorted(m, times, side="right") - 1
+    last_major = m[np.maximum(before, 0)] if len(m) else np.zeros_like(times)
+    last_major = np.where(before >= 0, last_major, -math.inf)
+    t_c = np.asarray(critical_gaps, dtype=float)[:, None]
+    lags = np.asarray(min_lags, dtype=float)[None, :]
+    previous = np.full((t_c.shape[0], lags.shape[1]), -math.inf)
+    count = np.zeros_like(previous)
+    for s, flow, major in zip(times, flows, last_major):
+        if s < start:
+            continue
+        headway = 3600.0 / (lanes * harders(flow, t_c, follow_up))
+        at = np.maximum(previous + headway, major + lags)
+        go = at <= s + 1e-9
+        previous = np.where(go, np.maximum(at, s - step), previous)
+        count += go
+    return count
+
+
+def fit_gate_lag(runs, start: float, end: float, window: float, critical_gap: float, follow_up: float,
+                 lanes: int = 1) -> tuple[float, float]:
+    """(critical gap, min lag) with which the ``harders`` rule with a least lag
+    (``gate_lag_counts``), replayed on the major crossings micro's minor stream saw, crosses
+    as many minor vehicles as micro did (least squares of relative errors), the follow-up
+    kept, around the critical gap fitted without a lag (``fit_gate_rule``, 2 s below to 1 s
+    above it): lags 0 to 6 s, then the gap to 0.05 s."""
+    observed = np.asarray([count for _, count in runs], dtype=float)
+    scale = _relative(observed)[:, None, None]
+
+    def best(gaps, lags) -> tuple[float, float]:
+        counts = np.stack([gate_lag_counts(majors, start, end, gaps, lags, follow_up, window, lanes)
+                           for majors, _ in runs])
+        error = (((counts - observed[:, None, None]) / scale) ** 2).sum(axis=0)
+        i, j = np.unravel_index(int(np.argmin(error)), error.shape)
+        return float(gaps[i]), float(lags[j])
+
+    gap, lag = best(np.arange(max(0.5, critical_gap - 2.0), critical_gap + 1.001, 0.25), np.arange(0.0, 6.01, 0.5))
+    gap, _ = best(np.arange(max(0.5, gap - 0.25), gap + 0.251, 0.05), [lag])
+    return round(gap, 2), lag
+
+
 def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up) with which LIFT's ``harders`` rule, replayed on the major
     crossings micro's minor stream saw (``gate_rule_counts``), crosses as many minor vehicles

@@ -40,7 +40,8 @@ from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import startup_headways
-from .gap_fits import fit_gaps, fit_gate_rule, fit_lag_rule, gate_rule_counts, harders, lag_rule_counts, misfit
+from .gap_fits import (fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts, harders, lag_rule_counts,
+                       misfit)
 from .junctions import JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
@@ -138,6 +139,7 @@ class Row:
     lag_follow_up: float = math.nan  # s, the same
     gate_critical_gap: float = math.nan  # s, fitted to LIFT's ``harders`` rule on micro's major crossings
     gate_follow_up: float = math.nan  # s, the same
+    gate_min_lag: float = math.nan  # s, the gate's least lag after a major vehicle, fitted with its critical gap
     lift_rule: str = ""  # the one of LIFT's two rules whose replay is nearer micro's crossings
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
@@ -147,11 +149,11 @@ class Row:
         return harders(flows, self.critical_gap, self.follow_up)
 
     @property
-    def lift_gaps(self) -> tuple[float, float]:
-        """(critical gap, follow-up) of LIFT's chosen rule."""
+    def lift_gaps(self) -> tuple[float, float, float]:
+        """(critical gap, follow-up, least lag) of LIFT's chosen rule (the lag rule's: 0)."""
         if self.lift_rule == "harders":
-            return self.gate_critical_gap, self.gate_follow_up
-        return self.lag_critical_gap, self.lag_follow_up
+            return self.gate_critical_gap, self.gate_follow_up, self.gate_min_lag
+        return self.lag_critical_gap, self.lag_follow_up, 0.0
 
     def record(self) -> dict:
         t = self.type
@@ -164,7 +166,7 @@ class Row:
                 "critical_gap_s": _r(self.critical_gap), "follow_up_s": _r(self.follow_up),
                 "lag_critical_gap_s": _r(self.lag_critical_gap), "lag_follow_up_s": _r(self.lag_follow_up),
                 "gate_critical_gap_s": _r(self.gate_critical_gap), "gate_follow_up_s": _r(self.gate_follow_up),
-                "lift_rule": self.lift_rule}
+                "gate_min_lag_s": _r(self.gate_min_lag), "lift_rule": self.lift_rule}
 
 
 def _r(value: float, digits: int = 3):
@@ -242,10 +244,12 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
     row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
     crossings = [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs]
     row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes)
-    row.gate_critical_gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes)
+    gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes)
+    row.gate_critical_gap, row.gate_min_lag = fit_gate_lag(crossings, warmup, end, window, gap, row.gate_follow_up,
+                                                           t.lanes)
     lag = [lag_rule_counts(m, warmup, end, [row.lag_critical_gap], row.lag_follow_up / t.lanes)[0] for m, _ in crossings]
-    gate = [gate_rule_counts(m, warmup, end, [row.gate_critical_gap], row.gate_follow_up, window, t.lanes)[0]
-            for m, _ in crossings]
+    gate = [gate_lag_counts(m, warmup, end, [row.gate_critical_gap], [row.gate_min_lag], row.gate_follow_up, window,
+                            t.lanes)[0, 0] for m, _ in crossings]
     nearer = misfit(gate, crossings, seeds) < misfit(lag, crossings, seeds)
     row.lift_rule = "harders" if nearer and t.control != "permissive" else "lag"
 
@@ -259,9 +263,9 @@ def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
         kind = gap_kind(row.type.direction, row.type.control == "permissive")
         rule = row.lift_rule if model == "lift" else "harders"
-        gap, follow = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up)
+        gap, follow, lag = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up, 0.0)
         fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
-                           approach_delay=round(row.approach_delay, 2), rule=rule)
+                           approach_delay=round(row.approach_delay, 2), rule=rule, min_lag=lag)
     return dataclasses.replace(base, **fitted)
 
 
@@ -303,7 +307,7 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
                        f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
                        f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
-                       f"(per kind the nearer of the lag rule and the Harders gate), lwr's to Harders' formula")
+                       f"(per kind the nearer of the lag rule and the Harders gate with its least lag), lwr's to Harders' formula")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))

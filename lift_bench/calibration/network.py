@@ -108,9 +108,10 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
             parts.append(f"headway {row.saturation_headway:.2f} s (FD {row.fd_headway:.2f})")
         parts.append(f"delay {row.free_delay:.2f} s (rule {row.kinematic_delay:.2f})")
         if row.critical_gap == row.critical_gap:
-            gap, follow = row.lift_gaps
+            gap, follow, lag = row.lift_gaps
             parts.append(f"approach +{row.approach_delay:.2f} s, gap {row.critical_gap:.1f}/{row.follow_up:.1f} s "
-                         f"(lift: {RULE_NAMES[row.lift_rule]} {gap:.1f}/{follow:.1f})")
+                         f"(lift: {RULE_NAMES[row.lift_rule]} {gap:.1f}/{follow:.1f}"
+                         + (f", lag >= {lag:g}" if lag else "") + ")")
         if row.startup_headways:
             parts.append("start-up " + " ".join(f"{h:g}" for h in row.startup_headways) + " s")
         rows.append((name, ", ".join(parts), ""))
@@ -120,8 +121,7 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
     for direction in lift.gaps.table():
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)
-        rows.append((f"lift gaps.{direction}", f"{g.critical_gap} / {g.follow_up} / {g.approach_delay} {g.rule}",
-                     f"{p.critical_gap} / {p.follow_up} / {p.approach_delay} {p.rule}"))
+        rows.append((f"lift gaps.{direction}", _gap_text(g), _gap_text(p)))
     lwr, paper_lwr = cal.params.lwr.gaps or lift.gaps, cal.paper.lwr.gaps or paper.gaps
     for direction in lwr.table():
         g, p = getattr(lwr, direction), getattr(paper_lwr, direction)
@@ -129,3 +129,7 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
     for name in ("tauff", "taufj", "taujf", "taujj"):
         rows.append((f"meso {name}", str(getattr(cal.params.meso, name)), str(getattr(cal.paper.meso, name))))
     return rows
+
+
+def _gap_text(g) -> str:
+    return f"{g.critical_gap} / {g.follow_up} / {g.approach_delay} {g.rule}" + (f" lag >= {g.min_lag}" if g.min_lag else "")

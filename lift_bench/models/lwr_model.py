@@ -61,7 +61,7 @@ def _gaps(params: ModelParams) -> dict | None:
     if not params.lift.yielding:
         return None
     table = (params.lwr.gaps or params.lift.gaps).table()
-    return {kind: (gap, follow, approach, "harders") for kind, (gap, follow, approach, _) in table.items()}
+    return {kind: (gap, follow, approach, "harders", 0.0) for kind, (gap, follow, approach, *_) in table.items()}
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress, xml: bool = False) -> None:

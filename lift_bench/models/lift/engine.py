@@ -53,7 +53,7 @@ class Engine:
         self.queue_starts = queue_starts and accel is not None  # a start at a red costs time after the line
         self.tau_f = tau_f
         self.movement_speeds = movement_speeds
-        self.gaps = gaps  # kind -> (critical gap, follow-up, approach delay, rule); None: no movement yields
+        self.gaps = gaps  # kind -> (critical gap, follow-up, approach delay, rule, least lag); None: no movement yields
         self.major_window = major_window  # the ``harders`` rule's averaging time (s)
         self.observer = observer  # exited(link id, visit) and close({link id: visits still on it})
         self.reaction = reaction
@@ -108,8 +108,9 @@ class Engine:
                 turn.delay, turn.upstream, turn.downstream, turn.beyond = movement.parts
             right = movement.right
             if right is not None and self.gaps is not None:
-                critical_gap, follow_up, approach, rule = self.gaps[right.kind]
+                critical_gap, follow_up, approach, rule, min_lag = self.gaps[right.kind]
                 turn.right, turn.critical_gap, turn.gate, turn.lanes = right, critical_gap, rule == "harders", movement.lanes
+                turn.min_lag = min_lag if turn.gate else 0.0
                 turn.follow_up = follow_up / movement.lanes
                 if self.accel is not None:
                     turn.delay += approach
@@ -359,7 +360,8 @@ class Engine:
         is checked against the signal again. Gap acceptance with the lag to the last major
         vehicle: on Poisson major flows its capacity is Harders' formula. With the ``harders``
         rule (``gate``) instead, it crosses a headway after its link's last exit, the headway
-        of Harders' capacity against its foes' averaged flow then (``gate_time``)."""
+        of Harders' capacity against its foes' averaged flow then (``gate_time``), and at
+        least ``min_lag`` after the last foe's crossing."""
         for _ in range(50):
             if not movement.right.at(supply):
                 return due, supply, onset
@@ -367,6 +369,9 @@ class Engine:
                 foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
                 earliest = gate_time(link.prev_exit, foes, movement.lanes, movement.critical_gap,
                                      movement.follow_up * movement.lanes, self.major_window, supply)
+                for foe in movement.foes:
+                    if foe.last + movement.min_lag > earliest:
+                        earliest = foe.last + movement.min_lag
             else:
                 earliest = link.prev_exit + movement.follow_up
                 for foe in movement.foes:
