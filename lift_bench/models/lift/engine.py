@@ -369,9 +369,10 @@ class Engine:
                 foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
                 earliest = gate_time(link.prev_exit, foes, movement.lanes, movement.critical_gap,
                                      movement.follow_up * movement.lanes, self.major_window, supply)
-                for foe in movement.foes:
-                    if foe.last + movement.min_lag > earliest:
-                        earliest = foe.last + movement.min_lag
+                if movement.min_lag:
+                    for foe in movement.foes:
+                        if foe.last + movement.min_lag > earliest:
+                            earliest = foe.last + movement.min_lag
             else:
                 earliest = link.prev_exit + movement.follow_up
                 for foe in movement.foes:
