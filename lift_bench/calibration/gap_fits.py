@@ -55,6 +55,16 @@ def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: 
     return np.maximum(0.0, np.ceil((upper - first) / follow_up - 1e-9)).sum(axis=0)
 
 
+def _averaged_flow(majors, times: np.ndarray, window: float, step: float) -> np.ndarray:
+    """The major flow (veh/s) averaged exponentially over ``window`` at ``times``, the ends
+    of steps of ``step`` from 0: the flow LIFT's ``harders`` rule sees."""
+    from scipy.signal import lfilter
+
+    bins = np.concatenate(([0.0], times))
+    arrivals = np.histogram(np.asarray(majors, dtype=float), bins=bins)[0].astype(float)
+    return lfilter([1.0 / window], [1.0, -math.exp(-step / window)], arrivals)
+
+
 def gate_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float, window: float,
                      lanes: int = 1, step: float = 0.5) -> np.ndarray:
     """Crossings in [start, end) of a saturated minor stream under LIFT's ``harders`` rule
@@ -62,12 +72,8 @@ def gate_rule_counts(majors, start: float, end: float, critical_gaps, follow_up:
     over ``window``) against the major crossing times ``majors``, for each of
     ``critical_gaps``: the integral of the capacity over the window, on a ``step`` grid (a
     stream whose headway follows a slowly varying average)."""
-    from scipy.signal import lfilter
-
-    edges = np.arange(0.0, end + step / 2, step)
-    arrivals = np.histogram(np.asarray(majors, dtype=float), bins=edges)[0].astype(float)
-    flow = lfilter([1.0 / window], [1.0, -math.exp(-step / window)], arrivals)  # veh/s at each step's end
-    measured = flow[edges[1:] > start]
+    times = np.arange(0.0, end + step / 2, step)[1:]
+    measured = _averaged_flow(majors, times, window, step)[times > start]
     t_c = np.asarray(critical_gaps, dtype=float)
     return lanes * harders(measured[:, None] * 3600.0, t_c[None, :], follow_up).sum(axis=0) / 3600.0 * step
 
@@ -80,12 +86,9 @@ def gate_lag_counts(majors, start: float, end: float, critical_gaps, min_lags, f
     last major one) against the major crossing times ``majors``: one count per (critical
     gap, min lag). Replayed as events on a ``step`` grid: a crossing found at a grid time
     is timed where its later constraint ended, so the grid does not round headways up."""
-    from scipy.signal import lfilter
-
     times = np.arange(step, end + step / 2, step)
+    flows = _averaged_flow(majors, times, window, step) * 3600.0  # veh/h at each time
     m = np.sort(np.asarray(majors, dtype=float))
-    arrivals = np.histogram(m, bins=np.concatenate(([0.0], times)))[0].astype(float)
-    flows = lfilter([1.0 / window], [1.0, -math.exp(-step / window)], arrivals) * 3600.0  # veh/h at each time
     before = np.searchsorted(m, times, side="right") - 1
     last_major = m[np.maximum(before, 0)] if len(m) else np.zeros_like(times)
     last_major = np.where(before >= 0, last_major, -math.inf)

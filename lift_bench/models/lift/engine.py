@@ -110,7 +110,7 @@ class Engine:
             if right is not None and self.gaps is not None:
                 critical_gap, follow_up, approach, rule, min_lag = self.gaps[right.kind]
                 turn.right, turn.critical_gap, turn.gate, turn.lanes = right, critical_gap, rule == "harders", movement.lanes
-                turn.min_lag = min_lag if turn.gate else 0.0
+                turn.lag = min_lag if turn.gate else critical_gap
                 turn.follow_up = follow_up / movement.lanes
                 if self.accel is not None:
                     turn.delay += approach
@@ -361,7 +361,8 @@ class Engine:
         vehicle: on Poisson major flows its capacity is Harders' formula. With the ``harders``
         rule (``gate``) instead, it crosses a headway after its link's last exit, the headway
         of Harders' capacity against its foes' averaged flow then (``gate_time``), and at
-        least ``min_lag`` after the last foe's crossing."""
+        least its ``min_lag`` after the last foe's crossing (either rule's least time after
+        a foe is ``Turn.lag``)."""
         for _ in range(50):
             if not movement.right.at(supply):
                 return due, supply, onset
@@ -369,16 +370,12 @@ class Engine:
                 foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
                 earliest = gate_time(link.prev_exit, foes, movement.lanes, movement.critical_gap,
                                      movement.follow_up * movement.lanes, self.major_window, supply)
-                if movement.min_lag:
-                    for foe in movement.foes:
-                        if foe.last + movement.min_lag > earliest:
-                            earliest = foe.last + movement.min_lag
             else:
                 earliest = link.prev_exit + movement.follow_up
+            if movement.lag:
                 for foe in movement.foes:
-                    gap = foe.last + movement.critical_gap
-                    if gap > earliest:
-                        earliest = gap
+                    if foe.last + movement.lag > earliest:
+                        earliest = foe.last + movement.lag
             if movement.right.stop and head.ready + self.reaction > earliest:
                 earliest = head.ready + self.reaction
             if signal is not None:

@@ -147,7 +147,7 @@ class Turn:
     critical_gap: float = 0.0
     follow_up: float = 0.0  # per lane count already
     gate: bool = False  # the ``harders`` rule: a capacity gate, not the lag rule
-    min_lag: float = 0.0  # the gate's least time after the last foe's crossing (s)
+    lag: float = 0.0  # least time after the last foe's crossing (s): the lag rule's critical gap, the gate's min_lag
     lanes: int = 1
     foes: tuple = ()  # the Turns it yields to
     source: "Link | None" = None  # the link it leaves (as a foe: where its head stands)
