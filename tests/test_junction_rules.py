@@ -5,6 +5,7 @@ rule on turns, each movement's own headway, the time speed changes cost, and yie
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -556,3 +557,38 @@ def test_speed_factors_drive_each_vehicle_at_its_own_speed_and_a_fast_one_waits_
     ET.ElementTree(root).write(tmp_path / "bad.rou.xml")
     with pytest.raises(UserError, match="speedFactor=-1 must be a positive number"):
         read_vehicles(tmp_path / "bad.rou.xml")
+
+
+def test_lift_on_a_gap_test_sees_the_major_stream_micro_had_at_the_junction(tmp_path):
+    """At 1 800 veh/h on one lane SUMO cannot insert the major vehicles as fast as they are
+    due (at full speed no closer than about 2 s), so they queue at the source. The test's
+    feed for LIFT and lwr departs each major vehicle so that it reaches the stop line when
+    micro's did: LIFT's major exits from W are micro's crossings, where the scheduled
+    departures put them seconds away."""
+    import csv
+
+    from lift_bench.calibration.junctions import MODELS, gap_acceptance
+    from lift_bench.models import lift_model
+    from lift_bench.presets import LiftParams, MicroParams
+    from lift_bench.scenarios.common import BuiltScenario
+
+    m = JunctionMovement("right", "minor", 13.89, 1, 9.0, 6.5)
+    horizon = 900.0
+    gap_acceptance(m, CAR, MicroParams(), tmp_path, 1, 1800.0, warmup=60.0, measured=horizon - 60.0)
+    with open(tmp_path / "out" / "stays.csv") as fh:
+        micro = {r["vehicle"]: float(r["out"]) for r in csv.DictReader(fh) if r["edge"] == "W" and r["out"]}
+    lift = LiftParams(tau_f=1.4, tau_j=TAU_J)
+
+    def spread(folder: Path) -> float:
+        """The 5th to 95th percentile of how much later LIFT's major vehicles leave W than
+        micro's cross its stop line (a constant: LIFT drives the edge's whole length on a
+        0.25 s grid, micro's crossing is its front's)."""
+        _, result, _, _ = lift_model.simulate(BuiltScenario("j", folder, horizon, 1), lift, horizon)
+        ids = {k: d.id for k, d in enumerate(result.departures)}
+        late = [v.exit - micro[ids[v.vehicle]] for v in result.visits["W"]
+                if v.exit is not None and ids[v.vehicle] in micro and v.exit > 60.0]
+        assert len(late) > 350
+        return float(np.percentile(late, 95) - np.percentile(late, 5))
+
+    assert spread(tmp_path / MODELS) <= 0.5
+    assert spread(tmp_path) > 10.0  # micro's queue at the source, which LIFT's admission does not have

@@ -25,7 +25,7 @@ def fit_gaps(flows, capacities) -> tuple[float, float]:
     from scipy.optimize import least_squares
 
     q, c = np.asarray(flows, float), np.asarray(capacities, float)
-    scale = _relative(c)
+    scale = _relative(c, FORMULA_FLOOR)
     if (q == 0).any() and c[q == 0].mean() > 0:
         follow = 3600.0 / float(c[q == 0].mean())
         fit = least_squares(lambda p: (harders(q, p[0], follow) - c) / scale, x0=[6.0], bounds=([0.5], [30.0]))
@@ -34,12 +34,29 @@ def fit_gaps(flows, capacities) -> tuple[float, float]:
     return float(fit.x[0]), float(fit.x[1])
 
 
-def _relative(capacities) -> np.ndarray:
-    """The scale of each capacity's error in a fit: the capacity itself, but at least a tenth
-    of the largest (the zero-flow one), so that the fit is one of relative errors across the
-    range without the near-blocked end, where a vehicle more or less is most of it, ruling."""
+# The least scale of a capacity's error, as a share of the largest (the zero-flow one). A
+# formula of a random major flow (Harders') cannot follow the near-blocked end, where the
+# test's major stream is a saturated platoon: there a tenth keeps that end from bending the
+# fit across the range. LIFT's rules, replayed on micro's own streams, can follow it, so
+# they are fitted to nearly every flow's relative error; 3 % (43 veh/h of a 1 440 veh/h free
+# capacity, some 20 vehicles in a test's half hour) keeps a flow where micro passes a
+# handful of vehicles, whose count is mostly chance, from ruling the fit.
+FORMULA_FLOOR = 0.1
+RULE_FLOOR = 0.03
+
+
+def _relative(capacities, floor: float) -> np.ndarray:
+    """The scale of each capacity's error in a fit: the capacity itself, but at least
+    ``floor`` of the largest, so that the fit is one of relative errors across the range."""
     c = np.asarray(capacities, dtype=float)
-    return np.maximum(c, max(0.1 * float(c.max()), 1.0))
+    return np.maximum(c, max(floor * float(c.max()), 1.0))
+
+
+def _means(counts, seeds: int) -> np.ndarray:
+    """Per flow, the mean over its ``seeds`` runs (runs in order of flow, ``seeds`` each):
+    what the movement table reports and a model is compared with."""
+    counts = np.asarray(counts, dtype=float)
+    return counts.reshape(-1, seeds, *counts.shape[1:]).mean(axis=1)
 
 
 def lag_rule_counts(majors, start: float, end: float, critical_gaps, follow_up: float) -> np.ndarray:
@@ -108,69 +125,69 @@ def gate_lag_counts(majors, start: float, end: float, critical_gaps, min_lags, f
 
 
 def fit_gate_lag(runs, start: float, end: float, window: float, critical_gap: float, follow_up: float,
-                 lanes: int = 1) -> tuple[float, float]:
+                 lanes: int = 1, seeds: int = 1) -> tuple[float, float]:
     """(critical gap, min lag) with which the ``harders`` rule with a least lag
     (``gate_lag_counts``), replayed on the major crossings micro's minor stream saw, crosses
-    as many minor vehicles as micro did (least squares of relative errors), the follow-up
-    kept, around the critical gap fitted without a lag (``fit_gate_rule``, 2 s below to 1 s
-    above it): lags 0 to 6 s, then the gap to 0.05 s."""
-    observed = np.asarray([count for _, count in runs], dtype=float)
-    scale = _relative(observed)[:, None, None]
+    as many minor vehicles as micro did (least squares of the relative errors of each flow's
+    mean over its ``seeds`` runs), the follow-up kept, around the critical gap fitted without
+    a lag (``fit_gate_rule``, 4 s below to 1 s above it) and lags 0 to 8 s, then both
+    finer (0.05 s and 0.25 s)."""
+    observed = _means([count for _, count in runs], seeds)
+    scale = _relative(observed, RULE_FLOOR)[:, None, None]
 
     def best(gaps, lags) -> tuple[float, float]:
-        counts = np.stack([gate_lag_counts(majors, start, end, gaps, lags, follow_up, window, lanes)
-                           for majors, _ in runs])
+        counts = _means(np.stack([gate_lag_counts(majors, start, end, gaps, lags, follow_up, window, lanes)
+                                  for majors, _ in runs]), seeds)
         error = (((counts - observed[:, None, None]) / scale) ** 2).sum(axis=0)
         i, j = np.unravel_index(int(np.argmin(error)), error.shape)
         return float(gaps[i]), float(lags[j])
 
-    gap, lag = best(np.arange(max(0.5, critical_gap - 2.0), critical_gap + 1.001, 0.25), np.arange(0.0, 6.01, 0.5))
-    gap, _ = best(np.arange(max(0.5, gap - 0.25), gap + 0.251, 0.05), [lag])
-    return round(gap, 2), lag
+    gap, lag = best(np.arange(max(0.5, critical_gap - 4.0), critical_gap + 1.001, 0.25), np.arange(0.0, 8.01, 0.5))
+    gap, lag = best(np.arange(max(0.5, gap - 0.3), gap + 0.301, 0.05), np.arange(max(0.0, lag - 0.5), lag + 0.51, 0.25))
+    return round(gap, 2), round(lag, 2)
 
 
-def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1) -> tuple[float, float]:
+def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1, seeds: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up) with which LIFT's ``harders`` rule, replayed on the major
     crossings micro's minor stream saw (``gate_rule_counts``), crosses as many minor vehicles
     as micro did, fitted as ``fit_lag_rule`` is. Fitted on micro's own streams, the fit sees
     what the average of a real stream costs or gives (Harders' formula is convex in the flow)."""
     return _fit_rule(lambda majors, critical, t_f: gate_rule_counts(majors, start, end, critical, t_f, window, lanes),
-                     runs, start, end, lanes)
+                     runs, start, end, lanes, seeds)
 
 
 def misfit(counts, runs, seeds: int) -> float:
     """How far a rule's replayed counts are from micro's over ``runs`` (in order of major
     flow, ``seeds`` runs each): the largest error of the mean count of a flow, relative to
-    ``_relative``'s scale (the capacity, at least a tenth of the zero-flow one)."""
-    model = np.asarray(counts, dtype=float).reshape(-1, seeds).mean(axis=1)
-    observed = np.asarray([count for _, count in runs], dtype=float).reshape(-1, seeds).mean(axis=1)
-    return float(np.max(np.abs(model - observed) / _relative(observed)))
+    ``_relative``'s scale."""
+    model, observed = _means(counts, seeds), _means([count for _, count in runs], seeds)
+    return float(np.max(np.abs(model - observed) / _relative(observed, RULE_FLOOR)))
 
 
-def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:
+def fit_lag_rule(runs, start: float, end: float, lanes: int = 1, seeds: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
     crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
     squares of relative errors over ``runs``, each (major crossing times, minor crossings)): LIFT's major
     streams are spaced by the road as micro's are, so fitting its own rule to them, not a
     Poisson formula, is what makes its capacity micro's."""
     return _fit_rule(lambda majors, critical, t_f: lag_rule_counts(majors, start, end, critical, t_f / lanes),
-                     runs, start, end, lanes)
+                     runs, start, end, lanes, seeds)
 
 
-def _fit_rule(counts, runs, start: float, end: float, lanes: int) -> tuple[float, float]:
+def _fit_rule(counts, runs, start: float, end: float, lanes: int, seeds: int) -> tuple[float, float]:
     """The (critical gap, follow-up) whose replayed counts (``counts(majors, critical gaps,
     follow-up)``: one per critical gap) are nearest micro's over ``runs``. The follow-up is
     the free road's (the window over the crossings of the runs without a major vehicle),
     where there are such runs; then the critical gap alone is fitted. A coarse grid, then a
     fine one around its best."""
-    observed = np.asarray([count for _, count in runs], dtype=float)
-    scale = _relative(observed)[:, None]
+    observed = _means([count for _, count in runs], seeds)
+    scale = _relative(observed, RULE_FLOOR)[:, None]
 
     def best(critical, follow) -> tuple[float, float]:
         score, at = math.inf, (math.nan, math.nan)
         for t_f in follow:
-            error = (((np.stack([counts(majors, critical, t_f) for majors, _ in runs]) - observed[:, None]) / scale)
-                     ** 2).sum(axis=0)
+            model = _means(np.stack([counts(majors, critical, t_f) for majors, _ in runs]), seeds)
+            error = (((model - observed[:, None]) / scale) ** 2).sum(axis=0)
             k = int(np.argmin(error))
             if error[k] < score:
                 score, at = float(error[k]), (float(critical[k]), float(t_f))

@@ -14,6 +14,7 @@ Nothing here reads a run's results.
 
 from __future__ import annotations
 
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -27,6 +28,7 @@ from ..scenarios.routes import read_vehicles, write_departures
 from .estimators import Green
 
 ARM = 300.0  # m
+MODELS = "models"  # the folder of a gap-acceptance test as LIFT and lwr run it (``models_feed``)
 MOVING = 0.1  # m/s
 # where each direction of the measured movement goes from the approach S
 TARGETS = {"straight": "N", "left": "W", "right": "E", "uturn": "S"}
@@ -202,11 +204,10 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
     horizon = warmup + measured
     rng = np.random.default_rng(seed)
     target = f"{TARGETS[m.direction]}out"
-    lines = [element("route", id="minor", edges=f"S {target}")]
     streams = major_routes(m)
     majors = tuple(streams)
-    for arm in majors:
-        lines.append(element("route", id=f"major{arm}", edges=streams[arm]))
+    routes = {"minor": f"S {target}", **{f"major{arm}": streams[arm] for arm in majors}}
+    lines = [element("route", id=route, edges=edges) for route, edges in routes.items()]
     departures = [(float(t), f"m{k}", "minor", k % m.lanes)  # saturated: a vehicle a second on each lane
                   for k, t in enumerate(np.arange(0.0, horizon, 1.0 / m.lanes))]
     for arm in majors:
@@ -231,7 +232,45 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
         run_micro(built, folder / "out", horizon, micro, lambda t: None, observe=observer)
     minor = [t for vid, t in observer.crossings.items() if vid.startswith("m") and t >= warmup]
     crossed = sorted(round(t, 2) for vid, t in observer.crossings.items() if not vid.startswith("m"))
+    models_feed(built, folder / MODELS, vehicle, routes, departures, observer.crossings)
     return {"capacity": len(minor) / measured * 3600.0, "majors": crossed}
+
+
+def models_feed(built: BuiltScenario, folder: Path, vehicle: Vehicle, routes: dict[str, str],
+                departures: list[tuple], crossings: dict[str, float]) -> BuiltScenario:
+    """The gap-acceptance test as LIFT and lwr run it (in ``folder``): micro's net and minor
+    stream (``routes``: id -> edges; ``departures``: (time, id, route, lane) as micro's), and
+    each major vehicle that crossed its stop line in micro departing so that, at
+    free speed, its front reaches the line when micro's did (those that did not cross are
+    left out). SUMO's insertion, not the junction, shapes micro's major stream at high flows:
+    it inserts a lane's vehicles at full speed no closer than about 2 s, so at 1 800 veh/h
+    they queue at the source and reach the junction as a saturated platoon. A model fed the
+    same departures admits them a tau_f apart and leaves gaps micro's stream has not, so its
+    minor capacity would measure the insertion, not the gap acceptance. In a network, major
+    streams come from upstream links, and insertion delays are negligible (a mean of 0.03 s
+    per vehicle in the test city)."""
+    import sumolib
+
+    folder.mkdir(parents=True, exist_ok=True)
+    net = sumolib.net.readNet(str(built.net))
+    first = {route: net.getEdge(edges.split()[0]) for route, edges in routes.items()}
+    fed = []
+    for t, vid, route, lane in departures:
+        if route != "minor":
+            if vid not in crossings:
+                continue
+            edge = first[route]
+            t = round(max(0.0, crossings[vid] - (edge.getLength() - vehicle.length) / edge.getSpeed()), 2)
+        fed.append((t, vid, route, lane))
+    fed.sort()
+    shutil.copyfile(built.net, folder / built.net.name)
+    vehicles = [element("route", id=route, edges=edges) for route, edges in routes.items()]
+    vehicles += [element("vehicle", id=vid, type="car", route=route, depart=t, departLane=lane, departPos="base",
+                         departSpeed="max") for t, vid, route, lane in fed]
+    write_xml(folder / built.routes.name, "routes", [vehicle.element(), *vehicles])
+    feed = BuiltScenario(built.name, folder, built.horizon, built.seed)
+    write_departures(read_vehicles(feed.routes)[0], feed.departures)
+    return feed
 
 
 def major_routes(m: JunctionMovement) -> dict[str, str]:

@@ -42,7 +42,7 @@ from .derive import Measured, measure
 from .estimators import startup_headways
 from .gap_fits import (fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts, harders, lag_rule_counts,
                        misfit)
-from .junctions import JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
+from .junctions import MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
 CONTROLS = ("signalized", "permissive", "priority", "minor")
@@ -243,10 +243,10 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
                       for i, q in enumerate(flows)}
     row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
     crossings = [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs]
-    row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes)
-    gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes)
+    row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes, seeds)
+    gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes, seeds)
     row.gate_critical_gap, row.gate_min_lag = fit_gate_lag(crossings, warmup, end, window, gap, row.gate_follow_up,
-                                                           t.lanes)
+                                                           t.lanes, seeds)
     lag = [lag_rule_counts(m, warmup, end, [row.lag_critical_gap], row.lag_follow_up / t.lanes)[0] for m, _ in crossings]
     gate = [gate_lag_counts(m, warmup, end, [row.gate_critical_gap], [row.gate_min_lag], row.gate_follow_up, window,
                             t.lanes)[0, 0] for m, _ in crossings]
@@ -319,7 +319,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
 def model_capacities(table: Table, params: ModelParams, folder: Path, seeds, warmup: float,
                      measured: float) -> None:
     """LIFT's and lwr's capacities on every yielding type's test junctions (the ones micro
-    ran on, with its departures), into ``Row.models``: minor vehicles arrived per hour after
+    ran on, with its minor departures and its major stream as it reached the junction:
+    ``junctions.models_feed``), into ``Row.models``: minor vehicles arrived per hour after
     the warm-up (micro counts its stop-line crossings; saturated, both are the capacity)."""
     from ..models import lift_model, lwr_model
     from ..scenarios.common import BuiltScenario
@@ -331,7 +332,7 @@ def model_capacities(table: Table, params: ModelParams, folder: Path, seeds, war
         counts: dict[str, dict[float, list]] = {"lift": defaultdict(list), "lwr": defaultdict(list)}
         for q in table.flows:
             for seed in seeds:
-                built = BuiltScenario("j", folder / _gap_folder(row.type, q, seed), horizon, seed)
+                built = BuiltScenario("j", folder / _gap_folder(row.type, q, seed) / MODELS, horizon, seed)
                 _, lift, _, _ = lift_model.simulate(built, params.lift, horizon)
                 _, lwr, _ = lwr_model.simulate(built, params, horizon)
                 for name, result in (("lift", lift), ("lwr", lwr)):
