@@ -167,7 +167,8 @@ def misfit(counts, runs, seeds: int) -> float:
 def fit_lag_rule(runs, start: float, end: float, lanes: int = 1, seeds: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
     crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
-    squares of relative errors over ``runs``, each (major crossing times, minor crossings)): LIFT's major
+    squares of the relative errors of each flow's mean over its ``seeds`` runs; ``runs``:
+    (major crossing times, minor crossings), in order of flow): LIFT's major
     streams are spaced by the road as micro's are, so fitting its own rule to them, not a
     Poisson formula, is what makes its capacity micro's."""
     return _fit_rule(lambda majors, critical, t_f: lag_rule_counts(majors, start, end, critical, t_f / lanes),

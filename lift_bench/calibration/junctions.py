@@ -8,7 +8,8 @@ the measured movement's internal lane forced to the network's own length and spe
 network. ``saturation``: the approach S discharges a standing queue through one movement
 at a long green (its saturation headway and start-up loss, as the corridor's calibration
 measures them). ``gap_acceptance``: a saturated minor stream from S against a Poisson major
-stream of a given flow on the road it must yield to (its capacity against that flow).
+stream of a given flow on the road it must yield to (its capacity against that flow), and
+the same test as LIFT and lwr run it, with micro's major stream (``models_feed``).
 Nothing here reads a run's results.
 """
 
