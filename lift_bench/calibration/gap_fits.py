@@ -37,12 +37,17 @@ def fit_gaps(flows, capacities) -> tuple[float, float]:
 # The least scale of a capacity's error, as a share of the largest (the zero-flow one). A
 # formula of a random major flow (Harders') cannot follow the near-blocked end, where the
 # test's major stream is a saturated platoon: there a tenth keeps that end from bending the
-# fit across the range. LIFT's rules, replayed on micro's own streams, can follow it, so
-# they are fitted to nearly every flow's relative error; 3 % (43 veh/h of a 1 440 veh/h free
-# capacity, some 20 vehicles in a test's half hour) keeps a flow where micro passes a
-# handful of vehicles, whose count is mostly chance, from ruling the fit.
+# fit across the range. The lag rule keeps that tenth too, each run fitted on its own: fitted
+# to each flow's mean instead (at a tenth or at 3 %), the netgenerate grid's permissive left took a critical gap of
+# 6.01 s instead of 6.13 s, which moved lift's VHT there from -4.4 to -6.1 % of micro's (a
+# network's permissive turners face platoons the test's steady stream has not), and the test
+# city's minor turnaround, which falls to nothing faster than the rule can, lost its middle
+# (-26 / -50 % at 300 / 600 veh/h against -17 / -33 %). The gate with a least lag is there
+# for the saturated end, so it is fitted to nearly every flow's relative error: 3 % (43 veh/h
+# of a 1 440 veh/h free capacity, some 20 vehicles in a test's half hour) keeps a flow where
+# micro passes a handful of vehicles, whose count is mostly chance, from ruling the fit.
 FORMULA_FLOOR = 0.1
-RULE_FLOOR = 0.03
+GATE_FLOOR = 0.03
 
 
 def _relative(capacities, floor: float) -> np.ndarray:
@@ -133,7 +138,7 @@ def fit_gate_lag(runs, start: float, end: float, window: float, critical_gap: fl
     a lag (``fit_gate_rule``, 4 s below to 1 s above it) and lags 0 to 8 s, then both
     finer (0.05 s and 0.25 s)."""
     observed = _means([count for _, count in runs], seeds)
-    scale = _relative(observed, RULE_FLOOR)[:, None, None]
+    scale = _relative(observed, GATE_FLOOR)[:, None, None]
 
     def best(gaps, lags) -> tuple[float, float]:
         counts = _means(np.stack([gate_lag_counts(majors, start, end, gaps, lags, follow_up, window, lanes)
@@ -147,13 +152,13 @@ def fit_gate_lag(runs, start: float, end: float, window: float, critical_gap: fl
     return round(gap, 2), round(lag, 2)
 
 
-def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1, seeds: int = 1) -> tuple[float, float]:
+def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up) with which LIFT's ``harders`` rule, replayed on the major
     crossings micro's minor stream saw (``gate_rule_counts``), crosses as many minor vehicles
     as micro did, fitted as ``fit_lag_rule`` is. Fitted on micro's own streams, the fit sees
     what the average of a real stream costs or gives (Harders' formula is convex in the flow)."""
     return _fit_rule(lambda majors, critical, t_f: gate_rule_counts(majors, start, end, critical, t_f, window, lanes),
-                     runs, start, end, lanes, seeds)
+                     runs, start, end, lanes)
 
 
 def misfit(counts, runs, seeds: int) -> float:
@@ -161,33 +166,33 @@ def misfit(counts, runs, seeds: int) -> float:
     flow, ``seeds`` runs each): the largest error of the mean count of a flow, relative to
     ``_relative``'s scale."""
     model, observed = _means(counts, seeds), _means([count for _, count in runs], seeds)
-    return float(np.max(np.abs(model - observed) / _relative(observed, RULE_FLOOR)))
+    return float(np.max(np.abs(model - observed) / _relative(observed, GATE_FLOOR)))
 
 
-def fit_lag_rule(runs, start: float, end: float, lanes: int = 1, seeds: int = 1) -> tuple[float, float]:
+def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:
     """(critical gap, follow-up per lane) with which LIFT's lag rule, replayed on the major
     crossings micro's minor stream saw, crosses as many minor vehicles as micro did (least
-    squares of the relative errors of each flow's mean over its ``seeds`` runs; ``runs``:
-    (major crossing times, minor crossings), in order of flow): LIFT's major
+    squares of relative errors over ``runs``, each (major crossing times, minor crossings),
+    at least ``FORMULA_FLOOR``): LIFT's major
     streams are spaced by the road as micro's are, so fitting its own rule to them, not a
     Poisson formula, is what makes its capacity micro's."""
     return _fit_rule(lambda majors, critical, t_f: lag_rule_counts(majors, start, end, critical, t_f / lanes),
-                     runs, start, end, lanes, seeds)
+                     runs, start, end, lanes)
 
 
-def _fit_rule(counts, runs, start: float, end: float, lanes: int, seeds: int) -> tuple[float, float]:
+def _fit_rule(counts, runs, start: float, end: float, lanes: int) -> tuple[float, float]:
     """The (critical gap, follow-up) whose replayed counts (``counts(majors, critical gaps,
     follow-up)``: one per critical gap) are nearest micro's over ``runs``. The follow-up is
     the free road's (the window over the crossings of the runs without a major vehicle),
     where there are such runs; then the critical gap alone is fitted. A coarse grid, then a
     fine one around its best."""
-    observed = _means([count for _, count in runs], seeds)
-    scale = _relative(observed, RULE_FLOOR)[:, None]
+    observed = np.asarray([count for _, count in runs], dtype=float)
+    scale = _relative(observed, FORMULA_FLOOR)[:, None]
 
     def best(critical, follow) -> tuple[float, float]:
         score, at = math.inf, (math.nan, math.nan)
         for t_f in follow:
-            model = _means(np.stack([counts(majors, critical, t_f) for majors, _ in runs]), seeds)
+            model = np.stack([counts(majors, critical, t_f) for majors, _ in runs])
             error = (((model - observed[:, None]) / scale) ** 2).sum(axis=0)
             k = int(np.argmin(error))
             if error[k] < score:

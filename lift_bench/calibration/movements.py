@@ -243,8 +243,8 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
                       for i, q in enumerate(flows)}
     row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
     crossings = [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs]
-    row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes, seeds)
-    gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes, seeds)
+    row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes)
+    gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes)
     row.gate_critical_gap, row.gate_min_lag = fit_gate_lag(crossings, warmup, end, window, gap, row.gate_follow_up,
                                                            t.lanes, seeds)
     lag = [lag_rule_counts(m, warmup, end, [row.lag_critical_gap], row.lag_follow_up / t.lanes)[0] for m, _ in crossings]
