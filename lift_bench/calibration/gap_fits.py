@@ -114,14 +114,15 @@ def gate_lag_counts(majors, start: float, end: float, critical_gaps, min_lags, f
     before = np.searchsorted(m, times, side="right") - 1
     last_major = m[np.maximum(before, 0)] if len(m) else np.zeros_like(times)
     last_major = np.where(before >= 0, last_major, -math.inf)
-    t_c = np.asarray(critical_gaps, dtype=float)[:, None]
+    counted = times >= start
+    times, last_major = times[counted], last_major[counted]
+    # each time's headway (rows) for each critical gap (columns)
+    headways = 3600.0 / (lanes * harders(flows[counted, None], np.asarray(critical_gaps, dtype=float)[None, :],
+                                         follow_up))
     lags = np.asarray(min_lags, dtype=float)[None, :]
-    previous = np.full((t_c.shape[0], lags.shape[1]), -math.inf)
+    previous = np.full((headways.shape[1], lags.shape[1]), -math.inf)
     count = np.zeros_like(previous)
-    for s, flow, major in zip(times, flows, last_major):
-        if s < start:
-            continue
-        headway = 3600.0 / (lanes * harders(flow, t_c, follow_up))
+    for s, headway, major in zip(times, headways[:, :, None], last_major):
         at = np.maximum(previous + headway, major + lags)
         go = at <= s + 1e-9
         previous = np.where(go, np.maximum(at, s - step), previous)
