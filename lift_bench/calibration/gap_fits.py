@@ -37,15 +37,14 @@ def fit_gaps(flows, capacities) -> tuple[float, float]:
 # The least scale of a capacity's error, as a share of the largest (the zero-flow one). A
 # formula of a random major flow (Harders') cannot follow the near-blocked end, where the
 # test's major stream is a saturated platoon: there a tenth keeps that end from bending the
-# fit across the range. The lag rule keeps that tenth too, each run fitted on its own: fitted
-# to each flow's mean instead (at a tenth or at 3 %), the netgenerate grid's permissive left took a critical gap of
-# 6.01 s instead of 6.13 s, which moved lift's VHT there from -4.4 to -6.1 % of micro's (a
-# network's permissive turners face platoons the test's steady stream has not), and the test
-# city's minor turnaround, which falls to nothing faster than the rule can, lost its middle
-# (-26 / -50 % at 300 / 600 veh/h against -17 / -33 %). The gate with a least lag is there
-# for the saturated end, so it is fitted to nearly every flow's relative error: 3 % (43 veh/h
-# of a 1 440 veh/h free capacity, some 20 vehicles in a test's half hour) keeps a flow where
-# micro passes a handful of vehicles, whose count is mostly chance, from ruling the fit.
+# fit across the range. The lag rule keeps that tenth too, each run fitted on its own:
+# fitted to each flow's mean instead (at a tenth or at 3 %), the netgenerate grid's
+# permissive left took a critical gap of 6.01 s instead of 6.13 s, and lift's VHT there went
+# from -4.4 to -6.1 % of micro's (a network's permissive turners face platoons the test's
+# steady stream has not). The gate with a least lag is there for the saturated end, so it is
+# fitted to nearly every flow's relative error: 3 % (43 veh/h of a 1 440 veh/h free
+# capacity, some 20 vehicles in a test's half hour) keeps a flow where micro passes a
+# handful of vehicles, whose count is mostly chance, from ruling the fit.
 FORMULA_FLOOR = 0.1
 GATE_FLOOR = 0.03
 
