@@ -208,7 +208,6 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
     streams = major_routes(m)
     majors = tuple(streams)
     routes = {"minor": f"S {target}", **{f"major{arm}": streams[arm] for arm in majors}}
-    lines = [element("route", id=route, edges=edges) for route, edges in routes.items()]
     departures = [(float(t), f"m{k}", "minor", k % m.lanes)  # saturated: a vehicle a second on each lane
                   for k, t in enumerate(np.arange(0.0, horizon, 1.0 / m.lanes))]
     for arm in majors:
@@ -221,8 +220,7 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
             departures.append((round(t, 2), f"{arm}{k}", f"major{arm}", k % m.lanes))
             k += 1
     departures.sort()
-    lines += [element("vehicle", id=vid, type="car", route=route, depart=t, departLane=lane, departPos="base",
-                      departSpeed="max") for t, vid, route, lane in departures]
+    lines = _route_lines(routes, departures)
     signal = None
     if m.control == "permissive":
         probe = build(folder / "probe", m, vehicle, lines, None, 1.0, traffic_light=True)
@@ -238,7 +236,7 @@ def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, fo
 
 
 def models_feed(built: BuiltScenario, folder: Path, vehicle: Vehicle, routes: dict[str, str],
-                departures: list[tuple], crossings: dict[str, float]) -> BuiltScenario:
+                departures: list[tuple], crossings: dict[str, float]) -> None:
     """The gap-acceptance test as LIFT and lwr run it (in ``folder``): micro's net and minor
     stream (``routes``: id -> edges; ``departures``: (time, id, route, lane) as micro's), and
     each major vehicle that crossed its stop line in micro departing so that, at
@@ -265,13 +263,17 @@ def models_feed(built: BuiltScenario, folder: Path, vehicle: Vehicle, routes: di
         fed.append((t, vid, route, lane))
     fed.sort()
     shutil.copyfile(built.net, folder / built.net.name)
-    vehicles = [element("route", id=route, edges=edges) for route, edges in routes.items()]
-    vehicles += [element("vehicle", id=vid, type="car", route=route, depart=t, departLane=lane, departPos="base",
-                         departSpeed="max") for t, vid, route, lane in fed]
-    write_xml(folder / built.routes.name, "routes", [vehicle.element(), *vehicles])
     feed = BuiltScenario(built.name, folder, built.horizon, built.seed)
+    write_xml(feed.routes, "routes", [vehicle.element(), *_route_lines(routes, fed)])
     write_departures(read_vehicles(feed.routes)[0], feed.departures)
-    return feed
+
+
+def _route_lines(routes: dict[str, str], departures: list[tuple]) -> list[str]:
+    """A gap-acceptance test's route file lines: its routes (id -> edges), then a vehicle
+    per (time, id, route, lane) departure, at the start of its lane at full speed."""
+    lines = [element("route", id=route, edges=edges) for route, edges in routes.items()]
+    return lines + [element("vehicle", id=vid, type="car", route=route, depart=t, departLane=lane, departPos="base",
+                            departSpeed="max") for t, vid, route, lane in departures]
 
 
 def major_routes(m: JunctionMovement) -> dict[str, str]:
