@@ -100,6 +100,23 @@ def _one_of(options):
 GAP_RULES = ("lag", "harders")
 
 
+def _capacity_curve(points) -> str | None:
+    """(major flow, capacity per lane) pairs in veh/h: flows rising from 0 or more,
+    capacities never rising; none, or at least two."""
+    if not points:
+        return None
+    if any(len(p) != 2 for p in points):
+        return "each point is [major flow veh/h, capacity veh/h per lane]"
+    if len(points) < 2:
+        return "needs at least two points (or none: Harders' formula)"
+    flows, capacities = [p[0] for p in points], [p[1] for p in points]
+    if flows[0] < 0 or any(b <= a for a, b in zip(flows, flows[1:])):
+        return f"major flows must rise from 0 or more, got {', '.join(f'{q:g}' for q in flows)}"
+    if any(c < 0 for c in capacities) or any(b > a for a, b in zip(capacities, capacities[1:])):
+        return f"capacities must be >= 0 and never rise with the major flow, got {', '.join(f'{c:g}' for c in capacities)}"
+    return None
+
+
 @dataclass(frozen=True, kw_only=True)
 class Gap:
     """Gap acceptance of a yielding movement: the lag it needs after the last vehicle of a
@@ -108,8 +125,9 @@ class Gap:
     before a link they must yield at, whether a foe comes or not), and LIFT's rule with them:
     ``lag`` (a vehicle crosses a critical gap after the last major one) or ``harders`` (its
     stream's headway is that of Harders' capacity against the major streams' recent flow;
-    ``calibrate`` takes the one nearer micro's measured curve). lwr always uses the formula.
-    With ``harders``, ``min_lag`` is the least time after the last major vehicle at which one
+    ``calibrate`` takes the one nearer micro's measured curve). lwr uses the formula, or
+    ``curve`` where one is given: micro's measured capacities as a function of the flow lwr
+    averages (``calibrate`` fits it; LIFT's rules do not read it). With ``harders``, ``min_lag`` is the least time after the last major vehicle at which one
     crosses: the formula sees only a flow, and a major stream near its capacity (its vehicles
     a saturation headway apart) has a flow the formula gives gaps to but hardly a gap; 0 for
     none."""
@@ -119,6 +137,11 @@ class Gap:
     approach_delay: float = field(0.0, check=_seconds(zero=True))
     rule: str = field("lag", check=_one_of(GAP_RULES))
     min_lag: float = field(0.0, check=_seconds(zero=True))
+    curve: list[list[float]] = field(
+        [], check=_capacity_curve,
+        doc="lwr's capacity per lane (veh/h) against its major streams' averaged flow (veh/h): [flow, capacity] "
+            "points, linear between them and held beyond; none: Harders' formula (calibrate measures one)",
+    )
 
     def validate(self) -> str | None:
         if self.min_lag and self.rule != "harders":
@@ -232,16 +255,17 @@ class LwrParams:
     and the vehicle length of the ``lift`` section; with ``movement_speeds`` and ``yielding``
     each movement's own capacity and gap acceptance), so only the time step, the yielding's
     averaging and, if given, the gaps of its capacity formula are its own (``calibrate``
-    fits LIFT's gaps to LIFT's lag rule and lwr's to Harders' formula)."""
+    fits LIFT's gaps to LIFT's rules, and lwr's to Harders' formula with micro's capacity
+    curve beside it, which lwr then uses)."""
 
     max_step: float = field(1.0, check=_step(), doc="largest time step (s); also capped by the shortest free travel time")
     min_step: float = field(0.5, check=_step(), doc="smallest time step (s): a link shorter than one step's free travel "
                                                     "is a one-step cell")
     major_window: float = field(30.0, check=_seconds(600.0), doc="with the lift section's yielding: the time (s) over which a "
                                                             "yielding movement averages its major streams' flow for "
-                                                            "Harders' capacity")
-    gaps: Gaps | None = field(None, doc="critical gap and follow-up time of Harders' formula, per direction; None: the "
-                                        "lift section's")
+                                                            "Harders' capacity or its capacity curve")
+    gaps: Gaps | None = field(None, doc="critical gap and follow-up time of Harders' formula, or a capacity curve, per "
+                                        "direction; None: the lift section's")
 
 
 UXSIM_CORES = ("python", "cpp")

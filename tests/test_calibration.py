@@ -243,13 +243,18 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     params = load_preset(preset).for_scenario("user")
     left = rows[("left", "permissive")]
     # LIFT's gaps fitted to its lag rule on micro's major streams (a permissive green keeps it;
-    # the Harders gate is fitted beside it), lwr's to Harders' formula
+    # the Harders gate is fitted beside it), lwr's to Harders' formula and its capacity curve
+    # on micro's major streams
     assert left["lift_rule"] == "lag" and float(left["gate_critical_gap_s"]) > 0
     assert params.lift.gaps.permissive.rule == "lag"
     assert params.lift.gaps.permissive.critical_gap == pytest.approx(float(left["lag_critical_gap_s"]), abs=0.01)
     assert params.lift.gaps.permissive.follow_up == pytest.approx(float(left["lag_follow_up_s"]), abs=0.01)
     assert params.lwr.gaps.permissive.critical_gap == pytest.approx(float(left["critical_gap_s"]), abs=0.01)
     assert params.lwr.gaps.permissive.follow_up == pytest.approx(float(left["follow_up_s"]), abs=0.01)
+    curve = [[float(v) for v in point.split(":")] for point in left["lwr_curve_veh_h"].split()]
+    assert [list(p) for p in params.lwr.gaps.permissive.curve] == curve and len(curve) >= 5
+    assert all(b[0] > a[0] and b[1] <= a[1] for a, b in zip(curve, curve[1:]))
+    assert not params.lift.gaps.permissive.curve
     straight = rows[("straight", "signalized")]
     assert params.lift.tau_f == pytest.approx(float(straight["saturation_headway_s"]), abs=1e-3)
     startup = [float(h) for h in straight["startup_headways_s"].split()]
@@ -261,9 +266,10 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     for model in ("lift", "lwr"):
         values = [float(r[f"{model}_veh_h"]) for r in curves]
         assert values[0] == pytest.approx(micro[0], rel=0.2) and values[-1] < 0.5 * values[0], model
-    lift = [float(r["lift_veh_h"]) for r in curves]
-    print("micro", micro, "lift", lift)
-    assert max(abs(a - b) for a, b in zip(lift, micro)) < 0.1 * micro[0]  # the rule fitted to micro's streams
+    for model in ("lift", "lwr"):  # each one's rule fitted to micro's streams
+        values = [float(r[f"{model}_veh_h"]) for r in curves]
+        print("micro", micro, model, values)
+        assert max(abs(a - b) for a, b in zip(values, micro)) < 0.1 * micro[0], model
     assert (folder / "movements.png").stat().st_size > 0
     run = liftbench("run", str(cfg), "--params", str(preset), "--models", "lift,lwr", "--horizon", "120",
                     "--out", str(tmp_path / "res"), "--no-progress")

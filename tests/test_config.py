@@ -94,6 +94,15 @@ def test_invalid_yaml_names_line(tmp_path):
         ("corridor: {micro: {step: 0.25, action_step: 0.6}}", "corridor.micro.action_step: 0.6 s must be a multiple"),
         ("corridor: {lift: {tau_f: 1.6, tau_j: 1, gaps: {right: {critical_gap: 9, follow_up: 2.5, min_lag: 3}}}}",
          "corridor.lift.gaps.right.min_lag: only with rule harders"),
+        ("corridor: {lift: {tau_f: 1.6, tau_j: 1}, lwr: {gaps: {right: {critical_gap: 9, follow_up: 2.5, "
+         "curve: [[0, 1400], [900, 500], [600, 100]]}}}}",
+         "corridor.lwr.gaps.right.curve: major flows must rise from 0 or more, got 0, 900, 600"),
+        ("corridor: {lift: {tau_f: 1.6, tau_j: 1}, lwr: {gaps: {right: {critical_gap: 9, follow_up: 2.5, "
+         "curve: [[0, 1400], [900, 1500]]}}}}",
+         "corridor.lwr.gaps.right.curve: capacities must be >= 0 and never rise with the major flow"),
+        ("corridor: {lift: {tau_f: 1.6, tau_j: 1}, lwr: {gaps: {right: {critical_gap: 9, follow_up: 2.5, "
+         "curve: [[0, 1400, 3]]}}}}",
+         "corridor.lwr.gaps.right.curve: each point is [major flow veh/h, capacity veh/h per lane]"),
     ],
 )
 def test_bad_preset(tmp_path, text, message):

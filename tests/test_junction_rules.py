@@ -4,6 +4,7 @@ rule on turns, each movement's own headway, the time speed changes cost, and yie
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -283,6 +284,55 @@ def test_lwr_yields_harders_capacity(merge, tmp_path):
     assert len(unhindered) / (horizon - w - 600.0) > 2 * capacity
 
 
+def test_lwr_yields_its_capacity_curve(merge):
+    """lwr with a capacity curve for right minor links (the preset's veh/h, per lane) on the
+    same junction: majors every 5 s (720 veh/h) pass 400 + 120 / 300 * (100 - 400) = 280
+    veh/h, linear between the points; every 2.5 s (1 440 veh/h, past the last point) the last
+    point's 100 veh/h."""
+    from lift_bench.models.lwr_model import _curves
+    from lift_bench.presets import Gap, load_preset
+
+    params = load_preset("paper").for_scenario("corridor", "corridor")
+    curve = [[0.0, 1440.0], [600.0, 400.0], [900.0, 100.0]]
+    gaps = dataclasses.replace(params.lift.gaps, right=Gap(critical_gap=9.3, follow_up=2.5, curve=curve))
+    params = dataclasses.replace(params, lift=dataclasses.replace(params.lift, yielding=True, gaps=gaps))
+    net = read_network(merge, L_EFF, TAU_J, 0.0)
+    horizon = 3600.0
+    minors = [Departure(f"m{k}", 0.5 * k, ("S", "Eout")) for k in range(int(horizon / 0.5))]
+    for headway, expected in ((5.0, 280.0), (2.5, 100.0)):
+        majors = [Departure(f"M{k}", headway * k, ("W", "Eout")) for k in range(int(horizon / headway))]
+        result = LwrEngine(net, majors + minors, TAU_F, 0.5, horizon, gaps=GAPS, curves=_curves(params)).run()
+        arrived = [t for d, t in zip(result.departures, result.arrived) if d.id.startswith("m") and t is not None
+                   and t >= 600.0]
+        assert len(arrived) / (horizon - 600.0) * 3600.0 == pytest.approx(expected, rel=0.03), headway
+
+
+def test_the_capacity_curve_fit_recovers_the_curve_that_made_the_counts():
+    """lwr's capacity curve replayed on Poisson major streams (the curve at the major flow
+    averaged over 30 s, integrated) makes counts; fitted to them, it returns its points
+    (at each flow's mean of the averaged flow). A curve that would rise with the major flow
+    comes back never rising."""
+    from lift_bench.calibration.gap_fits import _averaged_flow, fit_capacity_curve
+    from lift_bench.calibration.movements import FLOWS
+
+    rng = np.random.default_rng(7)
+    start, end, step = 300.0, 2100.0, 0.5
+    majors = [np.sort(rng.uniform(0.0, end, rng.poisson(q / 3600.0 * end))) for q in FLOWS]
+    times = np.arange(step, end + step / 2, step)
+    averaged = [_averaged_flow(m, times, 30.0, step)[times > start] * 3600.0 for m in majors]
+    knots = np.round([f.mean() for f in averaged], 1)
+    for truth in (harders(knots, 7.0, 2.6), np.array([1400.0, 700.0, 350.0, 400.0, 120.0, 60.0, 20.0])):
+        counts = [np.interp(f, knots, truth).sum() * step / 3600.0 for f in averaged]
+        curve = fit_capacity_curve(list(zip(majors, counts)), start, end, 30.0)
+        assert [q for q, _ in curve] == pytest.approx(list(knots), abs=0.05)
+        capacities = np.array([c for _, c in curve])
+        assert np.all(np.diff(capacities) <= 0)
+        if truth[3] < truth[2]:
+            assert capacities == pytest.approx(truth, abs=0.1)
+        else:  # the rise is flattened: the two points share one capacity between theirs
+            assert capacities[2] == capacities[3] and truth[2] < capacities[2] < truth[3]
+
+
 def test_harders_fit_recovers_its_parameters():
     """fit_gaps on points of a Harders curve returns its critical gap and follow-up."""
     flows = np.arange(0.0, 1801.0, 300.0)
@@ -342,7 +392,7 @@ def test_gate_rule_counts_and_the_rule_chosen():
             assert fit_gate_rule(runs, 300.0, 2100.0, 60.0) == pytest.approx((8.2, 2.6), abs=0.02)
         row = Row(MovementType("right", "minor", 1, 13.89, 1, 9.03, 6.51))
         _fit_gap_rules(row, [{"majors": m, "capacity": c / 1800.0 * 3600.0} for m, c in runs], FLOWS, 1, 300.0,
-                       1800.0, 60.0)
+                       1800.0, 60.0, 30.0)
         assert row.lift_rule == rule
 
 

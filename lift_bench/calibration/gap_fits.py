@@ -161,6 +161,40 @@ def fit_gate_rule(runs, start: float, end: float, window: float, lanes: int = 1)
                      runs, start, end, lanes)
 
 
+def fit_capacity_curve(runs, start: float, end: float, window: float, lanes: int = 1, seeds: int = 1,
+                       step: float = 0.5) -> tuple[tuple[float, float], ...]:
+    """lwr's capacity curve of a yielding movement: (major flow, capacity per lane) pairs in
+    veh/h, one at each flow's mean of the major flow averaged over ``window`` (the flow lwr's
+    movement sees), piecewise linear between them and held beyond the ends, never rising
+    with the major flow; the one with which lwr's rule (the curve at the averaged flow,
+    integrated over time), replayed on the major crossings micro's minor stream saw,
+    crosses as many minor vehicles as micro did (least squares of each flow's mean's
+    relative error, ``_relative`` without a floor). The replayed count is linear in the
+    capacities, so the fit is a non-negative least squares on their decrements: exact, no
+    search. Why a measured curve and not a formula: each formula of a major flow we tried
+    (Harders', Tanner's with the major stream's least headway, Cowan's M3 with bunching),
+    fitted on the same replays, misses micro's curve on the test city's right minor link by
+    more than 50 % at 1 500 or 1 800 veh/h, where the test's major stream becomes a
+    saturated platoon."""
+    from scipy.optimize import nnls
+
+    times = np.arange(step, end + step / 2, step)
+    counted = times > start
+    averaged = [_averaged_flow(majors, times, window, step)[counted] * 3600.0 for majors, _ in runs]
+    knots = np.unique(np.round(_means([f.mean() for f in averaged], seeds), 1))
+    if len(knots) < 2:
+        return ()
+    hats = np.eye(len(knots))
+    weights = _means(np.stack([[lanes * np.interp(f, knots, hat).sum() * step / 3600.0 for hat in hats]
+                               for f in averaged]), seeds)  # count per (veh/h per lane) of each knot
+    observed = _means([count for _, count in runs], seeds)
+    scale = _relative(observed, 0.0)
+    falls = np.triu(np.ones((len(knots), len(knots))))  # capacities = falls @ decrements, decrements >= 0
+    decrements, _ = nnls(weights @ falls / scale[:, None], observed / scale)
+    capacities = falls @ decrements
+    return tuple((float(q), round(float(c), 1)) for q, c in zip(knots, capacities))
+
+
 def misfit(counts, runs, seeds: int) -> float:
     """How far a rule's replayed counts are from micro's over ``runs`` (in order of major
     flow, ``seeds`` runs each): the largest error of the mean count of a flow, relative to

@@ -40,8 +40,8 @@ from ..presets import Gap, Gaps, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import startup_headways
-from .gap_fits import (fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts, harders, lag_rule_counts,
-                       misfit)
+from .gap_fits import (fit_capacity_curve, fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts,
+                       harders, lag_rule_counts, misfit)
 from .junctions import MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
@@ -141,6 +141,7 @@ class Row:
     gate_follow_up: float = math.nan  # s, the same
     gate_min_lag: float = math.nan  # s, the gate's least lag after a major vehicle, fitted with its critical gap
     lift_rule: str = ""  # the one of LIFT's two rules whose replay is nearer micro's crossings
+    lwr_curve: tuple = ()  # (averaged major flow, capacity per lane), veh/h: lwr's, fitted on micro's major crossings
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
 
@@ -166,7 +167,8 @@ class Row:
                 "critical_gap_s": _r(self.critical_gap), "follow_up_s": _r(self.follow_up),
                 "lag_critical_gap_s": _r(self.lag_critical_gap), "lag_follow_up_s": _r(self.lag_follow_up),
                 "gate_critical_gap_s": _r(self.gate_critical_gap), "gate_follow_up_s": _r(self.gate_follow_up),
-                "gate_min_lag_s": _r(self.gate_min_lag), "lift_rule": self.lift_rule}
+                "gate_min_lag_s": _r(self.gate_min_lag), "lift_rule": self.lift_rule,
+                "lwr_curve_veh_h": " ".join(f"{q:g}:{c:g}" for q, c in self.lwr_curve)}
 
 
 def _r(value: float, digits: int = 3):
@@ -183,12 +185,14 @@ class Table:
 
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
                   flows=FLOWS, warmup: float = 300.0, measured: float = 1800.0, run_tasks=None,
-                  signal: tuple[float, float] = (60.0, 0.0), window: float = 60.0) -> Table:
+                  signal: tuple[float, float] = (60.0, 0.0), window: float = 60.0,
+                  lwr_window: float = 30.0) -> Table:
     """Every type's micro measurements, each in a fresh worker (``run_tasks``): a standing
     queue through each type that does not yield (a priority movement's at a green of its
     own: it discharges as it would unhindered), a lone vehicle's delay through every type,
     and each yielding type's capacity against ``flows``, with LIFT's two gap rules fitted to
-    it (the ``harders`` rule averaging over ``window``) and the nearer one chosen."""
+    it (the ``harders`` rule averaging over ``window``) and the nearer one chosen, and lwr's
+    capacity curve (averaging over ``lwr_window``)."""
     tasks = {}
     for t in types:
         name = f"{t.direction}-{t.control}"
@@ -221,7 +225,7 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
         if t.yields:
             row.approach_delay = max(0.0, row.free_delay - row.kinematic_delay)
             _fit_gap_rules(row, [results[("gap", name, q, s)] for q in flows for s in seeds], flows, len(seeds),
-                           warmup, measured, window)
+                           warmup, measured, window, lwr_window)
     straight = [r for r in rows if r.saturation is not None and r.type.direction == "straight"]
     reference = max(straight, key=lambda r: r.type.count) if straight else None
     tau_j = vehicle.effective_length / reference.saturation.wave_speed_pooled if reference else 1.0
@@ -230,10 +234,11 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
     return Table(rows, reference, tuple(flows), signal[1])
 
 
-def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measured: float, window: float) -> None:
+def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measured: float, window: float,
+                   lwr_window: float) -> None:
     """A yielding type's capacities (``runs``: micro's, in order of flow, ``seeds`` each),
-    Harders' formula fitted to them, LIFT's two rules fitted to the major crossings, and the
-    rule whose replay is nearer micro's counts (``misfit``). At a permissive green the lag
+    Harders' formula fitted to them, LIFT's two rules and lwr's capacity curve fitted to the
+    major crossings, and the LIFT rule whose replay is nearer micro's counts (``misfit``). At a permissive green the lag
     rule always: there the opposite stream comes as the platoon its own green releases,
     which the gate's average (a minute) sees only once it has passed, letting the turners
     into it; the test's steady stream cannot show that (on the netgenerate grid the gate on
@@ -252,20 +257,23 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
                             t.lanes)[0, 0] for m, _ in crossings]
     nearer = misfit(gate, crossings, seeds) < misfit(lag, crossings, seeds)
     row.lift_rule = "harders" if nearer and t.control != "permissive" else "lag"
+    row.lwr_curve = fit_capacity_curve(crossings, warmup, end, lwr_window, t.lanes, seeds)
 
 
 def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
     of each direction) on its most common type, with the approach delay measured there;
     else ``base``'s. ``model``: ``lift`` (the rule chosen for the type, fitted on micro's own
-    major streams) or ``lwr`` (Harders' formula, fitted against the nominal major flows)."""
+    major streams) or ``lwr`` (Harders' formula, fitted against the nominal major flows, and
+    the capacity curve it runs with, fitted on micro's major streams)."""
     fitted = {}
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
         kind = gap_kind(row.type.direction, row.type.control == "permissive")
         rule = row.lift_rule if model == "lift" else "harders"
         gap, follow, lag = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up, 0.0)
         fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
-                           approach_delay=round(row.approach_delay, 2), rule=rule, min_lag=lag)
+                           approach_delay=round(row.approach_delay, 2), rule=rule, min_lag=lag,
+                           curve=[list(p) for p in row.lwr_curve] if model == "lwr" else [])
     return dataclasses.replace(base, **fitted)
 
 

@@ -51,7 +51,7 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
                           round(mix.decel, 3))
         tests = Path(tmp) / "tests"
         table = measure_table(types, vehicle, base.micro, tests, seeds, flows, warmup, measured, workers.run_tasks,
-                              network_signal(built.net), base.lift.major_window)
+                              network_signal(built.net), base.lift.major_window, base.lwr.major_window)
         params, reasons = derive_network(table, base, vehicle)
         model_capacities(table, params, tests, seeds, warmup, measured)
     provenance = {
@@ -125,7 +125,7 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
     lwr, paper_lwr = cal.params.lwr.gaps or lift.gaps, cal.paper.lwr.gaps or paper.gaps
     for direction in lwr.table():
         g, p = getattr(lwr, direction), getattr(paper_lwr, direction)
-        rows.append((f"lwr gaps.{direction}", f"{g.critical_gap} / {g.follow_up}", f"{p.critical_gap} / {p.follow_up}"))
+        rows.append((f"lwr gaps.{direction}", _lwr_gap_text(g), _lwr_gap_text(p)))
     for name in ("tauff", "taufj", "taujf", "taujj"):
         rows.append((f"meso {name}", str(getattr(cal.params.meso, name)), str(getattr(cal.paper.meso, name))))
     return rows
@@ -133,3 +133,7 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
 
 def _gap_text(g) -> str:
     return f"{g.critical_gap} / {g.follow_up} / {g.approach_delay} {g.rule}" + (f" lag >= {g.min_lag}" if g.min_lag else "")
+
+
+def _lwr_gap_text(g) -> str:
+    return f"{g.critical_gap} / {g.follow_up}" + (f", curve of {len(g.curve)} points" if g.curve else "")

@@ -11,7 +11,10 @@ start-up lwr does not have either, so lwr's greens end with the yellow's onset (
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
+
+import numpy as np
 
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
@@ -48,20 +51,30 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
     dt = time_step(network, params.lwr.max_step, BASE_PERIOD, params.lwr.min_step)
     engine = LwrEngine(network, read_departures(built.departures, network), p.tau_f, dt, horizon,
                        built.signals_at_route_ends, period=BASE_PERIOD, movement_speeds=p.movement_speeds,
-                       gaps=_gaps(params), major_window=params.lwr.major_window)
+                       gaps=_gaps(params), major_window=params.lwr.major_window, curves=_curves(params))
     return network, engine.run(progress), mix.length
 
 
-RULES = {"harders": "Harders' capacity"}  # what lwr's note calls its one rule (LIFT's gate is another)
+# what lwr's note calls its rules (LIFT's gate is another "harders")
+RULES = {"harders": "Harders' capacity", "curve": "micro's capacity curve"}
 
 
 def _gaps(params: ModelParams) -> dict | None:
-    """lwr's gap table (its own section's, else the lift section's), every kind by Harders'
-    capacity whatever LIFT's rule for it is; None without yielding."""
+    """lwr's gap table (its own section's, else the lift section's): each kind by its
+    capacity curve where it has one, else by Harders' capacity, whatever LIFT's rule for it
+    is; None without yielding."""
     if not params.lift.yielding:
         return None
-    table = (params.lwr.gaps or params.lift.gaps).table()
-    return {kind: (gap, follow, approach, "harders", 0.0) for kind, (gap, follow, approach, *_) in table.items()}
+    gaps = params.lwr.gaps or params.lift.gaps
+    return {kind: (gap, follow, approach, "curve" if getattr(gaps, kind).curve else "harders", 0.0)
+            for kind, (gap, follow, approach, *_) in gaps.table().items()}
+
+
+def _curves(params: ModelParams) -> dict:
+    """Per kind with a capacity curve: (major flows, capacities per lane), veh/s."""
+    gaps = params.lwr.gaps or params.lift.gaps
+    return {f.name: tuple(np.array(side, dtype=float) / 3600.0 for side in zip(*getattr(gaps, f.name).curve))
+            for f in dataclasses.fields(gaps) if getattr(gaps, f.name).curve}
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress, xml: bool = False) -> None:

@@ -40,13 +40,14 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
             out.append(f"{what}: lift and lwr have no yielding and serve them as unhindered, so a difference on "
                        "these links is a model limitation, not a bug")
         else:
-            table = ", ".join(f"{d} {c:g} s / {f:g} s ({rule_names[rule]}"
+            table = ", ".join(f"{d} ({rule_names[rule]})" if rule == "curve" else
+                              f"{d} {c:g} s / {f:g} s ({rule_names[rule]}"
                               + (f", at least {lag:g} s after the last major vehicle" if lag else "") + ")"
                               for d, (c, f, _, rule, lag) in gaps.items())
             out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
                        f"right of way puts first (critical gap / follow-up and the model's rule, per kind: {table}; "
-                       "lwr's is always Harders' capacity); a stop sign stops first, and a zipper merges first come, "
-                       "first served")
+                       "lwr's is Harders' capacity, or micro's capacity curve where the preset has one); a stop sign "
+                       "stops first, and a zipper merges first come, first served")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(

@@ -110,6 +110,17 @@ class _Ring:
         return v0 + frac * (self.data[rows, (i0 + 1) % self.size] - v0)
 
 
+def _yield_capacity(kind: str, gaps: dict, curves: dict):
+    """The capacity (veh/s per lane) of a yielding movement of ``kind`` against its foes'
+    flow (veh/s): its capacity curve (``curves[kind]``: major flows, capacities, veh/s;
+    linear between, held beyond), else Harders' formula with its ``gaps``."""
+    if kind in curves:
+        flows, capacities = curves[kind]
+        return lambda major: float(np.interp(major, flows, capacities))
+    critical_gap, follow_up = gaps[kind][:2]
+    return lambda major: harders(major, critical_gap, follow_up)
+
+
 class LwrEngine:
     """The FD of each link comes from the network as LIFT reads it (storage k_j L, space
     trip L / w) and tau_f: capacity min(lanes / tau_f, k_j L / (L / v + L / w)), the second
@@ -117,7 +128,8 @@ class LwrEngine:
 
     def __init__(self, network: Network, departures, tau_f: float, dt: float, horizon: float,
                  signals_at_route_ends: bool = False, period: float | None = None, record: bool = False,
-                 movement_speeds: bool = False, gaps: dict | None = None, major_window: float = 30.0):
+                 movement_speeds: bool = False, gaps: dict | None = None, major_window: float = 30.0,
+                 curves: dict | None = None):
         self.network = network
         self.dt = dt
         self.horizon = horizon
@@ -142,7 +154,8 @@ class LwrEngine:
         self.nexts: list[list[int]] = [[] for _ in range(n)]
         self.signalized: list[list] = [[] for _ in range(n)]
         # per link, its movements whose own capacity is below the link's: (next, its
-        # capacity, its Yield or None, the movement rows it yields to, critical gap, follow-up)
+        # capacity, its Yield or None, the movement rows it yields to, its capacity per lane
+        # against their flow, lanes)
         self.limited: list[list] = [[] for _ in range(n)]
         for (a, b), j in sorted(self.move_index.items(), key=lambda kv: kv[1]):
             self.nexts[a].append(b)
@@ -152,14 +165,14 @@ class LwrEngine:
             own = movement.lanes / max(tau_f, movement.headway) if movement_speeds else INF
             right = movement.right if gaps is not None else None
             if right is not None:
-                critical_gap, follow_up = gaps[right.kind][:2]
                 foes = [self.move_index[(index[x], index[y])] for x, y in right.foes if (index[x], index[y]) in
                         self.move_index]
-                self.limited[a].append((b, own, right, foes, critical_gap, follow_up, movement.lanes))
+                self.limited[a].append((b, own, right, foes, _yield_capacity(right.kind, gaps, curves or {}),
+                                        movement.lanes))
             elif own < INF:
-                self.limited[a].append((b, own, None, [], 0.0, 0.0, movement.lanes))
+                self.limited[a].append((b, own, None, [], None, movement.lanes))
         # the flow of each movement a yielding one yields to (veh/s), a moving average over
-        # ``major_window``: Harders' formula takes a stream's mean flow, and a fluid stream made of
+        # ``major_window``: Harders' formula (and a capacity curve) takes a stream's mean flow, and a fluid stream made of
         # vehicles comes in pulses (over one step, a gap or a vehicle at capacity)
         self.watched = np.array(sorted({j for links in self.limited for entry in links for j in entry[3]}),
                                 dtype=np.int64)
@@ -300,16 +313,16 @@ class LwrEngine:
     def _movement_caps(self, i: int, t: float) -> dict:
         """Per next link (NO_LINK: the route ends here, if the scenario puts signals there),
         what its movement lets pass this step: capacity (the link's, or the movement's own
-        where it is lower: its FD at its internal lane's speed, and while it yields Harders'
-        gap-acceptance capacity against its foes' flow, ``major_rate``) times the green share
-        of the step."""
+        where it is lower: its FD at its internal lane's speed, and while it yields its
+        gap-acceptance capacity against its foes' flow, ``major_rate``: Harders' or its kind's
+        capacity curve) times the green share of the step."""
         capacity = float(self.capacity[i])
         caps = {}
-        for nxt, own, right, foes, critical_gap, follow_up, lanes in self.limited[i]:
+        for nxt, own, right, foes, per_lane, lanes in self.limited[i]:
             cap = min(capacity, own)
             if right is not None and right.at(t):
                 major = float(sum(self.major_rate[j] for j in foes))
-                cap = min(cap, lanes * harders(major, critical_gap, follow_up))
+                cap = min(cap, lanes * per_lane(major))
             caps[nxt] = cap * self.dt
         for nxt, signal in self.signalized[i]:
             caps[nxt] = caps.get(nxt, capacity * self.dt) * signal.green_time(t, t + self.dt) / self.dt
