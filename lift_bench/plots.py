@@ -374,7 +374,7 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
     through the junction in micro beside LIFT's braking-and-accelerating rule (and, where it
     yields, the approach delay the preset's gaps give). Then, per
     yielding type, its capacity against the major flow: micro's points, the Harders curve
-    fitted to them, lift's and lwr's on the same test junction."""
+    fitted to them, lift's and lwr's (with its capacity curve) on the same test junction."""
     rows = table.rows
     yielding = [r for r in rows if r.capacities]
     cols = 3
@@ -417,11 +417,14 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
         fine = np.linspace(0.0, q.max(), 100)
         ax.plot(q, list(r.capacities.values()), "o", color="black", label="micro")
         ax.plot(fine, r.fitted(fine), color="tab:gray", ls="--",
-                label=f"Harders (lwr's): t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
+                label=f"Harders' formula: t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
         for i, (model, values) in enumerate(r.models.items()):
             gap, follow, lag = r.lift_gaps
-            label = (f"lift: {RULE_NAMES[r.lift_rule]} t_c {gap:.1f} s, t_f {follow:.1f} s"
-                     + (f", lag >= {lag:g} s" if lag else "")) if model == "lift" else model
+            if model == "lift":
+                label = (f"lift: {RULE_NAMES[r.lift_rule]} t_c {gap:.1f} s, t_f {follow:.1f} s"
+                         + (f", lag >= {lag:g} s" if lag else ""))
+            else:
+                label = f"{model}: micro's capacity curve" if model == "lwr" and r.lwr_curve else model
             ax.plot(list(values), list(values.values()), marker=".", label=label, **style(model, i))
         ax.set_xlabel("major flow (veh/h)")
         ax.set_ylabel("minor capacity (veh/h)")

@@ -315,7 +315,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
                        f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
                        f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
-                       f"(per kind the nearer of the lag rule and the Harders gate with its least lag), lwr's to Harders' formula")
+                       f"(per kind the nearer of the lag rule and the Harders gate with its least lag), lwr's to Harders' "
+                       f"formula, and micro's capacity curve, fitted on the same streams, which lwr runs with")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))
