@@ -113,7 +113,8 @@ def _capacity_curve(points) -> str | None:
     if flows[0] < 0 or any(b <= a for a, b in zip(flows, flows[1:])):
         return f"major flows must rise from 0 or more, got {', '.join(f'{q:g}' for q in flows)}"
     if any(c < 0 for c in capacities) or any(b > a for a, b in zip(capacities, capacities[1:])):
-        return f"capacities must be >= 0 and never rise with the major flow, got {', '.join(f'{c:g}' for c in capacities)}"
+        got = ", ".join(f"{c:g}" for c in capacities)
+        return f"capacities must be >= 0 and never rise with the major flow, got {got}"
     return None
 
 
@@ -127,8 +128,8 @@ class Gap:
     stream's headway is that of Harders' capacity against the major streams' recent flow;
     ``calibrate`` takes the one nearer micro's measured curve). lwr uses the formula, or
     ``curve`` where one is given: micro's measured capacities as a function of the flow lwr
-    averages (``calibrate`` fits it; LIFT's rules do not read it). With ``harders``, ``min_lag`` is the least time after the last major vehicle at which one
-    crosses: the formula sees only a flow, and a major stream near its capacity (its vehicles
+    averages (``calibrate`` fits it; LIFT's rules do not read it). With ``harders``,
+    ``min_lag`` is the least time after the last major vehicle at which one crosses: the formula sees only a flow, and a major stream near its capacity (its vehicles
     a saturation headway apart) has a flow the formula gives gaps to but hardly a gap; 0 for
     none."""
 

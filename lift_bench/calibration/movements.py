@@ -238,11 +238,12 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
                    lwr_window: float) -> None:
     """A yielding type's capacities (``runs``: micro's, in order of flow, ``seeds`` each),
     Harders' formula fitted to them, LIFT's two rules and lwr's capacity curve fitted to the
-    major crossings, and the LIFT rule whose replay is nearer micro's counts (``misfit``). At a permissive green the lag
-    rule always: there the opposite stream comes as the platoon its own green releases,
-    which the gate's average (a minute) sees only once it has passed, letting the turners
-    into it; the test's steady stream cannot show that (on the netgenerate grid the gate on
-    its turnarounds left lift's VHT 6.3 % short of micro's, the lag rule 4.9 %)."""
+    major crossings, and the LIFT rule whose replay is nearer micro's counts (``misfit``).
+    At a permissive green the lag rule always: there the opposite stream comes as the
+    platoon its own green releases, which the gate's average (a minute) sees only once it
+    has passed, letting the turners into it; the test's steady stream cannot show that (on
+    the netgenerate grid the gate on its turnarounds left lift's VHT 6.3 % short of micro's,
+    the lag rule 4.9 %)."""
     t, end = row.type, warmup + measured
     row.capacities = {q: float(np.mean([r["capacity"] for r in runs[i * seeds:(i + 1) * seeds]]))
                       for i, q in enumerate(flows)}
@@ -315,8 +316,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
                        f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
                        f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
-                       f"(per kind the nearer of the lag rule and the Harders gate with its least lag), lwr's to Harders' "
-                       f"formula, and micro's capacity curve, fitted on the same streams, which lwr runs with")
+                       f"(per kind the nearer of the lag rule and the Harders gate with its least lag), lwr's to "
+                       f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))

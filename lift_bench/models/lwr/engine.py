@@ -172,8 +172,9 @@ class LwrEngine:
             elif own < INF:
                 self.limited[a].append((b, own, None, [], None, movement.lanes))
         # the flow of each movement a yielding one yields to (veh/s), a moving average over
-        # ``major_window``: Harders' formula (and a capacity curve) takes a stream's mean flow, and a fluid stream made of
-        # vehicles comes in pulses (over one step, a gap or a vehicle at capacity)
+        # ``major_window``: Harders' formula (and a capacity curve) takes a stream's mean flow,
+        # and a fluid stream made of vehicles comes in pulses (over one step, a gap or a
+        # vehicle at capacity)
         self.watched = np.array(sorted({j for links in self.limited for entry in links for j in entry[3]}),
                                 dtype=np.int64)
         self.major_rate = np.zeros(len(keys))
