@@ -642,3 +642,44 @@ def test_lift_on_a_gap_test_sees_the_major_stream_micro_had_at_the_junction(tmp_
 
     assert spread(tmp_path / MODELS) <= 0.5
     assert spread(tmp_path) > 10.0  # micro's queue at the source, which LIFT's admission does not have
+
+
+def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
+    """On right-minor test junctions fed a Poisson major stream, "micro's" capacities are
+    LIFT's own with one of its two fitted rules: ``choose_lift_rules`` runs LIFT with each
+    and keeps that one (misfit 0), whichever the replays had chosen, and the other's misfit
+    is larger."""
+    from lift_bench.calibration.junctions import MODELS, _route_lines, major_routes, models_feed
+    from lift_bench.calibration.movements import (MovementType, Row, Table, _gap_folder, _minor_counts,
+                                                  choose_lift_rules)
+    from lift_bench.presets import load_preset
+
+    m = JunctionMovement("right", "minor", 13.89, 1, 9.03, 6.51)
+    kind = MovementType("right", "minor", 1, 13.89, 1, 9.03, 6.51)
+    flows, seeds, warmup, measured = (0.0, 600.0, 1200.0), [1], 100.0, 600.0
+    horizon = warmup + measured
+    routes = {"minor": "S Eout", **{f"major{arm}": edges for arm, edges in major_routes(m).items()}}
+    rng = np.random.default_rng(2)
+    for q in flows:
+        majors = np.cumsum(rng.exponential(3600.0 / q, int(q))) if q else np.array([])
+        departures = [(float(t), f"m{k}", "minor", 0) for k, t in enumerate(np.arange(0.0, horizon, 1.0))]
+        departures += [(round(float(t), 2), f"W{k}", "majorW", 0) for k, t in enumerate(majors[majors < horizon])]
+        departures.sort()
+        folder = tmp_path / _gap_folder(kind, q, 1)
+        built = build(folder, m, CAR, _route_lines(routes, departures), None, horizon)
+        crossings = {vid: t + 8.0 for t, vid, route, _ in departures if route != "minor"}
+        models_feed(built, folder / MODELS, CAR, routes, departures, crossings)
+    paper = load_preset("paper").for_scenario("corridor", "corridor")
+    lift = dataclasses.replace(paper.lift, yielding=True)
+    for truth in ("lag", "harders"):
+        row = Row(kind, lag_critical_gap=7.0, lag_follow_up=2.5, gate_critical_gap=9.0, gate_follow_up=2.5,
+                  gate_min_lag=4.0, lift_rule="harders" if truth == "lag" else "lag")
+        gap = dataclasses.replace(lift.gaps.right, rule=truth, critical_gap=7.0 if truth == "lag" else 9.0,
+                                  follow_up=2.5, min_lag=0.0 if truth == "lag" else 4.0)
+        made = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, right=gap))
+        counts = _minor_counts(row, "lift", made, None, flows, tmp_path, seeds, warmup, horizon)
+        row.capacities = {q: counts[q][0] / measured * 3600.0 for q in flows}
+        choose_lift_rules(Table([row], None, flows), lift, tmp_path, seeds, warmup, measured)
+        other = "harders" if truth == "lag" else "lag"
+        assert row.lift_rule == truth and row.lift_misfits[truth] == pytest.approx(0.0, abs=1e-9)
+        assert row.lift_misfits[other] > 0.02, row.lift_misfits

@@ -36,7 +36,7 @@ import numpy as np
 
 from ..models.lift.kinematics import speed_change_delay, unstoppable_time
 from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
-from ..presets import Gap, Gaps, MicroParams, ModelParams
+from ..presets import Gap, Gaps, LiftParams, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import startup_headways
@@ -140,7 +140,8 @@ class Row:
     gate_critical_gap: float = math.nan  # s, fitted to LIFT's ``harders`` rule on micro's major crossings
     gate_follow_up: float = math.nan  # s, the same
     gate_min_lag: float = math.nan  # s, the gate's least lag after a major vehicle, fitted with its critical gap
-    lift_rule: str = ""  # the one of LIFT's two rules whose replay is nearer micro's crossings
+    lift_rule: str = ""  # the one of LIFT's two rules nearer micro's crossings: replayed, then LIFT's own runs
+    lift_misfits: dict = field(default_factory=dict)  # rule -> LIFT's own runs' misfit (``choose_lift_rules``)
     lwr_curve: tuple = ()  # (averaged major flow, capacity per lane), veh/h: lwr's, fitted on micro's major crossings
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
@@ -168,6 +169,8 @@ class Row:
                 "lag_critical_gap_s": _r(self.lag_critical_gap), "lag_follow_up_s": _r(self.lag_follow_up),
                 "gate_critical_gap_s": _r(self.gate_critical_gap), "gate_follow_up_s": _r(self.gate_follow_up),
                 "gate_min_lag_s": _r(self.gate_min_lag), "lift_rule": self.lift_rule,
+                "lift_misfit_lag": _r(self.lift_misfits.get("lag")),
+                "lift_misfit_gate": _r(self.lift_misfits.get("harders")),
                 "lwr_curve_veh_h": " ".join(f"{q:g}:{c:g}" for q, c in self.lwr_curve)}
 
 
@@ -326,30 +329,65 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
     return dataclasses.replace(base, lift=lift, meso=meso), reasons
 
 
+def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmup: float, measured: float) -> None:
+    """Per yielding type not at a permissive green (which keeps the lag rule), LIFT itself
+    run on the type's test junctions with each of its two fitted rules (its gaps for the
+    type's kind), and the rule whose counts are nearer micro's (``misfit``: the largest
+    error of a flow's mean, relative, at least 3 % of the free capacity) kept in
+    ``Row.lift_rule``, each rule's misfit in ``Row.lift_misfits``. The replays that fitted
+    the rules choose first (``_fit_gap_rules``), but they leave out what LIFT adds (its
+    headway clock, its green and room checks), and on the test city's minor turnaround the
+    two disagreed: the replay chose the gate, 37 and 42 % short at 300 and 600 veh/h in
+    LIFT's runs, where the lag rule is 17 and 33 % short."""
+    horizon = warmup + measured
+    for row in table.rows:
+        if not row.capacities or row.type.control == "permissive":
+            continue
+        kind = gap_kind(row.type.direction, False)
+        runs = [(None, micro * measured / 3600.0) for micro in row.capacities.values() for _ in seeds]
+        base = getattr(lift.gaps, kind)
+        for rule, (gap, follow, lag) in (("lag", (row.lag_critical_gap, row.lag_follow_up, 0.0)),
+                                         ("harders", (row.gate_critical_gap, row.gate_follow_up, row.gate_min_lag))):
+            gaps = dataclasses.replace(lift.gaps, **{kind: dataclasses.replace(
+                base, critical_gap=round(gap, 2), follow_up=round(follow, 2), rule=rule, min_lag=lag)})
+            counts = _minor_counts(row, "lift", dataclasses.replace(lift, gaps=gaps), None, table.flows, folder,
+                                   seeds, warmup, horizon)
+            row.lift_misfits[rule] = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds))
+        row.lift_rule = min(row.lift_misfits, key=lambda r: (row.lift_misfits[r], r != row.lift_rule))
+
+
+def _minor_counts(row: Row, model: str, lift: LiftParams, params: ModelParams | None, flows, folder: Path, seeds,
+                  warmup: float, horizon: float) -> dict[float, list]:
+    """Per major flow, the minor vehicles ``model`` (lift, with ``lift``; lwr, with
+    ``params``) let arrive after the warm-up on each seed's test junction."""
+    from ..models import lift_model, lwr_model
+    from ..scenarios.common import BuiltScenario
+
+    counts: dict[float, list] = defaultdict(list)
+    for q in flows:
+        for seed in seeds:
+            built = BuiltScenario("j", folder / _gap_folder(row.type, q, seed) / MODELS, horizon, seed)
+            result = (lift_model.simulate(built, lift, horizon)[1] if model == "lift"
+                      else lwr_model.simulate(built, params, horizon)[1])
+            counts[q].append(sum(1 for d, t in zip(result.departures, result.arrived)
+                                 if d.id.startswith("m") and t is not None and t >= warmup))
+    return counts
+
+
 def model_capacities(table: Table, params: ModelParams, folder: Path, seeds, warmup: float,
                      measured: float) -> None:
     """LIFT's and lwr's capacities on every yielding type's test junctions (the ones micro
     ran on, with its minor departures and its major stream as it reached the junction:
     ``junctions.models_feed``), into ``Row.models``: minor vehicles arrived per hour after
     the warm-up (micro counts its stop-line crossings; saturated, both are the capacity)."""
-    from ..models import lift_model, lwr_model
-    from ..scenarios.common import BuiltScenario
-
     horizon = warmup + measured
     for row in table.rows:
         if not row.type.yields:
             continue
-        counts: dict[str, dict[float, list]] = {"lift": defaultdict(list), "lwr": defaultdict(list)}
-        for q in table.flows:
-            for seed in seeds:
-                built = BuiltScenario("j", folder / _gap_folder(row.type, q, seed) / MODELS, horizon, seed)
-                _, lift, _, _ = lift_model.simulate(built, params.lift, horizon)
-                _, lwr, _ = lwr_model.simulate(built, params, horizon)
-                for name, result in (("lift", lift), ("lwr", lwr)):
-                    counts[name][q].append(sum(1 for d, t in zip(result.departures, result.arrived)
-                                               if d.id.startswith("m") and t is not None and t >= warmup))
-        row.models = {name: {q: float(np.mean(v)) / measured * 3600.0 for q, v in by_flow.items()}
-                      for name, by_flow in counts.items()}
+        row.models = {model: {q: float(np.mean(v)) / measured * 3600.0 for q, v in
+                              _minor_counts(row, model, params.lift, params, table.flows, folder, seeds, warmup,
+                                            horizon).items()}
+                      for model in ("lift", "lwr")}
 
 
 def _gap_folder(t: MovementType, flow: float, seed: int) -> str:

@@ -18,7 +18,8 @@ from ..models.lift.priority import RULE_NAMES
 from ..presets import ModelParams
 from ..scenarios import build
 from .junctions import Vehicle
-from .movements import FLOWS, Table, derive_network, measure_table, model_capacities, movement_types, network_signal
+from .movements import (FLOWS, Table, choose_lift_rules, derive_network, measure_table, model_capacities,
+                        movement_types, network_signal)
 from .preset_file import provenance_header, write_preset
 
 KINDS = ("grid", "sumo", "osm")
@@ -52,7 +53,9 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
         tests = Path(tmp) / "tests"
         table = measure_table(types, vehicle, base.micro, tests, seeds, flows, warmup, measured, workers.run_tasks,
                               network_signal(built.net), base.lift.major_window, base.lwr.major_window)
-        params, reasons = derive_network(table, base, vehicle)
+        params, _ = derive_network(table, base, vehicle)
+        choose_lift_rules(table, params.lift, tests, seeds, warmup, measured)
+        params, reasons = derive_network(table, base, vehicle)  # with the rules LIFT's own runs chose
         model_capacities(table, params, tests, seeds, warmup, measured)
     provenance = {
         **provenance_header(command, sc.source, seeds, base.micro),
