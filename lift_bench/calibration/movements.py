@@ -319,7 +319,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
                        f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
                        f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
-                       f"(per kind the nearer of the lag rule and the Harders gate with its least lag), lwr's to "
+                       f"(per kind the lag rule or the Harders gate with its least lag, whichever LIFT's own test runs "
+                       f"put nearer micro's), lwr's to "
                        f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with")
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
@@ -338,7 +339,7 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
     the rules choose first (``_fit_gap_rules``), but they leave out what LIFT adds (its
     headway clock, its green and room checks), and on the test city's minor turnaround the
     two disagreed: the replay chose the gate, 37 and 42 % short at 300 and 600 veh/h in
-    LIFT's runs, where the lag rule is 17 and 33 % short."""
+    LIFT's runs, where the lag rule is 19 and 40 % short."""
     horizon = warmup + measured
     for row in table.rows:
         if not row.capacities or row.type.control == "permissive":
