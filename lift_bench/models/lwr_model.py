@@ -56,7 +56,7 @@ def simulate(built: BuiltScenario, params: ModelParams, horizon: float, progress
 
 
 # what lwr's note calls its rules (LIFT's gate is another "harders")
-RULES = {"harders": "Harders' capacity", "curve": "micro's capacity curve"}
+RULES = {"harders": "Harders' capacity", "curve": "the preset's capacity curve"}
 
 
 def _gaps(params: ModelParams) -> dict | None:

@@ -46,8 +46,8 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
                               for d, (c, f, _, rule, lag) in gaps.items())
             out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
                        f"right of way puts first (critical gap / follow-up and the model's rule, per kind: {table}; "
-                       "lwr's is Harders' capacity, or micro's capacity curve where the preset has one); a stop sign "
-                       "stops first, and a zipper merges first come, first served")
+                       "lwr's is Harders' capacity, or the preset's capacity curve where it has one, which calibrate "
+                       "measures in micro); a stop sign stops first, and a zipper merges first come, first served")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
