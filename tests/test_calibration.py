@@ -282,3 +282,28 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
 def test_a_presets_lane_change_parameters_are_checked(values, says):
     with pytest.raises(schema.ConfigError, match=re.escape(says)):
         schema.build(MicroParams, {"lane_change": values}, "p.yaml", "micro")
+
+
+def test_a_two_lane_queue_is_measured_per_lane(tmp_path):
+    """A standing queue on two lanes discharges as two one-lane queues: per lane, the same
+    saturation headway (within 3 %), start-up headways and stop offset as on one lane. Pooled,
+    the two lanes' crossings would give half the headway (a tau_f of 0.77 s on a netgenerate
+    network of two-lane roads, before each lane was measured on its own)."""
+    from lift_bench.calibration.derive import measure
+    from lift_bench.calibration.estimators import startup_headways
+    from lift_bench.calibration.junctions import JunctionMovement, Vehicle, saturation
+
+    micro = load_preset("paper").for_scenario("corridor", "corridor").micro
+    measured = {}
+    for lanes in (1, 2):
+        m = JunctionMovement("straight", "signalized", 13.89, lanes, 14.4, 13.89)
+        greens = saturation(m, Vehicle(5.0, 2.5), micro, tmp_path / f"lanes{lanes}", 1, 60.0, 40.0, 3, 3.0)
+        assert len(greens) == 2 * lanes  # one per onset after the first, per lane
+        measured[lanes] = measure(greens)
+        startup = startup_headways(greens, measured[lanes].saturation_headway.mean)
+        assert startup and startup[0] > measured[lanes].saturation_headway.mean
+    one, two = measured[1], measured[2]
+    assert two.saturation_headway.mean == pytest.approx(one.saturation_headway.mean, rel=0.03)
+    assert two.saturation_headway.mean > 1.3
+    assert two.stop_offset.mean == pytest.approx(one.stop_offset.mean, abs=0.3)
+    assert two.jam_spacing.mean == pytest.approx(7.5, abs=0.3)

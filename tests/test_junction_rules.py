@@ -394,6 +394,12 @@ def test_gate_rule_counts_and_the_rule_chosen():
         _fit_gap_rules(row, [{"majors": m, "capacity": c / 1800.0 * 3600.0} for m, c in runs], FLOWS, 1, 300.0,
                        1800.0, 60.0, 30.0)
         assert row.lift_rule == rule
+    # Harders' formula is fitted per lane, as lwr applies it: two lanes, each a 2.6 s follow-up
+    two = Row(MovementType("right", "minor", 1, 13.89, 2, 9.03, 6.51))
+    runs = [{"majors": majors[q], "capacity": 2 * float(harders([q], 8.2, 2.6)[0])} for q in FLOWS]
+    _fit_gap_rules(two, runs, FLOWS, 1, 300.0, 1800.0, 60.0, 30.0)
+    assert (two.critical_gap, two.follow_up) == pytest.approx((8.2, 2.6), abs=0.05)
+    assert two.fitted([600.0])[0] == pytest.approx(2 * float(harders([600.0], 8.2, 2.6)[0]), rel=0.01)
 
 
 def test_the_gate_with_a_least_lag_replayed_and_fitted():

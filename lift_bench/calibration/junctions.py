@@ -127,20 +127,23 @@ class _Crossings:
     """Per step: the crossings of the stop lines of ``lanes`` and, at each green onset, the
     vehicles standing on them and when they start. A crossing is the step a vehicle left S, less the time
     it took to drive what it is past the line by then (a loop before the line would count a
-    vehicle that stopped on it at the red before the green)."""
+    vehicle that stopped on it at the red before the green). Each lane's discharge at an
+    onset is a green of its own (``result``): the estimators read one queue's headways,
+    start-up and standing spacing, and a queue of two lanes, pooled, has half of each."""
 
     def __init__(self, lanes: list[str], onsets: list[float], step: float, green: float = 0.0):
         self.lanes = lanes
         self.step = step
-        self.greens = [Green(onset=t, green=green) for t in onsets]
+        self.greens = {(t, lane): Green(onset=t, green=green) for t in onsets for lane in lanes}
         self.crossings: dict[str, float] = {}
-        self.on_s: set[str] = set()
+        self.crossed_from: dict[str, str] = {}  # vehicle -> the lane it crossed the line from
+        self.on_s: dict[str, str] = {}  # vehicle -> its lane, last step
         self.queued: dict[str, Green] = {}
         self.waiting: dict[str, tuple[Green, float]] = {}  # standing at an onset, not started yet
 
     def __call__(self, libsumo, t: float) -> None:
-        now = {vid for lane in self.lanes for vid in libsumo.lane.getLastStepVehicleIDs(lane)}
-        for vid in self.on_s - now:
+        now = {vid: lane for lane in self.lanes for vid in libsumo.lane.getLastStepVehicleIDs(lane)}
+        for vid in self.on_s.keys() - now.keys():
             if vid in self.crossings:
                 continue
             try:
@@ -148,27 +151,29 @@ class _Crossings:
             except libsumo.TraCIException:  # arrived within the step
                 past, speed = 0.0, 1.0
             self.crossings[vid] = max(t - self.step, t - past / speed) if speed > 0 else t
+            self.crossed_from[vid] = self.on_s[vid]
         self.on_s = now
-        for green in self.greens:
-            if abs(t - green.onset) < self.step / 2:
-                for lane in self.lanes:
-                    length = libsumo.lane.getLength(lane)
-                    for vid in libsumo.lane.getLastStepVehicleIDs(lane):
-                        if libsumo.vehicle.getSpeed(vid) < MOVING:
-                            self.queued[vid] = green
-                            self.waiting[vid] = (green, length - libsumo.vehicle.getLanePosition(vid))
+        for (onset, lane), green in self.greens.items():
+            if abs(t - onset) < self.step / 2:
+                length = libsumo.lane.getLength(lane)
+                for vid in libsumo.lane.getLastStepVehicleIDs(lane):
+                    if libsumo.vehicle.getSpeed(vid) < MOVING:
+                        self.queued[vid] = green
+                        self.waiting[vid] = (green, length - libsumo.vehicle.getLanePosition(vid))
         for vid in list(self.waiting):
             if vid not in now or libsumo.vehicle.getSpeed(vid) >= MOVING:
                 green, distance = self.waiting.pop(vid)
                 green.starts.append((distance, t))
 
     def result(self, cycle: float) -> list[Green]:
-        times = sorted(self.crossings.values())
-        for g in self.greens:
-            g.crossings = [c for c in times if g.onset <= c < g.onset + cycle]
+        """One green per onset and lane: the crossings from that lane until the next onset,
+        and those of the vehicles standing on it at the onset."""
+        for (onset, lane), g in self.greens.items():
+            g.crossings = sorted(c for v, c in self.crossings.items()
+                                 if self.crossed_from[v] == lane and onset <= c < onset + cycle)
             g.queued = sorted(self.crossings[v] for v, green in self.queued.items()
-                              if green is g and v in self.crossings and g.onset <= self.crossings[v] < g.onset + cycle)
-        return self.greens
+                              if green is g and v in self.crossings and onset <= self.crossings[v] < onset + cycle)
+        return list(self.greens.values())
 
 
 def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder: Path, seed: int,

@@ -134,7 +134,7 @@ class Row:
     approach_delay: float = math.nan  # s, yielding types: what micro's lone vehicle loses beyond the rule
     startup_headways: list = field(default_factory=list)  # s, micro: 2nd, 3rd, ... vehicle above saturation
     critical_gap: float = math.nan  # s, fitted to Harders' formula (lwr's rule)
-    follow_up: float = math.nan  # s, fitted to Harders' formula
+    follow_up: float = math.nan  # s, per lane, fitted to Harders' formula
     lag_critical_gap: float = math.nan  # s, fitted to LIFT's lag rule on micro's major crossings
     lag_follow_up: float = math.nan  # s, the same
     gate_critical_gap: float = math.nan  # s, fitted to LIFT's ``harders`` rule on micro's major crossings
@@ -147,8 +147,8 @@ class Row:
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
 
     def fitted(self, flows):
-        """The fitted Harders curve (veh/h) at major flows (veh/h)."""
-        return harders(flows, self.critical_gap, self.follow_up)
+        """The fitted Harders curve (veh/h, over the type's lanes) at major flows (veh/h)."""
+        return self.type.lanes * harders(flows, self.critical_gap, self.follow_up)
 
     @property
     def lift_gaps(self) -> tuple[float, float, float]:
@@ -250,7 +250,8 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
     t, end = row.type, warmup + measured
     row.capacities = {q: float(np.mean([r["capacity"] for r in runs[i * seeds:(i + 1) * seeds]]))
                       for i, q in enumerate(flows)}
-    row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), list(row.capacities.values()))
+    # per lane, as lwr applies it (each of a movement's lanes a Harders stream)
+    row.critical_gap, row.follow_up = fit_gaps(list(row.capacities), [c / t.lanes for c in row.capacities.values()])
     crossings = [(r["majors"], r["capacity"] * measured / 3600.0) for r in runs]
     row.lag_critical_gap, row.lag_follow_up = fit_lag_rule(crossings, warmup, end, t.lanes)
     gap, row.gate_follow_up = fit_gate_rule(crossings, warmup, end, window, t.lanes)
