@@ -689,3 +689,18 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
         other = "harders" if truth == "lag" else "lag"
         assert row.lift_rule == truth and row.lift_misfits[truth] == pytest.approx(0.0, abs=1e-9)
         assert row.lift_misfits[other] > 0.02, row.lift_misfits
+
+
+def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_would_pass(tmp_path):
+    """A two-lane approach whose turns have lanes of their own gets the note that lift and
+    lwr keep one queue per edge (SUMO's vehicles pass a waiting turner on another lane);
+    a one-lane approach does not."""
+    from lift_bench.models.lift.unmodelled import notes
+
+    said = {}
+    for lanes in (1, 2):
+        m = JunctionMovement("left", "signalized", 13.89, lanes, 14.2, 8.0)
+        net = build(tmp_path / f"lanes{lanes}", m, CAR, [], None, 100.0).net
+        said[lanes] = [n for n in notes(net) if "one queue per edge" in n]
+    assert not said[1]
+    assert len(said[2]) == 1 and "lane 0: " in said[2][0] and "lane 1: " in said[2][0], said[2]

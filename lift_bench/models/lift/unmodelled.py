@@ -48,6 +48,16 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
                        f"right of way puts first (critical gap / follow-up and the model's rule, per kind: {table}; "
                        "lwr's is Harders' capacity, or the preset's capacity curve where it has one, which calibrate "
                        "measures in micro); a stop sign stops first, and a zipper merges first come, first served")
+    split = _lane_split_edges(net)
+    if split:
+        shown = "; ".join(f"{edge} ({', '.join(f'lane {k}: ' + '+'.join(d) for k, d in lanes.items())})"
+                          for edge, lanes in split[:EXAMPLES])
+        out.append(f"{len(split)} edge(s) of more than one lane give some of their movements lanes of their own "
+                   f"(e.g. {shown}): lift and lwr keep one queue per edge, so a vehicle held at its movement "
+                   "(yielding, at a red of its own, before a full next edge) holds every vehicle behind it on every "
+                   "lane, where SUMO's pass it on another lane; where such vehicles wait often, lift and lwr can "
+                   "queue far more than micro (a netgenerate 4 x 4 grid of two-lane roads with permissive lefts: "
+                   "+207 % of micro's vehicle-hours)")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
@@ -74,6 +84,29 @@ def _yielding_movements(net, programs: dict) -> list[tuple[str, str, str]]:
                 yields = all(c.getState() in MINOR_STATES for c in connections)
             if yields:
                 found.append((edge.getID(), target.getID(), edge.getToNode().getID()))
+    return found
+
+
+DIRECTION_WORDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R": "right", "t": "turnaround"}
+
+
+def _lane_split_edges(net) -> list[tuple[str, dict]]:
+    """(edge, {lane index: its movements' directions}) of every road edge of two or more car
+    lanes on which some movement does not use every lane that has a movement."""
+    found = []
+    for edge in sorted(road_edges(net), key=lambda e: e.getID()):
+        movements = road_movements(edge)
+        used = [{c.getFromLane().getIndex() for c in connections} for _, connections in movements]
+        lanes = set().union(*used) if used else set()
+        if len(lanes) < 2 or all(u == lanes for u in used):
+            continue
+        directions: dict[int, list[str]] = {k: [] for k in sorted(lanes)}
+        for _, connections in movements:
+            for c in connections:
+                word = DIRECTION_WORDS.get(c.getDirection(), c.getDirection())
+                if word not in directions[c.getFromLane().getIndex()]:
+                    directions[c.getFromLane().getIndex()].append(word)
+        found.append((edge.getID(), directions))
     return found
 
 
