@@ -1,7 +1,9 @@
 """What LIFT and lwr leave out on a given network, in words a results reader can act on.
 
 Both serve every movement as soon as its signal is green and the next link has room, and
-merge competing movements first come, first served (LIFT) or by capacity shares (lwr).
+merge competing movements first come, first served (LIFT) or by capacity shares (lwr), and
+keep one queue per link, so a vehicle held at its movement holds those behind it on every
+lane.
 SUMO's models make some movements yield: permissive greens (``g``, e.g. a left turn
 through oncoming traffic) and minor links at unsignalized junctions. Both also run every
 signal's first program as fixed-time, where SUMO may run it actuated.
@@ -20,6 +22,7 @@ from .priority import RULE_NAMES
 PERMISSIVE = "g"
 MINOR_STATES = set("m=swZ")  # minor link, equal, stop, all-way stop, zipper
 EXAMPLES = 3
+DIRECTION_WORDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R": "right", "t": "turnaround"}
 
 
 def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAMES) -> list[str]:
@@ -85,9 +88,6 @@ def _yielding_movements(net, programs: dict) -> list[tuple[str, str, str]]:
             if yields:
                 found.append((edge.getID(), target.getID(), edge.getToNode().getID()))
     return found
-
-
-DIRECTION_WORDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R": "right", "t": "turnaround"}
 
 
 def _lane_split_edges(net) -> list[tuple[str, dict]]:
