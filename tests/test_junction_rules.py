@@ -692,9 +692,9 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
 
 
 def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_would_pass(tmp_path):
-    """A two-lane approach whose turns have lanes of their own gets the note that lift and
-    lwr keep one queue per edge (SUMO's vehicles pass a waiting turner on another lane);
-    a one-lane approach does not."""
+    """A two-lane approach whose turns have lanes of their own gets the note that lwr keeps
+    one queue per edge (SUMO's vehicles pass a waiting turner on another lane, and LIFT's
+    pass one held yielding); a one-lane approach does not."""
     from lift_bench.models.lift.unmodelled import notes
 
     said = {}
@@ -704,3 +704,57 @@ def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_wou
         said[lanes] = [n for n in notes(net) if "one queue per edge" in n]
     assert not said[1]
     assert len(said[2]) == 1 and "lane 0: " in said[2][0] and "lane 1: " in said[2][0], said[2]
+
+
+def _turn_lane_net(folder: Path, lanes: int, state: str | None = None) -> Path:
+    """Approach S (``lanes`` lanes, 200 m, 13.89 m/s) into a signal C: straight on to Nout
+    from every lane, left to Wout from its leftmost lane only; N's one lane straight on to
+    Sout. ``state``: C's one phase (None: netconvert's program, to read its link order)."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder.mkdir(parents=True, exist_ok=True)
+    xy = {"c": (0.0, 0.0), "s": (0.0, -200.0), "n": (0.0, 200.0), "w": (-200.0, 0.0)}
+    write_xml(folder / "t.nod.xml", "nodes", [element("node", id=k, x=x, y=y, type="traffic_light" if k == "c" else
+                                                      "priority", **({"tl": "C"} if k == "c" else {}))
+                                              for k, (x, y) in xy.items()])
+    edges = [("S", "s", "c", lanes), ("Nout", "c", "n", lanes), ("Wout", "c", "w", 1), ("N", "n", "c", 1),
+             ("Sout", "c", "s", 1)]
+    write_xml(folder / "t.edg.xml", "edges", [element("edge", id=e, from_=a, to=b, numLanes=n, speed=13.89)
+                                              for e, a, b, n in edges])
+    connections = [element("connection", from_="S", to="Nout", fromLane=k, toLane=k) for k in range(lanes)]
+    connections += [element("connection", from_="S", to="Wout", fromLane=lanes - 1, toLane=0),
+                    element("connection", from_="N", to="Sout", fromLane=0, toLane=0)]
+    write_xml(folder / "t.con.xml", "connections", connections)
+    files = {"node-files": "t.nod.xml", "edge-files": "t.edg.xml", "connection-files": "t.con.xml"}
+    if state is not None:
+        write_xml(folder / "t.tll.xml", "tlLogics",
+                  [element("tlLogic", close=False, id="C", type="static", programID="0", offset=0.0),
+                   element("phase", indent=2, duration=200.0, state=state), "    </tlLogic>"])
+        files["tllogic-files"] = "t.tll.xml"
+    return netconvert(folder, "t", files)
+
+
+def test_a_vehicle_passes_a_waiting_turner_on_a_lane_the_turner_does_not_use(tmp_path):
+    """Approach S at a permanent green: its left turn (a permissive green from the left lane
+    only) yields to N's straight stream, a vehicle every 2 s until 60 s, so a turner at the
+    head waits for the stream to end. A straight vehicle behind it may use the right lane too:
+    on two lanes it crosses first, at its own time, as SUMO's would; on one lane it waits
+    behind the turner (one FIFO queue, as before)."""
+    from lift_bench.calibration.junctions import link_states
+
+    crossed = {}
+    for lanes in (1, 2):
+        probe = _turn_lane_net(tmp_path / f"probe{lanes}", lanes)
+        state = link_states(probe, {("N", "Sout"), ("S", "Nout")}, {("S", "Wout")})
+        net = read_network(_turn_lane_net(tmp_path / f"lanes{lanes}", lanes, state), L_EFF, TAU_J, 0.0)
+        assert net.movements[("S", "Wout")].right is not None and net.movements[("S", "Wout")].lanes == 1
+        majors = [Departure(f"N{k}", 2.0 * k, ("N", "Sout")) for k in range(30)]
+        minors = [Departure("turner", 10.0, ("S", "Wout")), Departure("straight", 11.0, ("S", "Nout"))]
+        result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=GAPS).run(300.0)
+        crossed[lanes] = {v.vehicle: v.exit for v in result.visits["S"]}
+    turner, straight = 30, 31  # departure indices: the majors first
+    one, two = crossed[1], crossed[2]
+    free = 200.0 / 13.89
+    assert one[turner] > 60.0 and one[straight] > one[turner]  # one lane: behind the turner
+    assert two[straight] == pytest.approx(11.0 + free, abs=0.3) and two[turner] > 60.0  # two lanes: past it
+    assert two[turner] == pytest.approx(one[turner], abs=0.01)

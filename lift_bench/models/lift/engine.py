@@ -102,6 +102,8 @@ class Engine:
             signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
             turn = cache[key] = Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
             turn.speed = min(movement.speed, turn.source.spec.speed)
+            if movement.lanes < turn.source.spec.lanes:
+                turn.from_lanes = movement.from_lanes
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
@@ -196,6 +198,7 @@ class Engine:
         down = self._route_links[visit.vehicle][visit.leg + 1]
         if down is not None:
             movement = self._route_moves[visit.vehicle][visit.leg]
+            movement.left_at = due
             was_empty = not down.queue
             arrive = due + movement.internal_time
             if self.queue_starts and link.discharged:  # the n-th of a start at a red
@@ -290,6 +293,8 @@ class Engine:
             self._set_exit(link, head, None, own)
         else:
             link.exit_room = room = self._route_links[vehicle][leg + 1].entry_supply(movement.internal_time)
+            if room > own + EPS and movement.from_lanes and self._pass(link, head, movement, room):
+                return
             self._set_exit(link, head, movement, own if own >= room else room)
             if movement.yielders and movement.right is None and movement.signal is not None:
                 self._reschedule_yielders(movement, link)  # a new head at the red they must let go first
@@ -319,7 +324,10 @@ class Engine:
         else:
             due, supply, onset = self._signal_step(link, signal, head.ready, t)
         if movement is not None and movement.right is not None and due != INF:
+            free = due
             due, supply, onset = self._yield_step(link, head, movement, signal, due, supply, onset)
+            if due > free + EPS and movement.from_lanes and self._pass(link, head, movement, due):
+                return
         key = None if due == INF else (due if due >= self.now else self.now, supply)
         if key != link.exit_key:
             link.exit_key = key
@@ -366,12 +374,15 @@ class Engine:
         for _ in range(50):
             if not movement.right.at(supply):
                 return due, supply, onset
+            # the follow-up counts from the link's last exit, or, where the movement has lanes of
+            # its own that others may pass it on (``_pass``), from its own last exit
+            previous = link.prev_exit if not movement.from_lanes else max(movement.left_at, -INF)
             if movement.gate:
                 foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
-                earliest = gate_time(link.prev_exit, foes, movement.lanes, movement.critical_gap,
+                earliest = gate_time(previous, foes, movement.lanes, movement.critical_gap,
                                      movement.follow_up * movement.lanes, self.major_window, supply)
             else:
-                earliest = link.prev_exit + movement.follow_up
+                earliest = previous + movement.follow_up
             if movement.lag:
                 for foe in movement.foes:
                     if foe.last + movement.lag > earliest:
@@ -392,6 +403,36 @@ class Engine:
             if due == INF:
                 break
         return due, supply, onset
+
+    def _pass(self, link: Link, head, movement: Turn, due: float) -> bool:
+        """Let a vehicle behind a head held at its movement (yielding, or waiting for room
+        on its next link, at ``due``) go first: the first one behind it that does not yield,
+        can leave from a lane that neither the head's movement nor any vehicle it passes
+        uses, and could leave before ``due`` (its own headway and its next link's room);
+        SUMO's would pass them on that lane. Then schedule the new head; the old one is the
+        head again once it has gone. Only a movement that leaves from some of its link's
+        lanes holds (``Turn.from_lanes``), so a one-lane link stays one FIFO queue."""
+        every = set(range(link.lanes))
+        blocked = set(movement.from_lanes)
+        queue = link.queue
+        for k in range(1, len(queue)):
+            behind = queue[k]
+            other = self._route_moves[behind.vehicle][behind.leg]
+            own = set(other.from_lanes) if other is not None and other.from_lanes else every
+            if (other is None or other.right is None) and own - blocked:
+                at = max(behind.ready, link.prev_exit + self._exit_headway(link, other))
+                if other is not None:
+                    at = max(at, self._route_links[behind.vehicle][behind.leg + 1].entry_supply(other.internal_time))
+                if at >= due:
+                    return False
+                del queue[k]
+                queue.appendleft(behind)
+                self._schedule_exit(link)
+                return True
+            blocked |= own
+            if blocked >= every:
+                return False
+        return False
 
     @staticmethod
     def _released_foe(foe: Turn, t: float) -> float:

@@ -56,6 +56,7 @@ class Movement:
     # link before, accelerating on its target link's first metres and on the link after that
     parts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
     lanes: int = 1  # the lanes of its link it leaves from
+    from_lanes: frozenset = frozenset({0})  # their indices
     right: Yield | None = None  # how it yields to other movements (``priority``); None: it does not
 
     @property
@@ -175,7 +176,8 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
                 *kinematics)
             movements[(lid, target_link)] = Movement(
                 length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, parts=parts,
-                lanes=len({c.getFromLane().getIndex() for c in connections}), right=right)
+                lanes=len({c.getFromLane().getIndex() for c in connections}), right=right,
+                from_lanes=frozenset(c.getFromLane().getIndex() for c in connections))
             into[target_link] = max(into.get(target_link, 0.0), time)
             if signal is not None:
                 signalized.append((turn, signal))

@@ -149,10 +149,12 @@ class Turn:
     gate: bool = False  # the ``harders`` rule: a capacity gate, not the lag rule
     lag: float = 0.0  # least time after the last foe's crossing (s): the lag rule's critical gap, the gate's min_lag
     lanes: int = 1
+    from_lanes: frozenset = frozenset()  # the lanes of its link it leaves from (empty: every lane)
     foes: tuple = ()  # the Turns it yields to
     source: "Link | None" = None  # the link it leaves (as a foe: where its head stands)
     speed: float = INF  # its free speed over the stop line (m/s): its internal lane's or its link's, the slower
     last: float = -INF  # exact due time of its last crossing
+    left_at: float = -INF  # the same, kept for every movement (``last`` only for those others yield to)
     rate: float = 0.0  # as a foe: its exponentially averaged flow (veh/s) at ``rate_time``
     rate_time: float = 0.0
     yielders: list = field(default_factory=list)  # (Link, Turn) of the turns that yield to it

@@ -1,9 +1,10 @@
 """What LIFT and lwr leave out on a given network, in words a results reader can act on.
 
 Both serve every movement as soon as its signal is green and the next link has room, and
-merge competing movements first come, first served (LIFT) or by capacity shares (lwr), and
-keep one queue per link, so a vehicle held at its movement holds those behind it on every
-lane.
+merge competing movements first come, first served (LIFT) or by capacity shares (lwr). lwr
+keeps one queue per link, so a vehicle held at its movement holds those behind it on every
+lane; LIFT lets a vehicle pass one held yielding or before a full link on a lane the held
+one does not use.
 SUMO's models make some movements yield: permissive greens (``g``, e.g. a left turn
 through oncoming traffic) and minor links at unsignalized junctions. Both also run every
 signal's first program as fixed-time, where SUMO may run it actuated.
@@ -56,11 +57,12 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
         shown = "; ".join(f"{edge} ({', '.join(f'lane {k}: ' + '+'.join(d) for k, d in lanes.items())})"
                           for edge, lanes in split[:EXAMPLES])
         out.append(f"{len(split)} edge(s) of more than one lane give some of their movements lanes of their own "
-                   f"(e.g. {shown}): lift and lwr keep one queue per edge, so a vehicle held at its movement "
-                   "(yielding, at a red of its own, before a full next edge) holds every vehicle behind it on every "
-                   "lane, where SUMO's pass it on another lane; where such vehicles wait often, lift and lwr can "
-                   "queue far more than micro (a netgenerate 4 x 4 grid of two-lane roads with permissive lefts: "
-                   "+207 % of micro's vehicle-hours)")
+                   f"(e.g. {shown}): lwr keeps one queue per edge, so a vehicle held at its movement (yielding, "
+                   "at a red of its own, before a full next edge) holds every vehicle behind it on every lane, where "
+                   "SUMO's pass it on another lane; lift lets one that does not yield pass a vehicle held yielding "
+                   "or before a full edge on a lane the held one's movement does not use, but not one held at a red "
+                   "of its own; where such vehicles wait often, lwr can queue far more than micro (a netgenerate 4 x "
+                   "4 grid of two-lane roads with permissive lefts: lwr +194 % of micro's vehicle-hours, lift -5.5 %)")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
