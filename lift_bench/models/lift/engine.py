@@ -376,7 +376,7 @@ class Engine:
                 return due, supply, onset
             # the follow-up counts from the link's last exit, or, where the movement has lanes of
             # its own that others may pass it on (``_pass``), from its own last exit
-            previous = link.prev_exit if not movement.from_lanes else max(movement.left_at, -INF)
+            previous = movement.left_at if movement.from_lanes else link.prev_exit
             if movement.gate:
                 foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
                 earliest = gate_time(previous, foes, movement.lanes, movement.critical_gap,
@@ -422,7 +422,8 @@ class Engine:
             if (other is None or other.right is None) and own - blocked:
                 at = max(behind.ready, link.prev_exit + self._exit_headway(link, other))
                 if other is not None:
-                    at = max(at, self._route_links[behind.vehicle][behind.leg + 1].entry_supply(other.internal_time))
+                    down = self._route_links[behind.vehicle][behind.leg + 1]
+                    at = max(at, down.entry_supply(other.internal_time))
                 if at >= due:
                     return False
                 del queue[k]
