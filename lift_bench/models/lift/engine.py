@@ -30,6 +30,9 @@ from .priority import gate_time
 from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
+# how many vehicles may pass in turn while one head is scheduled (each passes a held one,
+# and may itself be held and passed): a bound on the recursion, far above what a queue needs
+PASS_DEPTH = 64
 class Engine:
     """Discrete-time LIFT with step ``dt``; ``dt = 0`` runs the same rules as an exact
     continuous-time event model.
@@ -62,6 +65,7 @@ class Engine:
         self.startup_headways = tuple(startup_headways)
         self.signals_at_route_ends = signals_at_route_ends
         self.now = 0.0  # the step being processed
+        self._passes = 0  # ``_pass`` calls under way: each new head may pass again, at most PASS_DEPTH deep
         self.links = {lid: Link(spec, tau_f / spec.lanes) for lid, spec in network.links.items()}
         self.departures = tuple(departures)
         # per vehicle, 1 / its speed factor, where any vehicle has one (None: all drive at the limit)
@@ -426,9 +430,15 @@ class Engine:
                     at = max(at, down.entry_supply(other.internal_time))
                 if at >= due:
                     return False
+                if self._passes >= PASS_DEPTH:
+                    return False
                 del queue[k]
                 queue.appendleft(behind)
-                self._schedule_exit(link)
+                self._passes += 1
+                try:
+                    self._schedule_exit(link)
+                finally:
+                    self._passes -= 1
                 return True
             blocked |= own
             if blocked >= every:
