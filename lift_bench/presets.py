@@ -129,8 +129,9 @@ class Gap:
     ``calibrate`` takes the one nearer micro's measured curve). lwr uses the formula, or
     ``curve`` where one is given: micro's measured capacities as a function of the flow lwr
     averages (``calibrate`` fits it; LIFT's rules do not read it). With ``harders``,
-    ``min_lag`` is the least time after the last major vehicle at which one crosses: the formula sees only a flow, and a major stream near its capacity (its vehicles
-    a saturation headway apart) has a flow the formula gives gaps to but hardly a gap; 0 for
+    ``min_lag`` is the least time after the last major vehicle at which one crosses: the
+    formula sees only a flow, and a major stream near its capacity (its vehicles a
+    saturation headway apart) has a flow the formula gives gaps to but hardly a gap; 0 for
     none."""
 
     critical_gap: float = field(check=_seconds())

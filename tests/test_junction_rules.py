@@ -658,6 +658,7 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
     from lift_bench.calibration.junctions import MODELS, _route_lines, major_routes, models_feed
     from lift_bench.calibration.movements import (MovementType, Row, Table, _gap_folder, _minor_counts,
                                                   choose_lift_rules)
+    from lift_bench.models import lift_model
     from lift_bench.presets import load_preset
 
     m = JunctionMovement("right", "minor", 13.89, 1, 9.03, 6.51)
@@ -683,7 +684,8 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
         gap = dataclasses.replace(lift.gaps.right, rule=truth, critical_gap=7.0 if truth == "lag" else 9.0,
                                   follow_up=2.5, min_lag=0.0 if truth == "lag" else 4.0)
         made = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, right=gap))
-        counts = _minor_counts(row, "lift", made, None, flows, tmp_path, seeds, warmup, horizon)
+        counts = _minor_counts(row, lambda built: lift_model.simulate(built, made, horizon)[1], flows, tmp_path, seeds,
+                               warmup, horizon)
         row.capacities = {q: counts[q][0] / measured * 3600.0 for q in flows}
         choose_lift_rules(Table([row], None, flows), lift, tmp_path, seeds, warmup, measured)
         other = "harders" if truth == "lag" else "lag"

@@ -341,6 +341,8 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
     headway clock, its green and room checks), and on the test city's minor turnaround the
     two disagreed: the replay chose the gate, 37 and 42 % short at 300 and 600 veh/h in
     LIFT's runs, where the lag rule is 19 and 40 % short."""
+    from ..models import lift_model
+
     horizon = warmup + measured
     for row in table.rows:
         if not row.capacities or row.type.control == "permissive":
@@ -352,25 +354,23 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
                                          ("harders", (row.gate_critical_gap, row.gate_follow_up, row.gate_min_lag))):
             gaps = dataclasses.replace(lift.gaps, **{kind: dataclasses.replace(
                 base, critical_gap=round(gap, 2), follow_up=round(follow, 2), rule=rule, min_lag=lag)})
-            counts = _minor_counts(row, "lift", dataclasses.replace(lift, gaps=gaps), None, table.flows, folder,
-                                   seeds, warmup, horizon)
+            trial = dataclasses.replace(lift, gaps=gaps)
+            counts = _minor_counts(row, lambda built: lift_model.simulate(built, trial, horizon)[1], table.flows,
+                                   folder, seeds, warmup, horizon)
             row.lift_misfits[rule] = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds))
         row.lift_rule = min(row.lift_misfits, key=lambda r: (row.lift_misfits[r], r != row.lift_rule))
 
 
-def _minor_counts(row: Row, model: str, lift: LiftParams, params: ModelParams | None, flows, folder: Path, seeds,
-                  warmup: float, horizon: float) -> dict[float, list]:
-    """Per major flow, the minor vehicles ``model`` (lift, with ``lift``; lwr, with
-    ``params``) let arrive after the warm-up on each seed's test junction."""
-    from ..models import lift_model, lwr_model
+def _minor_counts(row: Row, simulate, flows, folder: Path, seeds, warmup: float,
+                  horizon: float) -> dict[float, list]:
+    """Per major flow, the minor vehicles a model (``simulate``: a built test junction ->
+    its result) lets arrive after the warm-up on each seed's test junction."""
     from ..scenarios.common import BuiltScenario
 
     counts: dict[float, list] = defaultdict(list)
     for q in flows:
         for seed in seeds:
-            built = BuiltScenario("j", folder / _gap_folder(row.type, q, seed) / MODELS, horizon, seed)
-            result = (lift_model.simulate(built, lift, horizon)[1] if model == "lift"
-                      else lwr_model.simulate(built, params, horizon)[1])
+            result = simulate(BuiltScenario("j", folder / _gap_folder(row.type, q, seed) / MODELS, horizon, seed))
             counts[q].append(sum(1 for d, t in zip(result.departures, result.arrived)
                                  if d.id.startswith("m") and t is not None and t >= warmup))
     return counts
@@ -382,14 +382,18 @@ def model_capacities(table: Table, params: ModelParams, folder: Path, seeds, war
     ran on, with its minor departures and its major stream as it reached the junction:
     ``junctions.models_feed``), into ``Row.models``: minor vehicles arrived per hour after
     the warm-up (micro counts its stop-line crossings; saturated, both are the capacity)."""
+    from ..models import lift_model, lwr_model
+
     horizon = warmup + measured
+    models = {"lift": lambda built: lift_model.simulate(built, params.lift, horizon)[1],
+              "lwr": lambda built: lwr_model.simulate(built, params, horizon)[1]}
     for row in table.rows:
         if not row.type.yields:
             continue
-        row.models = {model: {q: float(np.mean(v)) / measured * 3600.0 for q, v in
-                              _minor_counts(row, model, params.lift, params, table.flows, folder, seeds, warmup,
-                                            horizon).items()}
-                      for model in ("lift", "lwr")}
+        row.models = {name: {q: float(np.mean(v)) / measured * 3600.0
+                             for q, v in _minor_counts(row, simulate, table.flows, folder, seeds, warmup,
+                                                       horizon).items()}
+                      for name, simulate in models.items()}
 
 
 def _gap_folder(t: MovementType, flow: float, seed: int) -> str:

@@ -65,14 +65,19 @@ def _gaps(params: ModelParams) -> dict | None:
     is; None without yielding."""
     if not params.lift.yielding:
         return None
-    gaps = params.lwr.gaps or params.lift.gaps
+    gaps = _own_gaps(params)
     return {kind: (gap, follow, approach, "curve" if getattr(gaps, kind).curve else "harders", 0.0)
             for kind, (gap, follow, approach, *_) in gaps.table().items()}
 
 
+def _own_gaps(params: ModelParams):
+    """lwr's gaps: its own section's, else the lift section's."""
+    return params.lwr.gaps or params.lift.gaps
+
+
 def _curves(params: ModelParams) -> dict:
     """Per kind with a capacity curve: (major flows, capacities per lane), veh/s."""
-    gaps = params.lwr.gaps or params.lift.gaps
+    gaps = _own_gaps(params)
     return {f.name: tuple(np.array(side, dtype=float) / 3600.0 for side in zip(*getattr(gaps, f.name).curve))
             for f in dataclasses.fields(gaps) if getattr(gaps, f.name).curve}
 
