@@ -64,7 +64,7 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
         "movements": [row.record() for row in table.rows],
         "choices": reasons,
     }
-    from ..plots import movement_table
+    from ..views.movements import movement_table
 
     write_preset(preset_path, sc.name, params, provenance)
     folder = Path(figure_dir) / sc.name
