@@ -232,6 +232,12 @@ class LiftParams:
                    "of accelerating from the speed it reached in the queue to its movement's (the n-th of a "
                    "discharge from n - 1 jam spacings back)",
     )
+    rear_on_edge: bool = field(
+        False, doc="a vehicle counts on the link it leaves until its rear is off it, as SUMO's edgeData counts "
+                   "micro's (sampledSeconds runs from the front's entry to the rear's exit): its length at its "
+                   "movement's speed after the stop line, slower for the first of a queue that started at a red; "
+                   "off: a point, as kinematic-wave theory counts it",
+    )
     speed_factors: bool = field(
         True, doc="each vehicle drives its links at its own desired speed, its speedFactor (the scenario draws one, "
                   "seeded, for each vehicle of a vType with a spread, SUMO's default speedDev 0.1 where a type sets "

@@ -15,7 +15,7 @@ import sumolib
 from lift_bench.calibration.junctions import JunctionMovement, Vehicle, build
 from lift_bench.calibration.gap_fits import fit_gaps, fit_lag_rule, harders, lag_rule_counts
 from lift_bench.models.lift import Departure, Engine, read_network
-from lift_bench.models.lift.kinematics import speed_change_delay
+from lift_bench.models.lift.kinematics import rear_clear_time, speed_change_delay
 from lift_bench.models.lift.signals import Signal
 from lift_bench.models.lift.priority import harders as harders_veh_s
 from lift_bench.models.lwr import LwrEngine
@@ -67,6 +67,22 @@ def test_a_movement_discharges_at_its_own_fd_headway(tmp_path):
     straight = [Departure(f"v{k}", 45.0 + 0.5 * k, ("A", "S")) for k in range(5)]
     times = exits(Engine(net, straight, TAU_F, REACTION, 0.0, movement_speeds=True).run(200), "A")
     assert np.diff(times) == pytest.approx([TAU_F] * 4)
+
+
+def test_rear_clear_time_by_hand():
+    """5 m at 13.89 m/s. From a standstill at 2.6 m/s^2: 1 m back it crosses at sqrt(5.2)
+    m/s and covers the 5 m accelerating, (sqrt(5.2 + 26) - sqrt(5.2)) / 2.6; 30 m back at
+    12.49 m/s, still below 13.89 after the 5 m; 35 m back at 13.49, at 13.89 after 2.11 m and
+    the rest at that speed; 40 m back at speed already."""
+    assert rear_clear_time(5.0, 13.89, 2.6) == pytest.approx(5.0 / 13.89)
+    assert rear_clear_time(5.0, 13.89, None, 1.0) == pytest.approx(5.0 / 13.89)
+    assert rear_clear_time(5.0, 13.89, 2.6, 1.0) == pytest.approx((31.2 ** 0.5 - 5.2 ** 0.5) / 2.6)
+    assert rear_clear_time(5.0, 13.89, 2.6, 30.0) == pytest.approx((156.0 + 26.0) ** 0.5 / 2.6 - 156.0 ** 0.5 / 2.6)
+    # from 35 m back: 13.49 m/s at the line, 13.89 after 2.11 m, the last 2.89 m at 13.89
+    u = (2 * 2.6 * 35.0) ** 0.5
+    x = (13.89 ** 2 - u * u) / 5.2
+    assert rear_clear_time(5.0, 13.89, 2.6, 35.0) == pytest.approx((13.89 - u) / 2.6 + (5.0 - x) / 13.89)
+    assert rear_clear_time(5.0, 13.89, 2.6, 40.0) == pytest.approx(5.0 / 13.89)
 
 
 def test_speed_change_delay_by_hand():

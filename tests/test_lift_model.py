@@ -145,3 +145,49 @@ def test_edge_sums_in_batches_equal_a_stay_by_stay_reference(request, scenario, 
             assert got[k][:3] == pytest.approx(row, rel=1e-9, abs=1e-9), (lid, k)
     for vehicle, pair in per_vehicle.items():
         assert sums.per_vehicle[vehicle].tolist() == pytest.approx(pair, rel=1e-9, abs=1e-9)
+
+
+def test_rear_on_edge_counts_a_vehicle_on_an_edge_as_sumo_micro_does(tmp_path):
+    """SUMO's edgeData counts a vehicle on an edge until its rear has left it; with
+    ``rear_on_edge`` LIFT does too (inserted whole, as SUMO's departPos base, and its rear
+    its length at its speed behind its front after the stop line), so each edge's sampled
+    seconds are micro's; as a point (the default) the first edge is short of micro's by
+    5 m / 12.5 m/s."""
+    from lift_bench.models.micro import run_micro
+    from lift_bench.presets import LiftParams, MicroParams
+    from lift_bench.scenarios.routes import read_vehicles, write_departures
+    from lift_bench.scenarios.common import BuiltScenario
+
+    from .lift_nets import chain_net
+
+    net = chain_net(tmp_path, [("A", 300.0, 1), ("B", 200.0, 1), ("C", 300.0, 1)])
+    name = net.name.removesuffix(".net.xml")
+    (tmp_path / f"{name}.rou.xml").write_text(
+        '<routes>\n    <vType id="car" length="5" minGap="2.5" speedDev="0" sigma="0"/>\n'
+        + "".join(f'    <vehicle id="v{k}" type="car" depart="{60 * k}" departPos="base" departSpeed="max">'
+                  '<route edges="A B C"/></vehicle>\n' for k in range(3))
+        + "</routes>\n")
+    built = BuiltScenario(name, tmp_path, 300.0, 0)
+    vehicles, _ = read_vehicles(built.routes)
+    write_departures(vehicles, built.departures)
+
+    def sampled(folder, run) -> dict:
+        run(folder)
+        df = edgedata.read(folder / EDGEDATA)
+        return df.groupby("edge")["sampled_seconds"].sum().to_dict()
+
+    micro = sampled(tmp_path / "micro", lambda out: run_micro(built, out, 300.0, MicroParams(), lambda t: None))
+    base = LiftParams(tau_f=1.8, tau_j=1.0, dt=0.0, speed_changes=False)
+    params = load_preset("paper").for_scenario("corridor")
+
+    def lift(rear: bool):
+        p = dataclasses.replace(params, lift=dataclasses.replace(base, rear_on_edge=rear))
+        return sampled(tmp_path / f"lift-{rear}", lambda out: lift_model.run(built, p, 300.0, out, lambda t: None))
+
+    with_rear, point = lift(True), lift(False)
+    for edge in "AB":
+        assert with_rear[edge] == pytest.approx(micro[edge], abs=0.1), (edge, with_rear, micro)
+    # the last edge: micro's vehicle leaves at the end of the step its front reached the end in
+    assert with_rear["C"] == pytest.approx(micro["C"], abs=3 * 0.25)
+    # as points, every edge left at a junction misses the rear's 0.4 s per vehicle
+    assert micro["B"] - point["B"] == pytest.approx(3 * 5.0 / 12.5, abs=0.3)

@@ -310,7 +310,7 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                                stop_offset=round(max(0.0, s.stop_offset.mean), 3), movement_speeds=True,
                                speed_changes=True, yielding=True, gaps=gaps,
                                startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0,
-                               yellow_kinematic=True, queue_starts=True)
+                               yellow_kinematic=True, queue_starts=True, rear_on_edge=True)
     reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
                        f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
                        f"tau_j, reaction, start-up headways and stop offset from {ref.type.direction} "

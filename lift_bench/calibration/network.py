@@ -120,7 +120,7 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
         rows.append((name, ", ".join(parts), ""))
     lift, paper = cal.params.lift, cal.paper.lift
     for name in ("tau_f", "tau_j", "reaction", "stop_offset", "startup_headways", "yellow_used", "yellow_kinematic",
-                 "queue_starts"):
+                 "queue_starts", "rear_on_edge"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
     for direction in lift.gaps.table():
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)

@@ -61,8 +61,15 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     gaps = p.gaps.table() if p.yielding else None
     modelled = ("speedFactor",) if p.speed_factors else ()
     notes = (unmodelled(built.net, gaps) + vehicle_notes(built, modelled) + short_edge_notes(network)
-             + green_notes(never, short, "lift and lwr", p.reaction))
+             + green_notes(never, short, "lift and lwr", p.reaction) + ([] if p.rear_on_edge else [point_note("lift")]))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
+
+
+def point_note(model: str) -> str:
+    """The run's note for a model whose edges count a vehicle as a point."""
+    return (f"{model} counts a vehicle on an edge as a point, SUMO's edgeData counts micro's until its rear has "
+            f"left it (its length at its speed after each stop line, about 2 % of micro's vehicle-hours on a signal "
+            f"grid; lift's rear_on_edge, on in a network's calibrated preset, counts it too)")
 
 
 def vehicle_notes(built: BuiltScenario, modelled: tuple[str, ...] = ()) -> list[str]:
@@ -103,13 +110,14 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
     network = network_of(built, p)
     departures = read_departures(built.departures, network, p.speed_factors)
     log = StayLog(stays, departures, network, horizon) if period and stays is not None else None
-    sums = EdgeSums(network, period, horizon, departures, log) if period else None
+    rear = mix.length if p.rear_on_edge else 0.0
+    sums = EdgeSums(network, period, horizon, departures, log, rear) if period else None
     engine = Engine(network, departures, p.tau_f, p.reaction, p.dt, tau_turn=p.tau_turn,
                     startup_headways=p.startup_headways, signals_at_route_ends=built.signals_at_route_ends,
                     observer=sums, movement_speeds=p.movement_speeds,
                     gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
                     accel=mix.accel if p.speed_changes else None, major_window=p.major_window,
-                    queue_starts=p.queue_starts)
+                    queue_starts=p.queue_starts, rear_length=rear, stop_offset=p.stop_offset or 0.0)
     return network, engine.run(horizon, progress), mix.length, sums
 
 

@@ -22,7 +22,7 @@ from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, TRIPINFO
 from .lift import check_routes, unusable_greens
 from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
-from .lift_model import network_of, read_departures, route_set, vehicle_notes
+from .lift_model import network_of, point_note, read_departures, route_set, vehicle_notes
 from .lwr import LwrEngine
 from .lwr.engine import time_step
 from .lwr.output import write_outputs
@@ -40,7 +40,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
     notes = (unmodelled(built.net, _gaps(params), RULES) + vehicle_notes(built)
              + short_edge_notes(network)
-             + green_notes(never, [], "lift and lwr", None))
+             + green_notes(never, [], "lift and lwr", None) + [point_note("lwr")])
     return notes, {**short_edge_facts(network), "never_green": never}
 
 

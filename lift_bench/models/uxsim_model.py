@@ -47,7 +47,7 @@ from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, MODELS, PEER_EXTRA, STAYS, TRIPINFO
 from .lift.output import link_rows, per_edge, write_edgedata
 from .lift.unmodelled import short_edge_facts, short_edge_notes
-from .lift_model import network_of, read_departures, vehicle_notes
+from .lift_model import network_of, point_note, read_departures, vehicle_notes
 from .tripinfo import write_tripinfo
 from .uxsim_measures import Logs, edge_sums, trips, write_stays
 from .uxsim_network import Plan, interim_destinations, plan
@@ -76,7 +76,8 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     facts = {**short_edge_facts(network), "main_movement_signals": dict(layout.main),
              "lengthened_to_one_step": list(layout.lengthened),
              "trips_ending_early": sorted(departures[i].id for i, k in interim.items() if k < 0 or cpp)}
-    return vehicle_notes(built) + short_edge_notes(network) + uxsim_notes(layout, network, interim, cpp), facts
+    return (vehicle_notes(built) + short_edge_notes(network) + uxsim_notes(layout, network, interim, cpp)
+            + [point_note("uxsim")]), facts
 
 
 def _planned(built: BuiltScenario, params: ModelParams):

@@ -24,7 +24,7 @@ import math
 from collections import deque
 
 from ...errors import UserError
-from .kinematics import queue_start_loss
+from .kinematics import queue_start_loss, rear_clear_time
 from .network import Network
 from .priority import gate_time
 from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
@@ -49,8 +49,12 @@ class Engine:
                  tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False,
                  observer=None, movement_speeds: bool = False, gaps: dict | None = None,
                  turn_startup: bool = False, accel: float | None = None, major_window: float = 60.0,
-                 queue_starts: bool = False):
+                 queue_starts: bool = False, rear_length: float = 0.0, stop_offset: float = 0.0):
         self.network = network
+        # a vehicle's length: it departs whole on its first link, and its rear stays on a link
+        # after it crossed the stop line (``Visit.rear``), as SUMO counts it; 0: a point
+        self.rear_length = rear_length
+        self.stop_offset = stop_offset  # the first standing vehicle's front to the stop line (m)
         self.turn_startup = turn_startup
         self.accel = accel  # speed changes cost time (``Movement.delay``, a start from standing); None: free
         self.queue_starts = queue_starts and accel is not None  # a start at a red costs time after the line
@@ -188,8 +192,6 @@ class Engine:
         link.exit_key = None  # this event
         visit = link.queue.popleft()
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
-        if self.observer is not None:
-            self.observer.exited(link.id, visit)
         # the first of this green, from a stop at the red
         onset = link.exit_onset
         if visit.ready < onset and link.prev_exit < onset:
@@ -200,6 +202,10 @@ class Engine:
         link.prev_move = self._route_moves[visit.vehicle][visit.leg]
         link.exit_times.append(due)
         down = self._route_links[visit.vehicle][visit.leg + 1]
+        if self.rear_length and down is not None:
+            visit.rear = self._rear_time(link, visit.vehicle, link.prev_move)
+        if self.observer is not None:
+            self.observer.exited(link.id, visit)
         if down is not None:
             movement = self._route_moves[visit.vehicle][visit.leg]
             movement.left_at = due
@@ -219,6 +225,19 @@ class Engine:
             self.arrived[visit.vehicle] = t
             self._reschedule((link,), link, None)
 
+    def _rear_time(self, link: Link, vehicle: int, movement: Turn) -> float:
+        """How long the rear of ``vehicle``, crossing ``link``'s stop line onto ``movement``,
+        stays on the link: its length at the movement's speed (its own desired speed's share),
+        or, with ``accel``, for the n-th of a discharge from a standstill at the red, from the
+        speed it reached over the n - 1 jam spacings (per lane) and the stop offset it stood
+        behind the line. SUMO's edgeData counts a vehicle on an edge until its rear has left
+        it (``sampledSeconds``: 20.72 s over a 300 m edge at 14.72 m/s, 305 m)."""
+        speed = movement.speed if self._slowness is None else movement.speed / self._slowness[vehicle]
+        distance = math.inf
+        if self.accel is not None and link.discharged:
+            distance = self.stop_offset + (link.discharged - 1) // link.lanes * self.network.effective_length
+        return rear_clear_time(self.rear_length, speed, self.accel, distance)
+
     def _admit(self, link: Link, t: float, due: float) -> None:
         link.entry_key = None  # this event
         vehicle = link.demand.popleft()
@@ -228,7 +247,10 @@ class Engine:
         self._reschedule(new_heads, None, link)
 
     def _store(self, link: Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
-        ready = arrive + (link.free_time if self._slowness is None else link.free_time * self._slowness[vehicle])
+        free = link.free_time
+        if leg == 0 and self.rear_length:  # inserted whole, its rear at the link's start (SUMO's departPos base)
+            free = max(0.0, free - self.rear_length / link.spec.speed)
+        ready = arrive + (free if self._slowness is None else free * self._slowness[vehicle])
         if self.accel is not None:  # slower to the stop line: speed changes, a standing start
             ready += self._route_delays[vehicle][leg]
             if leg == 0 and self.departures[vehicle].standing:

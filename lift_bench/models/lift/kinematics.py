@@ -1,7 +1,8 @@
 """The time a vehicle loses to its own kinematics, at its accel and decel: braking to a
 movement's lower speed and accelerating after it (``speed_change_delay``, split where it
 happens by ``speed_change_parts``), starting from a queue at a red (``queue_start_loss``),
-and how long before the stop line it can no longer stop for a yellow (``unstoppable_time``).
+how long before the stop line it can no longer stop for a yellow (``unstoppable_time``), and
+how long after its front its rear crosses the line (``rear_clear_time``).
 Pure formulas: the network reader and the engine apply them.
 """
 
@@ -32,6 +33,23 @@ def queue_start_loss(speed: float, accel: float, position: int, effective_length
         return 0.0
     v = math.sqrt(2.0 * accel * position * effective_length)
     return 0.0 if v >= speed else (speed - v) ** 2 / (2.0 * accel * speed)
+
+
+def rear_clear_time(length: float, speed: float, accel: float | None, distance: float = math.inf) -> float:
+    """Seconds from a vehicle's front crossing the stop line to its rear crossing it: its
+    ``length`` at ``speed``, or, for one that started from a standstill ``distance`` metres
+    before the line, accelerating at ``accel`` from the speed it reached there, sqrt(2 a d),
+    to ``speed`` (m, m/s, m/s^2). 0.36 s for 5 m at 13.89 m/s; 1.27 s for the first of a
+    queue standing 1 m back at 2.6 m/s^2, 0.66 s for the second, 7.5 m further back."""
+    if accel is None or distance == math.inf:
+        return length / speed
+    u = math.sqrt(2.0 * accel * distance)
+    if u >= speed:
+        return length / speed
+    accelerating = (speed * speed - u * u) / (2.0 * accel)  # metres to reach ``speed``
+    if accelerating >= length:
+        return (math.sqrt(u * u + 2.0 * accel * length) - u) / accel
+    return (speed - u) / accel + (length - accelerating) / speed
 
 
 def speed_change_delay(before: float, through: float, after: float, accel: float, decel: float) -> float:

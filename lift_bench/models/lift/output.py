@@ -11,7 +11,7 @@ from ...edgedata import COUNTS, Writer
 from ..tripinfo import Trip, write_tripinfo
 from .state import LiftResult
 from .network import Network
-from .trajectory import ROW_FIELDS, LinkRows, RowSums, add_stays
+from .trajectory import DISTANCE, ROW_FIELDS, SAMPLED, LinkRows, RowSums, add_stays
 
 # A per-period row of a link's table is a list: sampled seconds, distance, stationary time
 # (``trajectory``'s first three fields), then the counts.
@@ -39,8 +39,10 @@ class EdgeSums:
     HELD_PER_LINK = 64
     CHUNK = 4096  # stays per numpy pass: its arrays (segments, pieces) are the memory peak
 
-    def __init__(self, network: Network, period: float, horizon: float, departures, stays: "StayLog | None" = None):
+    def __init__(self, network: Network, period: float, horizon: float, departures, stays: "StayLog | None" = None,
+                 vehicle_length: float = 0.0):
         self.period, self.horizon = period, horizon
+        self.vehicle_length = vehicle_length  # the way a rear counted on a link after the exit covers (m)
         self.stays = stays  # given each batch of stays before they are added (``stays.parquet``)
         self.links = list(network.links)
         self.rows: LinkRows | None = None  # per (link of ``links``, period) with any sum, once closed
@@ -61,7 +63,7 @@ class EdgeSums:
 
     def exited(self, lid: str, visit) -> None:
         pending = self._pending
-        pending.append((self._index[lid], visit.vehicle, visit.leg, visit.entry, visit.arrive, visit.exit))
+        pending.append((self._index[lid], visit.vehicle, visit.leg, visit.entry, visit.arrive, visit.exit, visit.rear))
         if len(pending) >= self.held:
             self._flush(_Stays(pending))
             self._pending = []
@@ -72,7 +74,7 @@ class EdgeSums:
         stays, self._pending = self._pending, []
         for lid, visits in on_links.items():
             i = self._index[lid]
-            stays += [(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf) for v in visits]
+            stays += [(i, v.vehicle, v.leg, v.entry, v.arrive, math.inf, 0.0) for v in visits]
         self._flush(_Stays(stays))
         self.rows = self._rows.rows()
         if self.stays is not None:
@@ -87,8 +89,8 @@ class EdgeSums:
         if not len(stays.link):
             return
         order = np.argsort(stays.link, kind="stable")  # per link, in the order they came
-        link, vehicle, leg, arrive, exit_ = (c[order] for c in (stays.link, stays.vehicle, stays.leg, stays.arrive,
-                                                                 stays.exit))
+        link, vehicle, leg, arrive, exit_, rear = (c[order] for c in (stays.link, stays.vehicle, stays.leg,
+                                                                       stays.arrive, stays.exit, stays.rear))
         horizon, period = self.horizon, self.period
         np.maximum.at(self.reached, vehicle, leg + 1)
         # per link: the exits its stays may find ahead; only stays that began before the
@@ -115,6 +117,7 @@ class EdgeSums:
             standing[a:b], distance[a:b] = add_stays(self._rows, exits, link[a:b], first_ahead[a:b], own[a:b],
                                                      arrive[a:b], end[a:b], speed[a:b], length[a:b], spacing[a:b],
                                                      period)
+        self._add_rears(link, exit_, rear)
         counted = arrive < horizon
         np.add.at(self.per_vehicle, (vehicle[counted], 0), standing[counted])
         np.add.at(self.per_vehicle, (vehicle[counted], 1), (end - arrive)[counted] - distance[counted] / speed[counted])
@@ -127,18 +130,37 @@ class EdgeSums:
         self._rows.compact()
 
 
+    def _add_rears(self, link: np.ndarray, exit_: np.ndarray, rear: np.ndarray) -> None:
+        """A crossing vehicle's rear still on its link after the exit (``Visit.rear``), as
+        SUMO's edgeData counts it: time on the link, and the rear's way, its length (the
+        ``rear`` seconds at the mean speed over them), each period its share."""
+        on = (rear > 0.0) & (exit_ < self.horizon)
+        if not on.any():
+            return
+        link, start, rear = link[on], exit_[on], rear[on]
+        stop = np.minimum(start + rear, self.horizon)
+        period = self.period
+        first = np.floor_divide(start, period).astype(np.int64)
+        boundary = (first + 1) * period
+        for periods, lo, hi in ((first, start, np.minimum(stop, boundary)), (first + 1, boundary, stop)):
+            keep = hi > lo
+            spent = (hi - lo)[keep]
+            self._rows.add(link[keep], periods[keep], (SAMPLED, spent),
+                           (DISTANCE, spent / rear[keep] * self.vehicle_length))
+
+
 class _Stays:
     """Stays held for ``EdgeSums`` (and its ``StayLog``) as columns: link index, vehicle index,
     leg, came onto the link (stop-line crossing upstream, or admission), reached its upstream
-    end, left (inf: still on it at the horizon). Made from rows (a tuple per stay, appended
+    end, left (inf: still on it at the horizon), its rear's time on it after that (``Visit.rear``). Made from rows (a tuple per stay, appended
     as the engine runs: one call per exit, where six typed appends cost LIFT 5 % on a city)."""
 
-    __slots__ = ("link", "vehicle", "leg", "entry", "arrive", "exit")
+    __slots__ = ("link", "vehicle", "leg", "entry", "arrive", "exit", "rear")
 
     def __init__(self, rows: list[tuple]):
-        table = np.array(rows, dtype=np.float64).reshape(-1, 6)  # indices are exact in float64
+        table = np.array(rows, dtype=np.float64).reshape(-1, 7)  # indices are exact in float64
         self.link, self.vehicle, self.leg = (table[:, i].astype(np.int64) for i in range(3))
-        self.entry, self.arrive, self.exit = (np.ascontiguousarray(table[:, i]) for i in range(3, 6))
+        self.entry, self.arrive, self.exit, self.rear = (np.ascontiguousarray(table[:, i]) for i in range(3, 7))
 
 
 class StayLog:

@@ -37,7 +37,8 @@ class Visit:
     internal lane), ``ready`` when it would reach the stop line at free speed, both counted
     from ``entry_due``. ``exit`` is the step at which it crossed the stop line, ``exit_due``
     the exact time its supply allowed it (equal to the steps when dt = 0). ``entry_seq``/``exit_seq`` order
-    simultaneous events as the engine did.
+    simultaneous events as the engine did. ``rear``: how long after its exit its rear is still
+    on the link (0: counted as a point; ``Engine``'s ``rear_length``).
     """
 
     vehicle: int
@@ -50,6 +51,7 @@ class Visit:
     exit: float | None = None
     exit_due: float | None = None
     exit_seq: int | None = None
+    rear: float = 0.0
 
 
 @dataclass(eq=False, slots=True)  # identity semantics: links go into sets
