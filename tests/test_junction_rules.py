@@ -97,16 +97,41 @@ def test_speed_change_delay_by_hand():
 def test_speed_changes_are_lost_where_the_vehicle_brakes_and_accelerates():
     """13.89 -> 6.5 -> 13.89 m/s, decel 4.5, accel 2.6: braking takes (13.89^2 - 6.5^2) / 9 =
     16.7 m; on a 5 m link's last 5 m it costs (sqrt(6.5^2 + 2 x 4.5 x 5) - 6.5) / 4.5 - 5 / 13.89
-    = 0.2713 s, the other 0.1656 s of its 0.4369 s upstream; accelerating takes 29.0 m, so a
-    200 m target link takes all 0.7561 s of it, a 10 m one (sqrt(6.5^2 + 2 x 2.6 x 10) - 6.5) / 2.6
-    - 10 / 13.89 = 0.5140 s. The parts add up to the whole."""
-    from lift_bench.models.lift.kinematics import speed_change_parts
+    = 0.2713 s, the other 0.1656 s of its 0.4369 s on the link before (or on the 5 m link, at a
+    route's start); accelerating takes 29.0 m, so a 200 m target link takes all 0.7561 s of
+    it, a 10 m one (sqrt(6.5^2 + 2 x 2.6 x 10) - 6.5) / 2.6 - 10 / 13.89 = 0.5140 s and the
+    link after it the rest. Behind a 0.25 m link, braking goes on over the links before as
+    far as it takes: they add up to the whole, each its own metres' share."""
+    from lift_bench.models.lift.kinematics import speed_change_spread
 
-    parts = speed_change_parts(5.0, 13.89, 6.5, 200.0, 13.89, 2.6, 4.5)
-    assert parts == pytest.approx((0.2713, 0.1656, 0.7561, 0.0), abs=1e-3)
-    parts = speed_change_parts(50.0, 13.89, 6.5, 10.0, 13.89, 2.6, 4.5)
-    assert parts == pytest.approx((0.4369, 0.0, 0.5140, 0.7561 - 0.5140), abs=1e-3)
-    assert sum(parts) == pytest.approx(speed_change_delay(13.89, 6.5, 13.89, 2.6, 4.5))
+    assert speed_change_spread([5.0, 200.0], 13.89, 6.5, 4.5) == pytest.approx([0.2713, 0.1656], abs=1e-3)
+    assert speed_change_spread([5.0], 13.89, 6.5, 4.5) == pytest.approx([0.4369], abs=1e-3)
+    assert speed_change_spread([200.0], 13.89, 6.5, 2.6) == pytest.approx([0.7561], abs=1e-3)
+    assert speed_change_spread([10.0, 300.0, 50.0], 13.89, 6.5, 2.6) == pytest.approx([0.5140, 0.7561 - 0.5140, 0.0],
+                                                                                       abs=1e-3)
+    tiny = speed_change_spread([0.25, 3.0, 100.0], 22.22, 6.5, 4.5)
+    whole = (22.22 - 6.5) ** 2 / (2 * 4.5 * 22.22)
+    assert sum(tiny) == pytest.approx(whole) and tiny[0] < 0.03 and tiny[1] < 0.3 and tiny[2] > 0.75 * whole
+    assert speed_change_spread([5.0], 13.89, 13.89, 4.5) == [0.0]
+    assert sum(speed_change_spread([5.0], 13.89, 6.5, 4.5) + speed_change_spread([200.0], 13.89, 6.5, 2.6)) == \
+        pytest.approx(speed_change_delay(13.89, 6.5, 13.89, 2.6, 4.5))
+
+
+def test_a_route_spreads_each_speed_change_over_the_links_where_it_happens():
+    """A route 300 m, 0.25 m, 300 m with a right turn (22.22 -> 6.5 -> 13.89 m/s) off the
+    0.25 m link and a straight movement onto it: the short link keeps what its quarter
+    metre costs, the 300 m link before it the rest of the braking, the one after it the
+    accelerating; a yielding movement's approach stays on its own link."""
+    from lift_bench.models.lift.engine import _route_delays
+    from lift_bench.models.lift.kinematics import speed_change_spread
+    from lift_bench.models.lift.state import Turn
+
+    straight = Turn(0.0, None, False)
+    right = Turn(0.0, None, True, delay=1.1, braking=(22.22, 6.5, 4.5), accelerating=(13.89, 6.5, 2.6))
+    delays = _route_delays([straight, right], [300.0, 0.25, 300.0])
+    braking = speed_change_spread([0.25, 300.0], 22.22, 6.5, 4.5)
+    assert delays == pytest.approx((braking[1], braking[0] + 1.1, sum(speed_change_spread([300.0], 13.89, 6.5, 2.6))))
+    assert braking[0] < 0.03 and delays[0] > 1.2
 
 
 def test_a_lone_vehicle_loses_its_speed_changes(tmp_path):

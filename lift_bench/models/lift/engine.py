@@ -24,7 +24,7 @@ import math
 from collections import deque
 
 from ...errors import UserError
-from .kinematics import queue_start_loss, rear_clear_time
+from .kinematics import queue_start_loss, rear_clear_time, speed_change_spread
 from .network import Network
 from .priority import gate_time
 from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
@@ -115,7 +115,7 @@ class Engine:
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
-                turn.delay, turn.upstream, turn.downstream, turn.beyond = movement.parts
+                turn.braking, turn.accelerating = movement.braking, movement.accelerating
             right = movement.right
             if right is not None and self.gaps is not None:
                 critical_gap, follow_up, approach, rule, min_lag = self.gaps[right.kind]
@@ -571,19 +571,24 @@ class Engine:
                     raise UserError(f"vehicle {dep.id}: no connection from {key[0]} to {key[1]}")
                 turn = self._movement(key, moves)
             turns.append(turn)
-        return tuple(route_links) + (None,), tuple(turns) + (None,), _route_delays(turns)
+        lengths = [link.spec.length for link in route_links]
+        return tuple(route_links) + (None,), tuple(turns) + (None,), _route_delays(turns, lengths)
 
 
-def _route_delays(turns: list) -> tuple[float, ...]:
-    """Per link of a route whose movements are ``turns``, the time its vehicle loses on it to
-    speed changes: each movement's own part, the braking before the next movement that
-    starts on it, the accelerating after the movement before it and the one before that;
-    what would fall before the first link or after the last stays on it."""
-    delays = [0.0] * (len(turns) + 1)
-    last = len(turns)
+def _route_delays(turns: list, lengths: list[float]) -> tuple[float, ...]:
+    """Per link of a route whose movements are ``turns`` and whose links are ``lengths`` m
+    long, the time its vehicle loses on it: a yielding movement's approach on its own link,
+    and each movement's braking spread over the links back from its stop line and its
+    accelerating over the links on from the junction, as far as each takes
+    (``speed_change_spread``; what would fall before the first link or after the last
+    stays on it)."""
+    delays = [0.0] * len(lengths)
     for i, turn in enumerate(turns):
         delays[i] += turn.delay
-        delays[max(i - 1, 0)] += turn.upstream
-        delays[i + 1] += turn.downstream
-        delays[min(i + 2, last)] += turn.beyond
+        if turn.braking is not None:
+            for k, loss in zip(range(i, -1, -1), speed_change_spread(lengths[i::-1], *turn.braking)):
+                delays[k] += loss
+        if turn.accelerating is not None:
+            for k, loss in enumerate(speed_change_spread(lengths[i + 1:], *turn.accelerating), start=i + 1):
+                delays[k] += loss
     return tuple(delays)

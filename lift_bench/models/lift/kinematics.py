@@ -1,6 +1,6 @@
 """The time a vehicle loses to its own kinematics, at its accel and decel: braking to a
-movement's lower speed and accelerating after it (``speed_change_delay``, split where it
-happens by ``speed_change_parts``), starting from a queue at a red (``queue_start_loss``),
+movement's lower speed and accelerating after it (``speed_change_delay``, spread where it
+happens by ``speed_change_spread``), starting from a queue at a red (``queue_start_loss``),
 how long before the stop line it can no longer stop for a yellow (``unstoppable_time``), and
 how long after its front its rear crosses the line (``rear_clear_time``).
 Pure formulas: the network reader and the engine apply them.
@@ -61,22 +61,31 @@ def speed_change_delay(before: float, through: float, after: float, accel: float
     return (before - slowest) ** 2 / (2 * decel * before) + (after - slowest) ** 2 / (2 * accel * after)
 
 
-def speed_change_parts(length: float, before: float, through: float, target_length: float, after: float,
-                       accel: float, decel: float) -> tuple[float, float, float, float]:
-    """``speed_change_delay`` split where a vehicle loses it: (braking on the last ``length``
-    m of its link, braking further upstream, accelerating on the first ``target_length`` m
-    of the link after the movement, further downstream). A speed change between u and the
-    slowest speed v at rate r takes (u^2 - v^2) / 2r metres; over its x metres nearest the
-    junction it costs (sqrt(v^2 + 2 r x) - v) / r - x / u, most of it where the vehicle is
-    slowest. SUMO's vehicles brake before a link of a few metres, not on it: charged all at
-    the stop line, a 5 m edge before a turn held them four times as long as micro's."""
-    slowest = min(before, through, after)
+def speed_change_spread(lengths, fast: float, slow: float, rate: float) -> list[float]:
+    """The time a speed change between ``fast`` and ``slow`` at ``rate`` (m/s, m/s^2) costs
+    on each of the stretches of ``lengths`` metres that follow one another away from its
+    slowest point (braking: the links back from the stop line, the movement's own first;
+    accelerating: the links on from the junction); what lies beyond the last stays on it.
+    The change takes (u^2 - v^2) / 2r metres; over its x metres nearest the slowest point it
+    costs (sqrt(v^2 + 2 r x) - v) / r - x / u, most of it where the vehicle is slowest. SUMO's
+    vehicles brake before a link of a few metres, not on it, and on the links before that:
+    charged all at the stop line, a 5 m edge before a turn held them four times as long as
+    micro's, and charged all on the link before, a 0.25 m edge before a 22 m/s road's right
+    turn held each vehicle a second, where micro's front is on it for 0.01 s."""
+    out = [0.0] * len(lengths)
+    if fast <= slow or not out:
+        return out
+    span = (fast * fast - slow * slow) / (2.0 * rate)
 
-    def near(x: float, u: float, rate: float) -> float:
-        x = min(x, (u * u - slowest * slowest) / (2.0 * rate))
-        return (math.sqrt(slowest * slowest + 2.0 * rate * x) - slowest) / rate - x / u
+    def near(x: float) -> float:
+        x = min(x, span)
+        return (math.sqrt(slow * slow + 2.0 * rate * x) - slow) / rate - x / fast
 
-    braking = (before - slowest) ** 2 / (2 * decel * before)
-    accelerating = (after - slowest) ** 2 / (2 * accel * after)
-    here, there = near(length, before, decel), near(target_length, after, accel)
-    return here, max(0.0, braking - here), there, max(0.0, accelerating - there)
+    covered = 0.0
+    for k, length in enumerate(lengths):
+        out[k] = near(covered + length) - near(covered)
+        covered += length
+        if covered >= span:
+            return out
+    out[-1] += near(span) - near(covered)
+    return out

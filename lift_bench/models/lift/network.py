@@ -15,7 +15,7 @@ from pathlib import Path
 from ...errors import UserError
 from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .net_xml import read_net
-from .kinematics import speed_change_parts, unstoppable_time
+from .kinematics import speed_change_spread, unstoppable_time
 from .priority import DIRECTIONS, MINOR, STOP, Yield, link_indexes, prohibitors
 from .signals import Signal
 
@@ -51,10 +51,11 @@ class Movement:
     turn: bool = False  # SUMO's connection direction is not straight ('s')
     speed: float = math.inf  # its internal lane's free speed (m/s; inf: none)
     headway: float = 0.0  # its own FD's capacity headway per lane, l_eff / speed + tau_j (s)
-    # with ``kinematics``, the time braking to its speed and accelerating after it cost (s), where
-    # the vehicle loses it (``speed_change_parts``): braking on its link's last metres and on the
-    # link before, accelerating on its target link's first metres and on the link after that
-    parts: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    # with ``kinematics``, its speed changes as (fast, slow, rate): braking from its link's speed
+    # to the slowest of the three, and accelerating from it to its target's; a route spreads
+    # what each costs over the links where the vehicle changes speed (``speed_change_spread``)
+    braking: tuple[float, float, float] | None = None
+    accelerating: tuple[float, float, float] | None = None
     lanes: int = 1  # the lanes of its link it leaves from
     from_lanes: frozenset = frozenset({0})  # their indices
     right: Yield | None = None  # how it yields to other movements (``priority``); None: it does not
@@ -62,7 +63,8 @@ class Movement:
     @property
     def delay(self) -> float:
         """The whole time its speed changes cost (``kinematics.speed_change_delay``)."""
-        return sum(self.parts)
+        return sum(sum(speed_change_spread([math.inf], *change)) for change in (self.braking, self.accelerating)
+                   if change is not None)
 
 
 @dataclass(frozen=True)
@@ -150,7 +152,6 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
             incoming[target.getID()].append(lid)
     groups = sorted(short_edges(roads, outgoing, incoming, effective_length, routes))
     edge_link = {e: group[0] for group in groups for e in group}
-    link_length = {group[0]: sum(roads[e].getLength() for e in group) for group in groups}
     programs = _programs(net)
     movements, route_end_signals, into, indexes = {}, {}, {}, {}
     for group in groups:
@@ -171,11 +172,14 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
             if node.getID() not in indexes:
                 indexes[node.getID()] = link_indexes(node)
             right = _yield(node, indexes[node.getID()], conn, connections, lid, edge_link, programs)
-            parts = (0.0,) * 4 if kinematics is None else speed_change_parts(
-                link_length[lid], roads[group[-1]].getSpeed(), speed, link_length[target_link], target.getSpeed(),
-                *kinematics)
+            braking = accelerating = None
+            if kinematics is not None:
+                before, after = roads[group[-1]].getSpeed(), target.getSpeed()
+                slowest = min(before, speed, after)
+                braking, accelerating = (before, slowest, kinematics[1]), (after, slowest, kinematics[0])
             movements[(lid, target_link)] = Movement(
-                length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, parts=parts,
+                length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, braking=braking,
+                accelerating=accelerating,
                 lanes=len({c.getFromLane().getIndex() for c in connections}), right=right,
                 from_lanes=frozenset(c.getFromLane().getIndex() for c in connections))
             into[target_link] = max(into.get(target_link, 0.0), time)

@@ -141,10 +141,9 @@ class Turn:
     signal: object
     turn: bool
     headway: float = 0.0  # its own minimum exit headway (s), its lanes counted; 0: the link's
-    delay: float = 0.0  # the time its speed changes (and yielding's approach) cost on its own link (s)
-    upstream: float = 0.0  # ... on the link before it (braking that starts further up)
-    downstream: float = 0.0  # ... on its target link (accelerating after it)
-    beyond: float = 0.0  # ... on the link after its target (accelerating that ends further down)
+    delay: float = 0.0  # the time yielding's approach costs on its own link (s)
+    braking: tuple | None = None  # its speed changes (``Movement``), spread over a route's links
+    accelerating: tuple | None = None
     right: object = None  # its ``priority.Yield`` (None: it does not yield)
     critical_gap: float = 0.0
     follow_up: float = 0.0  # per lane count already
