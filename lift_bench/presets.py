@@ -235,8 +235,8 @@ class LiftParams:
     rear_on_edge: bool = field(
         False, doc="a vehicle counts on the link it leaves until its rear is off it, as SUMO's edgeData counts "
                    "micro's (sampledSeconds runs from the front's entry to the rear's exit): its length at its "
-                   "movement's speed after the stop line, slower for the first of a queue that started at a red; "
-                   "off: a point, as kinematic-wave theory counts it",
+                   "movement's speed after the stop line, slower for the first of a queue that started at a red, "
+                   "and departs whole on its first link; off: a point, as kinematic-wave theory counts it",
     )
     speed_factors: bool = field(
         True, doc="each vehicle drives its links at its own desired speed, its speedFactor (the scenario draws one, "

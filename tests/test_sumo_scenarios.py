@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import textwrap
 from pathlib import Path
@@ -204,7 +205,10 @@ def test_builtin_grid_runs_every_model_for_ten_minutes(tmp_path):
 def test_presets_fall_back_to_the_kind_then_default(tmp_path):
     paper = load_preset("paper")
     assert paper.for_scenario("my-copy", "lanedrop") == paper.for_scenario("lanedrop")
-    assert paper.for_scenario("anything", "sumo") == paper.for_scenario("corridor")
+    mine, corridor = paper.for_scenario("anything", "sumo"), paper.for_scenario("corridor")
+    assert mine == paper.for_scenario("grid") and mine.micro == corridor.micro and mine.meso == corridor.meso
+    # the corridor's LIFT, counting a vehicle on an edge until its rear has left, as SUMO's edgeData does
+    assert mine.lift == dataclasses.replace(corridor.lift, rear_on_edge=True) and not corridor.lift.rear_on_edge
     copy = tmp_path / "copy.yaml"
     copy.write_text((ROOT / "scenarios" / "lanedrop.yaml").read_text().replace("name: lanedrop", "name: mydrop"))
     sc = load_scenario(copy)

@@ -69,7 +69,7 @@ def point_note(model: str) -> str:
     """The run's note for a model whose edges count a vehicle as a point."""
     return (f"{model} counts a vehicle on an edge as a point, SUMO's edgeData counts micro's until its rear has "
             f"left it (its length at its speed after each stop line, about 2 % of micro's vehicle-hours on a signal "
-            f"grid; lift's rear_on_edge, on in a network's calibrated preset, counts it too)")
+            f"grid; lift's rear_on_edge counts it too)")
 
 
 def vehicle_notes(built: BuiltScenario, modelled: tuple[str, ...] = ()) -> list[str]:
