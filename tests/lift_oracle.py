@@ -54,7 +54,7 @@ def exit_sequence(case: str, dt: float, folder: Path) -> str:
     params = load_preset(preset, sc.name, sc.kind).for_scenario(sc.name, sc.kind)
     # the rules added since (issue 23) off: the oracle holds where they do not apply
     lift = dataclasses.replace(params.lift, dt=dt, movement_speeds=False, yielding=False, turn_startup=False, speed_changes=False,
-                               **changes)
+                               rear_on_edge=False, **changes)
     _, result, _, _ = simulate(built, lift, sc.horizon)
     visits = [(lid, v) for lid, vs in sorted(result.visits.items()) for v in vs]
     order = sorted((v.exit_seq, i) for i, (_, v) in enumerate(visits) if v.exit_seq is not None)
