@@ -117,6 +117,22 @@ def test_speed_changes_are_lost_where_the_vehicle_brakes_and_accelerates():
         pytest.approx(speed_change_delay(13.89, 6.5, 13.89, 2.6, 4.5))
 
 
+def test_a_start_from_a_queue_loses_its_time_in_the_junction_then_on_the_link_after():
+    """The first of a queue at 13.89 m/s, 2.6 m/s^2, from the line: 13.89^2 / (2 x 2.6 x
+    13.89) = 2.671 s in all; over a 12 m internal lane sqrt(2 x 12 / 2.6) - 12 / 13.89 =
+    2.174 s of it, the other 0.497 s on the link after; the second starts at sqrt(2 x 2.6 x
+    7.5) = 6.24 m/s; the sixth is at speed; a movement without a speed loses nothing."""
+    from lift_bench.models.lift.kinematics import queue_start_spread
+
+    first = queue_start_spread(13.89, 2.6, 0, 7.5, (12.0, 200.0))
+    assert first == pytest.approx([(24 / 2.6) ** 0.5 - 12 / 13.89, 13.89 / 5.2 - (24 / 2.6) ** 0.5 + 12 / 13.89])
+    assert sum(first) == pytest.approx(13.89 / 5.2)
+    v = (2 * 2.6 * 7.5) ** 0.5
+    assert sum(queue_start_spread(13.89, 2.6, 1, 7.5, (12.0, 200.0))) == pytest.approx((13.89 - v) ** 2 / (5.2 * 13.89))
+    assert queue_start_spread(13.89, 2.6, 5, 7.5, (12.0, 200.0)) == [0.0, 0.0]
+    assert queue_start_spread(math.inf, 2.6, 0, 7.5, (12.0, 200.0)) == [0.0, 0.0]
+
+
 def test_a_route_spreads_each_speed_change_over_the_links_where_it_happens():
     """A route 300 m, 0.25 m, 300 m with a right turn (22.22 -> 6.5 -> 13.89 m/s) off the
     0.25 m link and a straight movement onto it: the short link keeps what its quarter

@@ -24,7 +24,7 @@ import math
 from collections import deque
 
 from ...errors import UserError
-from .kinematics import queue_start_loss, rear_clear_time, speed_change_spread
+from .kinematics import queue_start_spread, rear_clear_time, speed_change_spread
 from .network import Network
 from .priority import gate_time
 from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
@@ -108,7 +108,8 @@ class Engine:
         if key not in cache:
             movement = self.network.movements[key]
             signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
-            turn = cache[key] = Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]])
+            turn = cache[key] = Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]],
+                                     internal_length=movement.internal_length)
             turn.speed = min(movement.speed, turn.source.spec.speed)
             if movement.lanes < turn.source.spec.lanes:
                 turn.from_lanes = movement.from_lanes
@@ -210,11 +211,13 @@ class Engine:
             movement = self._route_moves[visit.vehicle][visit.leg]
             movement.left_at = due
             was_empty = not down.queue
-            arrive = due + movement.internal_time
-            if self.queue_starts and link.discharged:  # the n-th of a start at a red
-                arrive += queue_start_loss(movement.speed, self.accel, (link.discharged - 1) // link.lanes,
-                                           self.network.effective_length)
-            self._store(down, visit.vehicle, visit.leg + 1, t, due, arrive)
+            arrive, start = due + movement.internal_time, 0.0
+            if self.queue_starts and link.discharged:  # the n-th of a start at a red: in the junction, then on down
+                junction, start = queue_start_spread(movement.speed, self.accel, (link.discharged - 1) // link.lanes,
+                                                     self.network.effective_length,
+                                                     (movement.internal_length, down.spec.length))
+                arrive += junction
+            self._store(down, visit.vehicle, visit.leg + 1, t, due, arrive, start)
             self._reschedule((link, down) if was_empty else (link,), link, down)
             if movement.yielders:
                 movement.last = due
@@ -246,11 +249,14 @@ class Engine:
         self._store(link, vehicle, 0, t, due, due)
         self._reschedule(new_heads, None, link)
 
-    def _store(self, link: Link, vehicle: int, leg: int, t: float, due: float, arrive: float) -> None:
+    def _store(self, link: Link, vehicle: int, leg: int, t: float, due: float, arrive: float,
+               start: float = 0.0) -> None:
+        """Put ``vehicle`` on ``link`` (``start``: what its start from a queue upstream costs
+        it on this link)."""
         free = link.free_time
         if leg == 0 and self.rear_length:  # inserted whole, its rear at the link's start (SUMO's departPos base)
             free = max(0.0, free - self.rear_length / link.spec.speed)
-        ready = arrive + (free if self._slowness is None else free * self._slowness[vehicle])
+        ready = arrive + (free if self._slowness is None else free * self._slowness[vehicle]) + start
         if self.accel is not None:  # slower to the stop line: speed changes, a standing start
             ready += self._route_delays[vehicle][leg]
             if leg == 0 and self.departures[vehicle].standing:

@@ -1,6 +1,6 @@
 """The time a vehicle loses to its own kinematics, at its accel and decel: braking to a
 movement's lower speed and accelerating after it (``speed_change_delay``, spread where it
-happens by ``speed_change_spread``), starting from a queue at a red (``queue_start_loss``),
+happens by ``speed_change_spread``), starting from a queue at a red (``queue_start_spread``),
 how long before the stop line it can no longer stop for a yellow (``unstoppable_time``), and
 how long after its front its rear crosses the line (``rear_clear_time``).
 Pure formulas: the network reader and the engine apply them.
@@ -23,16 +23,19 @@ def unstoppable_time(approach: float, through: float, decel: float) -> float:
     return u * u / (2.0 * decel * v) + (v - u) / decel
 
 
-def queue_start_loss(speed: float, accel: float, position: int, effective_length: float) -> float:
+def queue_start_spread(speed: float, accel: float, position: int, effective_length: float,
+                       lengths) -> list[float]:
     """The time a vehicle that left a queue at a red loses after the stop line, accelerating
     at ``accel`` to its movement's ``speed`` u from the speed it reached over the
-    ``position`` jam spacings it stood behind the line (per lane): (u - v)^2 / 2au,
-    v = sqrt(2a position l_eff); 2.7 s for the first at 13.89 m/s and 2.6 m/s^2, 0.8 s for
-    the second, nothing from the fifth (the start-up headways are the stop line's part)."""
+    ``position`` jam spacings it stood behind the line (per lane), v = sqrt(2a position
+    l_eff): (u - v)^2 / 2au in all, 2.7 s for the first at 13.89 m/s and 2.6 m/s^2, 0.8 s
+    for the second, nothing from the sixth (the start-up headways are the stop line's part),
+    spread over ``lengths`` (the junction's internal lane, then the link after it) as
+    ``speed_change_spread`` spreads it: over a 12 m internal lane the first loses 2.2 s of
+    its 2.7 s in the junction, the rest on the link after it."""
     if speed == math.inf:
-        return 0.0
-    v = math.sqrt(2.0 * accel * position * effective_length)
-    return 0.0 if v >= speed else (speed - v) ** 2 / (2.0 * accel * speed)
+        return [0.0] * len(lengths)
+    return speed_change_spread(lengths, speed, math.sqrt(2.0 * accel * position * effective_length), accel)
 
 
 def rear_clear_time(length: float, speed: float, accel: float | None, distance: float = math.inf) -> float:

@@ -140,6 +140,7 @@ class Turn:
     internal_time: float
     signal: object
     turn: bool
+    internal_length: float = 0.0  # m
     headway: float = 0.0  # its own minimum exit headway (s), its lanes counted; 0: the link's
     delay: float = 0.0  # the time yielding's approach costs on its own link (s)
     braking: tuple | None = None  # its speed changes (``Movement``), spread over a route's links
