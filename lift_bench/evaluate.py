@@ -1,12 +1,9 @@
-"""``compare`` and ``fd``: read a run folder (or a sweep's), compute the numbers, draw the
-figures, write them.
+"""``compare``: read a run folder, compute the numbers, draw the figures, write them; and
+the run (``Run``) and sweep (``SweepRuns``) folders that ``compare``, ``fd`` (``diagrams``)
+and the sweep's comparison (``sweep_compare``) read.
 
 Outputs go into the run folder, named by their options (``output_name``):
-``compare-<agg>s-t<threshold>/`` (density.png/.svg, metrics.csv/.md, travel_times.csv) and
-``fd-<agg>s/`` (fd-<model>.png, fd-overlay.png/.svg: the overlay is the vector figure, fd_metrics.csv/.md). For a sweep
-folder, ``compare-.../`` holds the density bands over
-seeds, every seed's metrics, their means with confidence intervals and the pairwise model
-comparison (``seed_stats``); ``fd-.../`` pools the traffic states of every seed.
+``compare-<agg>s-t<threshold>/`` (density.png/.svg, metrics.csv/.md, travel_times.csv).
 """
 
 from __future__ import annotations
@@ -19,14 +16,11 @@ from pathlib import Path
 
 import pandas as pd
 
-from . import analysis, plots, seed_stats, staging, standstills, store, sweep_plan
+from . import analysis, plots, staging, standstills, store, sweep_plan
 from .edge_table import EdgeTable
 from .config import REFERENCE_MODELS, SCENARIO_NAME
-from .presets import load_preset
 from .errors import UserError
 from .models import KNOWN_MODELS, TRIPINFO
-from .scenarios.routes import vehicle_mix
-from .sumo_tools import road_lanes
 
 
 TOP_EDGES = 12
@@ -228,8 +222,8 @@ def compare(run: Run, agg: float, ref: str | None, models, threshold: float, edg
         order = analysis.edges_by_density(every_edge, [ref])
         heat_title = f"{where}: {agg / 60:g}-minute density of every edge, and its difference to {ref}{failed_note(run)}"
         heatmaps = plots.density_heatmap(every_edge, order, models, ref, heat_title, out / "heatmap")
-    return CompareResult(final, metrics, network, travel, selection, _moved(figures, out, final),
-                         _moved(heatmaps, out, final), failed)
+    return CompareResult(final, metrics, network, travel, selection, moved(figures, out, final),
+                         moved(heatmaps, out, final), failed)
 
 
 def network_table(run: Run, agg: float, ref: str, models, threshold: float, until_gridlock: bool = False):
@@ -258,7 +252,7 @@ def edges_tag(edges) -> str:
     return "-edges-" + hashlib.sha256(",".join(edges).encode()).hexdigest()[:8] if edges else ""
 
 
-def _moved(paths: list[Path], tmp: Path, final: Path) -> list[Path]:
+def moved(paths: list[Path], tmp: Path, final: Path) -> list[Path]:
     """Where files written into ``tmp`` are once it became ``final``."""
     return [final / p.relative_to(tmp) for p in paths]
 
@@ -302,85 +296,6 @@ def _trips(path: Path) -> list[tuple[str, float, bool]]:
 
 
 @dataclass(frozen=True)
-class FdResult:
-    folder: Path
-    metrics: pd.DataFrame
-    selection: EdgeSelection
-    figures: list[Path]
-    failed: list[str]  # a line per model that failed in the run
-
-
-def fundamental_diagrams(run: Run, edges, preset: str | None) -> dict[str, analysis.FundamentalDiagram]:
-    """Each edge's triangular FD from ``preset``'s LIFT tau_f and tau_j, or (None) from the
-    ones the run recorded: a run made with a preset file names it by its stem, which
-    need not load again from anywhere else."""
-    import sumolib
-
-    scenario, kind = run.manifest["scenario"], run.manifest.get("kind")
-    if preset is None:
-        recorded = run.manifest["params"]["lift"]
-        tau_f, tau_j = float(recorded["tau_f"]), float(recorded["tau_j"])
-    else:
-        lift = load_preset(preset, scenario, kind).for_scenario(scenario, kind).lift
-        tau_f, tau_j = lift.tau_f, lift.tau_j
-    try:
-        effective_length = vehicle_mix(run.scenario_dir / f"{scenario}.rou.xml").effective_length
-        net = sumolib.net.readNet(str(run.net))
-    except Exception as exc:  # sumolib and the XML parser raise their own types
-        raise UserError(f"{run.scenario_dir}: the run's network or routes cannot be read "
-                        f"({type(exc).__name__}: {exc})") from None
-    return {
-        e: analysis.FundamentalDiagram(net.getEdge(e).getSpeed(), road_lanes(net.getEdge(e)),
-                                       effective_length, tau_f, tau_j)
-        for e in edges
-    }
-
-
-def fd(run: Run, agg: float, edges, preset: str | None, models=None, ref: str | None = None,
-       pooled: "SweepRuns | None" = None) -> FdResult:
-    """``ref`` (None: the scenario's reference), where it ran, is listed and drawn first.
-    With ``pooled``, the states of every run of that sweep (``run`` is its first) go into
-    one diagram, written into the sweep folder."""
-    ref = ref or run.reference
-    models = run.models(models)
-    if ref in models:
-        models = [ref, *(m for m in models if m != ref)]
-    name = output_name("fd", agg, ref, run.reference, edges)
-    own = not preset or preset == run.manifest["preset"]
-    if not own:
-        name += f"-params-{Path(preset).stem}"
-    selection = run.edges(edges, ref)
-    edges = selection.edges
-    fds = fundamental_diagrams(run, edges, None if own else preset)
-    preset = run.manifest["preset"] if own else preset
-    runs = pooled.runs if pooled is not None else [run]
-    states = pd.concat([r.aggregated(models, edges, agg) for r in runs], ignore_index=True)
-    states = states[states["sampled_seconds"] > 0]  # an empty interval is no traffic state
-    rows = []
-    for model in models:
-        for edge in edges:
-            s = states[(states["model"] == model) & (states["edge"] == edge)]
-            fd_ = fds[edge]
-            rows.append({"model": model, "edge": edge, "capacity": fd_.capacity, "jam_density": fd_.jam_density,
-                         **analysis.fd_deviation(s["density"], s["flow"], fd_)})
-    metrics = pd.DataFrame(rows)
-    final = (pooled.folder if pooled is not None else run.folder) / name
-    seeds = f", {len(runs)} seeds pooled" if pooled is not None else ""
-    with staging.replacing(final) as out:
-        metrics.to_csv(out / "fd_metrics.csv", index=False, float_format="%.4f")
-        (out / "fd_metrics.md").write_text(markdown_table(metrics, digits=3)
-                                           + "".join(f"\n{line}\n" for line in run.failed_lines()))
-        scenario = run.manifest["scenario"]
-        drawn = [([model], f"{scenario}: {agg:g}-s traffic states of {model} against the FD (preset {preset}{seeds})",
-                  out / f"fd-{model}", ("png",)) for model in models]
-        reference = f", reference {ref}" if ref in models else ""
-        drawn.append((models, f"{scenario}: {agg:g}-s traffic states of every model against the FD "
-                              f"(preset {preset}{reference}{seeds}){failed_note(run)}", out / "fd-overlay", ("png", "svg")))
-        figures = plots.fd_scatters(states, edges, fds, drawn)
-    return FdResult(final, metrics, selection, _moved(figures, out, final), run.failed_lines())
-
-
-@dataclass(frozen=True)
 class SweepRuns:
     """The published runs of a sweep folder, one per (seed, preset), and the pairs that are
     not (failed, or not run yet)."""
@@ -407,62 +322,3 @@ class SweepRuns:
     def series(self, run: Run, model: str) -> str:
         """A model's name, with the run's preset when the sweep has several."""
         return model if len(self.presets) == 1 else f"{model} [{run.manifest['preset']}]"
-
-
-@dataclass(frozen=True)
-class SweepCompareResult:
-    folder: Path
-    summary: pd.DataFrame
-    pairwise: pd.DataFrame
-    selection: EdgeSelection
-    figures: list[Path]
-    seeds: int
-    missing: list[str]
-
-
-def compare_sweep(sweep_runs: SweepRuns, agg: float, ref: str | None, models, threshold: float, edges=None,
-                  top: int = TOP_EDGES) -> SweepCompareResult:
-    """Every seed's metrics against the same seed's reference, then their mean and 95 %
-    interval over seeds, the pairwise comparison of the models on RMSE, and the density
-    of each model over the seeds as its mean with a 5-95 % band."""
-    if not 0 <= threshold < math.inf:
-        raise UserError(f"--threshold {threshold:g}: must be a number >= 0 (veh/km)")
-    first = sweep_runs.runs[0]
-    models = first.models(models)
-    ref = ref or first.reference
-    if ref not in models:
-        raise UserError(f"--ref: reference model {ref!r} is not among the compared models ({', '.join(models)})")
-    selection = first.edges(edges, ref, top)
-    per_seed, shown = [], []
-    for run in sweep_runs.runs:
-        every_edge = run.aggregated(models, run.all_edges, agg)
-        metrics = pd.concat([analysis.density_metrics(every_edge, ref, threshold),
-                             seed_stats.network_errors(every_edge, ref)], ignore_index=True)
-        for frame in (metrics, every_edge):
-            frame.insert(0, "seed", run.manifest["seed"])
-            frame.insert(1, "preset", run.manifest["preset"])
-            frame.insert(2, "series", [sweep_runs.series(run, m) for m in frame["model"]])
-        per_seed.append(metrics)
-        shown.append(every_edge[every_edge["edge"].isin(selection.edges)])
-    per_seed = pd.concat(per_seed, ignore_index=True)
-    series = list(dict.fromkeys(per_seed.loc[per_seed["model"] != ref, "series"]))  # the reference is no contender
-    wanted = [*selection.edges, seed_stats.NETWORK]
-    summary = seed_stats.summary(per_seed[per_seed["edge"].isin(wanted)])
-    pairs = seed_stats.pairwise(per_seed[per_seed["edge"].isin(wanted)], series)
-    bands = seed_stats.density_bands(pd.concat(shown, ignore_index=True))
-    final = sweep_runs.folder / output_name("compare", agg, ref, first.reference, edges, threshold)
-    with staging.replacing(final) as out:
-        per_seed.to_csv(out / "metrics_per_seed.csv", index=False, float_format="%.3f")
-        summary.to_csv(out / "metrics_ci.csv", index=False, float_format="%.3f")
-        (out / "metrics_ci.md").write_text(markdown_table(summary))
-        pairs.to_csv(out / "pairwise.csv", index=False, float_format="%.4g")
-        (out / "pairwise.md").write_text(markdown_table(pairs, digits=3))
-        bands.to_csv(out / "density_bands.csv", index=False, float_format="%.3f")
-        seeds = sorted({r.manifest["seed"] for r in sweep_runs.runs})
-        title = (f"{first.manifest['scenario']}: {agg / 60:g}-minute density over {len(seeds)} seeds, mean and "
-                 f"5-95 % band, reference {ref}; edges: {selection.reason}")
-        order = [s for s in dict.fromkeys(bands["series"]) if s.split(" [")[0] == ref] + \
-            [s for s in dict.fromkeys(bands["series"]) if s.split(" [")[0] != ref]
-        figures = plots.density_bands(bands, selection.edges, order, ref, threshold, title, out / "density_band")
-    return SweepCompareResult(final, summary, pairs, selection, _moved(figures, out, final), len(seeds),
-                              sweep_runs.missing)

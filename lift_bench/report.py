@@ -18,7 +18,9 @@ from pathlib import Path
 import yaml
 
 from . import analysis, measures, standstills, staging, store, workers
-from .evaluate import Run, SweepRuns, compare, compare_sweep, fd, markdown_table, network_table
+from .diagrams import fd
+from .evaluate import Run, SweepRuns, compare, markdown_table, network_table
+from .sweep_compare import compare_sweep
 from .config import OSM_SUFFIXES, SCENARIO_SUFFIXES
 from .models import BASE_PERIOD
 from .runner import execute, make_request

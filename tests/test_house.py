@@ -20,7 +20,7 @@ LAYERS = [
     ["scenarios"],  # config -> SUMO files and departures
     ["models"],  # scenario -> one model's run
     ["runner", "measures", "edge_table", "sweep_plan"],  # model runs -> the run folder's edge series
-    ["analysis", "plots", "evaluate"],  # edge series -> metrics and figures
+    ["analysis", "plots", "evaluate", "diagrams", "sweep_compare"],  # edge series -> metrics and figures
     ["views"],
     ["report", "bench", "sweep", "calibration"],
     ["cli", "__main__"],

@@ -67,7 +67,8 @@ def compare(
 
 
 def _compare_sweep(folder: Path, agg, ref, models, threshold, edges, top) -> None:
-    from ..evaluate import SweepRuns, compare_sweep
+    from ..evaluate import SweepRuns
+    from ..sweep_compare import compare_sweep
 
     result = compare_sweep(SweepRuns.load(folder), agg, ref, comma_list(models), threshold, comma_list(edges), top)
     number = lambda v: f"{v:.2f}"  # noqa: E731
@@ -96,7 +97,7 @@ def fd(
 ):
     """Flow-density states of every model against the theoretical fundamental diagram."""
     from ..evaluate import Run
-    from ..evaluate import fd as run_fd
+    from ..diagrams import fd as run_fd
 
     pooled = None
     if is_sweep(target):
