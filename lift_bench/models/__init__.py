@@ -27,6 +27,14 @@ STAY_COLUMNS = ["vehicle", "edge", "in", "out"]
 FLUIDS = ("lwr",)  # models of fluid vehicles: no stays
 FCD = "fcd.xml"  # micro's vehicle positions each second, written only when a run records trajectories
 
+
+def point_note(models: str, verb: str = "counts") -> str:
+    """The run's note for models whose edges count a vehicle as a point (``verb`` agrees
+    with ``models``)."""
+    return (f"{models} {verb} a vehicle on an edge as a point, SUMO's edgeData counts micro's until its rear has "
+            f"left it (its length at its speed after each stop line, about 2 % of micro's vehicle-hours on a signal "
+            f"grid; lift's rear_on_edge counts it too)")
+
 # model name -> "module:function", imported lazily so that a worker process loads only the
 # engine it runs (libsumo is large, and one simulation per process).
 _RUNNERS = {

@@ -14,7 +14,7 @@ from ..presets import LiftParams, ModelParams
 from ..scenarios import BuiltScenario
 from ..scenarios.common import BUILD_INFO, read_build_info
 from ..scenarios.routes import feature_notes
-from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, STAYS_PARQUET, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, STAYS_PARQUET, TRIPINFO, point_note
 from .lift import Departure, Engine, Network, check_routes, read_network, unusable_greens
 from .lift.output import EdgeSums, StayLog, write_outputs
 from .lift.unmodelled import notes as unmodelled
@@ -63,13 +63,6 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     notes = (unmodelled(built.net, gaps) + vehicle_notes(built, modelled) + short_edge_notes(network)
              + green_notes(never, short, "lift and lwr", p.reaction) + ([] if p.rear_on_edge else [point_note("lift")]))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
-
-
-def point_note(model: str) -> str:
-    """The run's note for a model whose edges count a vehicle as a point."""
-    return (f"{model} counts a vehicle on an edge as a point, SUMO's edgeData counts micro's until its rear has "
-            f"left it (its length at its speed after each stop line, about 2 % of micro's vehicle-hours on a signal "
-            f"grid; lift's rear_on_edge counts it too)")
 
 
 def vehicle_notes(built: BuiltScenario, modelled: tuple[str, ...] = ()) -> list[str]:

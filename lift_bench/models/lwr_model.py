@@ -18,11 +18,11 @@ import numpy as np
 
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
-from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, TRIPINFO, point_note
 from .lift import check_routes, unusable_greens
 from .lift.unmodelled import notes as unmodelled
 from .lift.unmodelled import green_notes, short_edge_facts, short_edge_notes
-from .lift_model import network_of, point_note, read_departures, route_set, vehicle_notes
+from .lift_model import network_of, read_departures, route_set, vehicle_notes
 from .lwr import LwrEngine
 from .lwr.engine import time_step
 from .lwr.output import write_outputs

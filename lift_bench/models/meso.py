@@ -15,6 +15,7 @@ from pathlib import Path
 from ..presets import MesoParams, ModelParams
 from ..scenarios import BuiltScenario
 from ..sumo_tools import lane_queue_hazards
+from . import point_note
 from .sumo_run import Progress, run_sumo
 
 
@@ -49,14 +50,17 @@ def guarded(p: MesoParams, net: Path) -> tuple[MesoParams, list[str]]:
 
 
 def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
+    """Meso's segments hold points: a lone car over a 300 m edge at 14.72 m/s has 20.38
+    sampled seconds in meso, 20.72 in micro (SUMO 1.28)."""
+    points = point_note("meso and meso-ltm", "count")
     _, hazards = guarded(params.meso, built.net)
     if not hazards:
-        return [], {}
+        return [points], {}
     shown = ", ".join(hazards[:3]) + (", ..." if len(hazards) > 3 else "")
     note = (f"meso and meso-ltm run without lane queues (--meso-lane-queue false, the preset says true): SUMO "
             f"1.28 crashes with them on this network, which has {len(hazards)} internal lane(s) wider than the "
             f"edge they are entered from ({shown}; docs/known-sumo-issues.md)")
-    return [note], {"lane_queue_off_for": hazards}
+    return [note, points], {"lane_queue_off_for": hazards}
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,

@@ -44,10 +44,10 @@ import numpy as np
 from ..errors import UserError
 from ..presets import ModelParams
 from ..scenarios import BuiltScenario
-from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, MODELS, PEER_EXTRA, STAYS, TRIPINFO
+from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, MODELS, PEER_EXTRA, STAYS, TRIPINFO, point_note
 from .lift.output import link_rows, per_edge, write_edgedata
 from .lift.unmodelled import short_edge_facts, short_edge_notes
-from .lift_model import network_of, point_note, read_departures, vehicle_notes
+from .lift_model import network_of, read_departures, vehicle_notes
 from .tripinfo import write_tripinfo
 from .uxsim_measures import Logs, edge_sums, trips, write_stays
 from .uxsim_network import Plan, interim_destinations, plan
