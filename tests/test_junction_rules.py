@@ -138,13 +138,12 @@ def test_a_route_spreads_each_speed_change_over_the_links_where_it_happens():
     0.25 m link and a straight movement onto it: the short link keeps what its quarter
     metre costs, the 300 m link before it the rest of the braking, the one after it the
     accelerating; a yielding movement's approach stays on its own link."""
-    from lift_bench.models.lift.engine import _route_delays
-    from lift_bench.models.lift.kinematics import speed_change_spread
+    from lift_bench.models.lift.kinematics import route_delays, speed_change_spread
     from lift_bench.models.lift.state import Turn
 
     straight = Turn(0.0, None, False)
     right = Turn(0.0, None, True, delay=1.1, braking=(22.22, 6.5, 4.5), accelerating=(13.89, 6.5, 2.6))
-    delays = _route_delays([straight, right], [300.0, 0.25, 300.0])
+    delays = route_delays([straight, right], [300.0, 0.25, 300.0])
     braking = speed_change_spread([0.25, 300.0], 22.22, 6.5, 4.5)
     assert delays == pytest.approx((braking[1], braking[0] + 1.1, sum(speed_change_spread([300.0], 13.89, 6.5, 2.6))))
     assert braking[0] < 0.03 and delays[0] > 1.2

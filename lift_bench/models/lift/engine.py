@@ -24,7 +24,7 @@ import math
 from collections import deque
 
 from ...errors import UserError
-from .kinematics import queue_start_spread, rear_clear_time, speed_change_spread
+from .kinematics import queue_start_spread, rear_clear_time, route_delays
 from .network import Network
 from .priority import gate_time
 from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
@@ -559,7 +559,7 @@ class Engine:
 
     def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple, tuple]:
         """(the links of ``dep``'s route, the Turns it takes off each), each ending in None,
-        and the time speed changes cost on each link (``_route_delays``); an edge or a turn
+        and the time speed changes cost on each link (``kinematics.route_delays``); an edge or a turn
         the network lacks is the user's error. (On a city every random trip has a route of
         its own: this runs once per vehicle, so it is one pass.)"""
         links, movements = self.links, self.network.movements
@@ -578,23 +578,5 @@ class Engine:
                 turn = self._movement(key, moves)
             turns.append(turn)
         lengths = [link.spec.length for link in route_links]
-        return tuple(route_links) + (None,), tuple(turns) + (None,), _route_delays(turns, lengths)
+        return tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths)
 
-
-def _route_delays(turns: list, lengths: list[float]) -> tuple[float, ...]:
-    """Per link of a route whose movements are ``turns`` and whose links are ``lengths`` m
-    long, the time its vehicle loses on it: a yielding movement's approach on its own link,
-    and each movement's braking spread over the links back from its stop line and its
-    accelerating over the links on from the junction, as far as each takes
-    (``speed_change_spread``; what would fall before the first link or after the last
-    stays on it)."""
-    delays = [0.0] * len(lengths)
-    for i, turn in enumerate(turns):
-        delays[i] += turn.delay
-        if turn.braking is not None:
-            for k, loss in zip(range(i, -1, -1), speed_change_spread(lengths[i::-1], *turn.braking)):
-                delays[k] += loss
-        if turn.accelerating is not None:
-            for k, loss in enumerate(speed_change_spread(lengths[i + 1:], *turn.accelerating), start=i + 1):
-                delays[k] += loss
-    return tuple(delays)

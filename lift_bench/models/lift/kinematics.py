@@ -2,7 +2,8 @@
 movement's lower speed and accelerating after it (``speed_change_delay``, spread where it
 happens by ``speed_change_spread``), starting from a queue at a red (``queue_start_spread``),
 how long before the stop line it can no longer stop for a yellow (``unstoppable_time``), and
-how long after its front its rear crosses the line (``rear_clear_time``).
+how long after its front its rear crosses the line (``rear_clear_time``), and where on a
+route each of its movements' speed changes costs it time (``route_delays``).
 Pure formulas: the network reader and the engine apply them.
 """
 
@@ -41,18 +42,13 @@ def queue_start_spread(speed: float, accel: float, position: int, effective_leng
 def rear_clear_time(length: float, speed: float, accel: float | None, distance: float = math.inf) -> float:
     """Seconds from a vehicle's front crossing the stop line to its rear crossing it: its
     ``length`` at ``speed``, or, for one that started from a standstill ``distance`` metres
-    before the line, accelerating at ``accel`` from the speed it reached there, sqrt(2 a d),
-    to ``speed`` (m, m/s, m/s^2). 0.36 s for 5 m at 13.89 m/s; 1.27 s for the first of a
-    queue standing 1 m back at 2.6 m/s^2, 0.66 s for the second, 7.5 m further back."""
+    before the line, that plus what accelerating at ``accel`` from the speed it reached
+    there, sqrt(2 a d), to ``speed`` costs over those metres (``speed_change_loss``; m, m/s,
+    m/s^2). 0.36 s for 5 m at 13.89 m/s; 1.27 s for the first of a queue standing 1 m back
+    at 2.6 m/s^2, 0.66 s for the second, 7.5 m further back."""
     if accel is None or distance == math.inf:
         return length / speed
-    u = math.sqrt(2.0 * accel * distance)
-    if u >= speed:
-        return length / speed
-    accelerating = (speed * speed - u * u) / (2.0 * accel)  # metres to reach ``speed``
-    if accelerating >= length:
-        return (math.sqrt(u * u + 2.0 * accel * length) - u) / accel
-    return (speed - u) / accel + (length - accelerating) / speed
+    return length / speed + speed_change_loss(length, speed, math.sqrt(2.0 * accel * distance), accel)
 
 
 def speed_change_delay(before: float, through: float, after: float, accel: float, decel: float) -> float:
@@ -78,17 +74,42 @@ def speed_change_spread(lengths, fast: float, slow: float, rate: float) -> list[
     out = [0.0] * len(lengths)
     if fast <= slow or not out:
         return out
-    span = (fast * fast - slow * slow) / (2.0 * rate)
-
-    def near(x: float) -> float:
-        x = min(x, span)
-        return (math.sqrt(slow * slow + 2.0 * rate * x) - slow) / rate - x / fast
-
-    covered = 0.0
+    covered, span = 0.0, (fast * fast - slow * slow) / (2.0 * rate)
     for k, length in enumerate(lengths):
-        out[k] = near(covered + length) - near(covered)
+        out[k] = speed_change_loss(covered + length, fast, slow, rate) - speed_change_loss(covered, fast, slow, rate)
         covered += length
         if covered >= span:
             return out
-    out[-1] += near(span) - near(covered)
+    out[-1] += speed_change_loss(span, fast, slow, rate) - speed_change_loss(covered, fast, slow, rate)
     return out
+
+
+def speed_change_loss(x: float, fast: float, slow: float, rate: float) -> float:
+    """The time a speed change between ``fast`` and ``slow`` at ``rate`` costs over its ``x``
+    metres nearest the slowest point, against driving them at ``fast``: (sqrt(v^2 + 2 r x) -
+    v) / r - x / u, x at most the (u^2 - v^2) / 2r metres the change takes; 0 if ``slow``
+    is not slower."""
+    if fast <= slow:
+        return 0.0
+    x = min(x, (fast * fast - slow * slow) / (2.0 * rate))
+    return (math.sqrt(slow * slow + 2.0 * rate * x) - slow) / rate - x / fast
+
+
+def route_delays(turns: list, lengths: list[float]) -> tuple[float, ...]:
+    """Per link of a route whose movements are ``turns`` (the engine's Turns: ``delay``,
+    ``braking``, ``accelerating``) and whose links are ``lengths`` m long, the time its
+    vehicle loses on it: a yielding movement's approach on its own link,
+    and each movement's braking spread over the links back from its stop line and its
+    accelerating over the links on from the junction, as far as each takes
+    (``speed_change_spread``; what would fall before the first link or after the last
+    stays on it)."""
+    delays = [0.0] * len(lengths)
+    for i, turn in enumerate(turns):
+        delays[i] += turn.delay
+        if turn.braking is not None:
+            for k, loss in zip(range(i, -1, -1), speed_change_spread(lengths[i::-1], *turn.braking)):
+                delays[k] += loss
+        if turn.accelerating is not None:
+            for k, loss in enumerate(speed_change_spread(lengths[i + 1:], *turn.accelerating), start=i + 1):
+                delays[k] += loss
+    return tuple(delays)

@@ -15,7 +15,7 @@ from pathlib import Path
 from ...errors import UserError
 from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .net_xml import read_net
-from .kinematics import speed_change_spread, unstoppable_time
+from .kinematics import speed_change_delay, unstoppable_time
 from .priority import DIRECTIONS, MINOR, STOP, Yield, link_indexes, prohibitors
 from .signals import Signal
 
@@ -63,8 +63,10 @@ class Movement:
     @property
     def delay(self) -> float:
         """The whole time its speed changes cost (``kinematics.speed_change_delay``)."""
-        return sum(sum(speed_change_spread([math.inf], *change)) for change in (self.braking, self.accelerating)
-                   if change is not None)
+        if self.braking is None:
+            return 0.0
+        (before, slowest, decel), (after, _, accel) = self.braking, self.accelerating
+        return speed_change_delay(before, slowest, after, accel, decel)
 
 
 @dataclass(frozen=True)
