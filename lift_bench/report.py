@@ -21,9 +21,10 @@ from . import analysis, measures, standstills, staging, store, workers
 from .diagrams import fd
 from .evaluate import Run, SweepRuns, compare, markdown_table, network_table
 from .sweep_compare import compare_sweep
-from .config import OSM_SUFFIXES, SCENARIO_SUFFIXES
+from .config import OSM_SUFFIXES
 from .models import BASE_PERIOD
 from .runner import execute, make_request
+from .scenario_files import SCENARIO_SUFFIXES
 from .views.gridlock import gridlock_map
 from .views.ncurves import ncurves
 from .views.timespace import timespace

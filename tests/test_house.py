@@ -16,7 +16,7 @@ LAYERS = [
     # helpers every layer may use: errors, validation, files written whole, the store, processes
     ["errors", "schema", "staging", "store", "workers", "progress", "sumo_tools", "edgedata", "standstills",
      "seed_stats", "__init__"],
-    ["config", "presets"],  # what to simulate, and with which parameters
+    ["config", "scenario_files", "presets"],  # what to simulate, and with which parameters
     ["scenarios"],  # config -> SUMO files and departures
     ["models"],  # scenario -> one model's run
     ["runner", "measures", "edge_table", "sweep_plan"],  # model runs -> the run folder's edge series

@@ -17,8 +17,9 @@ from pathlib import Path
 import sumolib
 
 from .. import staging
-from .. import config
-from ..config import MAX_DEPARTURES, OSM_SUFFIXES, SCENARIO_SUFFIXES, Scenario
+from .. import scenario_files
+from ..config import MAX_DEPARTURES, OSM_SUFFIXES, Scenario
+from ..scenario_files import SCENARIO_SUFFIXES
 from ..errors import UserError
 from . import corridor, grid, lanedrop, osm, sumo
 from .common import BuiltScenario, check_observed_edges, write_build_info, write_demand
@@ -32,11 +33,11 @@ def load_scenario(name_or_path: str | Path, horizon: float | None = None) -> Sce
     if Path(name_or_path).suffix == ".sumocfg":
         return sumo.from_sumocfg(Path(name_or_path), horizon)
     if str(name_or_path).endswith(OSM_SUFFIXES):
-        return config.osm_scenario(Path(name_or_path), horizon)
-    path, top, body = config.read_scenario_file(name_or_path)
+        return scenario_files.osm_scenario(Path(name_or_path), horizon)
+    path, top, body = scenario_files.read_scenario_file(name_or_path)
     if top.kind == "sumo":
         return sumo.from_yaml(path, top, body, horizon)
-    return config.scenario_from(path, top, body, horizon)
+    return scenario_files.scenario_from(path, top, body, horizon)
 
 
 def scenario_name(target: str) -> str:

@@ -22,9 +22,9 @@ from pathlib import Path
 
 import sumolib
 
-from ..config import (MAX_DEPARTURES, Scenario, SumoBody, SumoFiles, common_fields, existing_file,
-                      name_from_file)
+from ..config import MAX_DEPARTURES, Scenario, SumoFiles
 from ..errors import UserError
+from ..scenario_files import SumoBody, common_fields, existing_file, name_from_file
 from ..schema import ConfigError, build as build_schema
 from ..sumo_tools import road_edges, run_tool
 from .routes import RouteGroups, write_speed_factors
@@ -44,7 +44,7 @@ def from_sumocfg(path: Path, horizon: float | None) -> Scenario:
 
 
 def from_yaml(path: Path, top, body: dict, horizon: float | None) -> Scenario:
-    """A kind ``sumo`` YAML (``config.read_scenario_file``'s parts): its files resolved
+    """A kind ``sumo`` YAML (``scenario_files.read_scenario_file``'s parts): its files resolved
     against its folder, a sumocfg's own paths against the sumocfg's."""
     given = build_schema(SumoBody, body, path.name)
     if given.sumocfg:
