@@ -25,16 +25,14 @@ import numpy as np
 
 from ..lift.state import Departure
 from ..lift.network import LinkSpec, Network
-from ..lift.priority import harders
+from .node import EPS, NO_LINK, capacity_proportional, nodes, shares, yield_capacity
 
-EPS = 1e-9
 # a vehicle's remainder below this is no longer split off: its rounding errors (the curves
 # and the links' compositions add its parts in other orders) would leave a sliver of it
 # behind for good, and the vehicle would never arrive
 SLIVER = 1e-6
 INF = math.inf
 POINTS = 33  # points along a link for the distance integral (trapezoid rule)
-NO_LINK = -1  # a route's end
 
 
 def time_step(network: Network, max_step: float, period: float, min_step: float = 0.0) -> float:
@@ -110,17 +108,6 @@ class _Ring:
         return v0 + frac * (self.data[rows, (i0 + 1) % self.size] - v0)
 
 
-def _yield_capacity(kind: str, gaps: dict, curves: dict):
-    """The capacity (veh/s per lane) of a yielding movement of ``kind`` against its foes'
-    flow (veh/s): its capacity curve (``curves[kind]``: major flows, capacities, veh/s;
-    linear between, held beyond), else Harders' formula with its ``gaps``."""
-    if kind in curves:
-        flows, capacities = curves[kind]
-        return lambda major: float(np.interp(major, flows, capacities))
-    critical_gap, follow_up = gaps[kind][:2]
-    return lambda major: harders(major, critical_gap, follow_up)
-
-
 class LwrEngine:
     """The FD of each link comes from the network as LIFT reads it (storage k_j L, space
     trip L / w) and tau_f: capacity min(lanes / tau_f, k_j L / (L / v + L / w)), the second
@@ -167,7 +154,7 @@ class LwrEngine:
             if right is not None:
                 foes = [self.move_index[(index[x], index[y])] for x, y in right.foes if (index[x], index[y]) in
                         self.move_index]
-                self.limited[a].append((b, own, right, foes, _yield_capacity(right.kind, gaps, curves or {}),
+                self.limited[a].append((b, own, right, foes, yield_capacity(right.kind, gaps, curves or {}),
                                         movement.lanes))
             elif own < INF:
                 self.limited[a].append((b, own, None, [], None, movement.lanes))
@@ -195,7 +182,7 @@ class LwrEngine:
         self.storage = np.maximum([s.storage for s in self.specs],
                                   lanes / tau_f * (into - self.lead + self.free_time + self.space_tt))
         self.capacity = np.minimum(lanes / tau_f, self.storage / (self.free_time + self.space_tt))
-        self.group_of, self.groups = _nodes(n, self.move_src, self.move_dst)
+        self.group_of, self.groups = nodes(n, self.move_src, self.move_dst)
         self.period = period or horizon
         self.per = int(round(self.period / dt))
         lag = max(float(np.max(self.free_time, initial=0.0)) + float(np.max(self.move_delay, initial=0.0)),
@@ -293,9 +280,9 @@ class LwrEngine:
             if total > EPS:
                 offered[i] = (total, pieces)
         if len(offered) > 1:
-            flows = _capacity_proportional(
+            flows = capacity_proportional(
                 {i: total for i, (total, _) in offered.items()},
-                {i: _shares(pieces, total) for i, (total, pieces) in offered.items()},
+                {i: shares(pieces, total) for i, (total, pieces) in offered.items()},
                 room, {i: float(self.capacity[i]) for i in offered},
             )
         else:
@@ -491,75 +478,3 @@ def _append(chunks: deque, amount: float, vehicle: int, leg: int) -> None:
         chunks[-1][0] += amount
     else:
         chunks.append([amount, vehicle, leg])
-
-
-def _shares(pieces, total: float) -> dict:
-    shares: dict = {}
-    for part, _, _, nxt in pieces:
-        shares[nxt] = shares.get(nxt, 0.0) + part / total
-    return shares
-
-
-def _capacity_proportional(demand: dict, shares: dict, room, weight: dict) -> dict:
-    """Tampère et al.'s (2011) node model with capacity-proportional priorities.
-
-    Repeatedly take the most restrictive outgoing link j* (least room per unit of weighted
-    demand towards it). Incoming links whose demand fits in their share a_j* * C_i get all
-    of it; if none does, every incoming link using j* gets exactly its share, and j* is
-    done. FIFO: an incoming link's flow keeps its composition ``shares``. NO_LINK is the
-    network's exit, which never restricts.
-    """
-    flows: dict = {}
-    active = sorted(demand)
-    left = {j: room[j] for s in shares.values() for j in s if j != NO_LINK}
-    outs = sorted(left)
-    while active:
-        ratio = {}
-        for j in outs:
-            weighted = sum(weight[i] * shares[i].get(j, 0.0) for i in active)
-            if weighted > EPS:
-                ratio[j] = max(left[j], 0.0) / weighted
-        if not ratio:
-            for i in active:
-                flows[i] = demand[i]
-            break
-        worst = min(ratio, key=lambda j: (ratio[j], j))
-        users = [i for i in active if shares[i].get(worst, 0.0) > 0]
-        fits = [i for i in users if demand[i] <= ratio[worst] * weight[i] + EPS]
-        chosen = fits or users
-        for i in chosen:
-            flows[i] = demand[i] if fits else ratio[worst] * weight[i]
-            for j, share in shares[i].items():
-                if j != NO_LINK:
-                    left[j] -= flows[i] * share
-        active = [i for i in active if i not in chosen]
-        if not fits:
-            outs.remove(worst)
-    return flows
-
-
-def _nodes(n: int, sources: np.ndarray, targets: np.ndarray) -> tuple[list[int], list[list[int]]]:
-    """Links grouped by the junction they lead into: the approaches that share an outgoing
-    link compete for it (connected through movements); a link with no movement is alone.
-    (each link's group, the groups' links in order)."""
-    parent = list(range(n))
-
-    def find(x):
-        while parent[x] != x:
-            parent[x] = parent[parent[x]]
-            x = parent[x]
-        return x
-
-    first_into: dict = {}
-    for a, b in zip(sources.tolist(), targets.tolist()):
-        if b in first_into:
-            parent[find(a)] = find(first_into[b])
-        else:
-            first_into[b] = a
-    roots = sorted({find(i) for i in range(n)})
-    number = {root: g for g, root in enumerate(roots)}
-    group_of = [number[find(i)] for i in range(n)]
-    groups: list[list[int]] = [[] for _ in roots]
-    for i in range(n):
-        groups[group_of[i]].append(i)
-    return group_of, groups
