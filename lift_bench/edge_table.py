@@ -141,7 +141,7 @@ class EdgeTable:
 
     def mean_density(self, models) -> pd.Series:
         """Per edge, the mean density over the rows of ``models`` (edge order kept)."""
-        total, count = None, 0
+        total = None
         for m in models:
             df = self.read([m], None, ["edge", "density"])
             sums = df.groupby("edge", sort=False)["density"].agg(["sum", "count"])

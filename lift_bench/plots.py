@@ -20,6 +20,7 @@ from .analysis import FundamentalDiagram  # noqa: E402
 
 MODEL_STYLE = {
     "micro": {"color": "black"},
+    "micro-twin": {"color": "tab:gray"},
     "meso": {"color": "tab:orange"},
     "meso-ltm": {"color": "tab:green"},
     "lift": {"color": "tab:blue"},

@@ -22,7 +22,8 @@ from . import __version__, edge_table, edgedata, measures, standstills, store, w
 from .config import PACKAGE_ROOT, Scenario, with_overrides
 from .presets import UXSIM_CORES, ModelParams, load_preset
 from .errors import ModelRunError, UserError
-from .models import BASE_PERIOD, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check, describe, runner
+from .models import (BASE_PERIOD, DEFAULT_MODELS, EDGEDATA, KNOWN_MODELS, MODELS, PEER_EXTRA, TRIPINFO, check,
+                     describe, runner)
 from .models import stays
 from .models.sumo_run import console_to
 from .progress import RunDisplay
@@ -55,7 +56,7 @@ def make_request(
     sc = with_overrides(load_scenario(scenario, horizon), seed, horizon)
     if sc.horizon % BASE_PERIOD:
         raise UserError(f"{sc.source}: horizon: {sc.horizon:g} s is not a multiple of {BASE_PERIOD:g} s")
-    chosen = tuple(models) if models else MODELS
+    chosen = tuple(models) if models else DEFAULT_MODELS
     unknown = [m for m in chosen if m not in KNOWN_MODELS]
     if unknown:
         raise UserError(f"--models: unknown model {unknown[0]!r} (choose from {', '.join(MODELS)})")

@@ -20,7 +20,6 @@ cluster (whose workers must see the same file system). Only this module knows Da
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import logging
 import multiprocessing as mp

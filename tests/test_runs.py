@@ -11,7 +11,7 @@ import pytest
 
 from lift_bench import measures, store
 from lift_bench.evaluate import Run
-from lift_bench.models import MODELS
+from lift_bench.models import DEFAULT_MODELS, MODELS
 
 from .conftest import edge_table_bytes, liftbench, short_run
 
@@ -34,7 +34,7 @@ def test_run_writes_a_complete_store(corridor_run):
     assert manifest["horizon_s"] == 900
     assert manifest["seed"] == 42
     assert manifest["preset"] == "paper"
-    assert manifest["models"] == list(MODELS) == ALL_MODELS
+    assert manifest["models"] == list(DEFAULT_MODELS) == ALL_MODELS  # micro-twin only when named
     assert manifest["versions"]["eclipse-sumo"].startswith("1.28")
     for model in ALL_MODELS:
         assert manifest["model_stats"][model]["wall_time_s"] > 0

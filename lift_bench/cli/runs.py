@@ -8,7 +8,7 @@ from typing import Optional
 import typer
 
 from ..errors import UserError
-from ..models import MODELS
+from ..models import DEFAULT_MODELS, OPT_IN
 from .common import RESULTS, app, comma_list, user_errors
 
 
@@ -38,7 +38,8 @@ def build(
 @user_errors
 def run(
     scenario: str = typer.Argument(..., help="Built-in scenario (corridor, lanedrop, grid), a scenario YAML or a .sumocfg."),
-    models: Optional[str] = typer.Option(None, help=f"Comma-separated models [default: all installed: {','.join(MODELS)}]."),
+    models: Optional[str] = typer.Option(None, help=f"Comma-separated models [default: all installed but {','.join(OPT_IN)}: "
+                                                                   f"{','.join(DEFAULT_MODELS)}]."),
     horizon: Optional[float] = typer.Option(None, help="Simulated seconds, a multiple of 60 [default: the scenario's]."),
     seed: Optional[int] = typer.Option(None, help="Departure seed [default: the scenario's]."),
     params: str = typer.Option("paper", help="Parameter preset name (configs/<name>.yaml) or path."),

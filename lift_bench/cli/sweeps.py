@@ -7,7 +7,7 @@ from typing import Optional
 
 import typer
 
-from ..models import MODELS
+from ..models import DEFAULT_MODELS
 from ..errors import UserError
 from .common import RESULTS, Terminated, app, comma_list, user_errors
 
@@ -46,7 +46,7 @@ def sweep(
         chosen = comma_list(models)
         make_request(scenario, chosen, horizon, None, "paper", out)  # the scenario and options, checked
         plan = sweep_plan.plan_for(scenario, sweep_plan.parse_seeds(seeds), tuple(comma_list(params)),
-                               tuple(chosen or MODELS), horizon)
+                               tuple(chosen or DEFAULT_MODELS), horizon)
         sweeps.pairs(plan, out)  # every seed and preset, checked before the folder exists
         if scheduler:
             sweeps.check_scheduler(scheduler)

@@ -39,6 +39,7 @@ def point_note(models: str, verb: str = "counts") -> str:
 # engine it runs (libsumo is large, and one simulation per process).
 _RUNNERS = {
     "micro": "micro:run",
+    "micro-twin": "micro_twin:run",
     "meso": "meso:run",
     "meso-ltm": "meso:run_ltm",
     "lift": "lift_model:run",
@@ -50,6 +51,10 @@ PEERS = {"uxsim": "uxsim"}
 PEER_EXTRA = 'pip install -e ".[peers]"'
 KNOWN_MODELS = tuple(_RUNNERS)  # every model a run folder may hold
 MODELS = tuple(m for m in _RUNNERS if m not in PEERS or importlib.util.find_spec(PEERS[m]) is not None)
+# models a run holds only when --models names them: micro-twin measures the reference's own
+# spread, a second micro run that most runs need not pay for
+OPT_IN = ("micro-twin",)
+DEFAULT_MODELS = tuple(m for m in MODELS if m not in OPT_IN)
 # the runners that also record vehicle trajectories, where a model writes them as an output
 # of its own (LIFT's come from its stays, see ``views.trajectories``)
 _TRAJECTORY_RUNNERS = {"micro": "micro:run_with_trajectories"}

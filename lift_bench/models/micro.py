@@ -62,11 +62,11 @@ def lane_change_routes(routes: Path, p: MicroParams, folder: Path) -> Path:
 
 
 def run_micro(built: BuiltScenario, out: Path, horizon: float, p: MicroParams, progress: Progress,
-              options: tuple[str, ...] = (), **kwargs) -> None:
-    """``run_sumo`` with micro's settings of ``p`` (and more SUMO ``options``); ``kwargs``
-    are run_sumo's (observe, additional, xml)."""
+              options: tuple[str, ...] = (), routes: Path | None = None, **kwargs) -> None:
+    """``run_sumo`` with micro's settings of ``p`` (and more SUMO ``options``), on the
+    scenario's route file or ``routes``; ``kwargs`` are run_sumo's (observe, additional, xml)."""
     run_sumo(built, out, horizon, p.step, [*micro_options(p), *options], progress, micro_setup(p),
-             routes=lane_change_routes(built.routes, p, out), **kwargs)
+             routes=lane_change_routes(routes or built.routes, p, out), **kwargs)
 
 
 def run(built: BuiltScenario, params: ModelParams, horizon: float, out: Path, progress: Progress,
