@@ -13,7 +13,7 @@ import pytest
 
 from lift_bench import analysis, measures
 from lift_bench.errors import UserError
-from lift_bench.models import MODELS
+from lift_bench.models import DEFAULT_MODELS as MODELS  # what a run holds unless --models says
 
 from .conftest import liftbench, liftbench_here
 

@@ -61,7 +61,7 @@ def test_every_model_runs_on_a_real_city(city_run):
     every road edge for every model; the short edges, how lift, lwr and uxsim read SUMO's
     yielding and the meso lane-queue guard are in the notes and the manifest."""
     manifest = json.loads((city_run / "manifest.json").read_text())
-    assert manifest["models"] == list(models.MODELS) and not manifest["failed_models"]
+    assert manifest["models"] == list(models.DEFAULT_MODELS) and not manifest["failed_models"]
     departures = set(pd.read_csv(city_run / "scenario" / "departures.csv", dtype=str)["id"])
     assert len(departures) == HORIZON  # one trip a second
     for model in manifest["models"]:
@@ -168,7 +168,7 @@ def test_the_readmes_own_network_commands_work_as_written(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     run = (tmp_path / "results" / "my" / "latest").resolve()
     manifest = json.loads((run / "manifest.json").read_text())
-    assert manifest["models"] == list(models.MODELS) and manifest["kind"] == "sumo"
+    assert manifest["models"] == list(models.DEFAULT_MODELS) and manifest["kind"] == "sumo"
     assert "edges shown: the 12 of 48 edges with the largest mean micro density" in proc.stdout
     assert "vht_h" in proc.stdout and (run / "compare-300s-t60" / "heatmap.png").is_file()
     page = (run / "report.md").read_text()
