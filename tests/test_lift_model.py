@@ -191,3 +191,28 @@ def test_rear_on_edge_counts_a_vehicle_on_an_edge_as_sumo_micro_does(tmp_path):
     assert with_rear["C"] == pytest.approx(micro["C"], abs=3 * 0.25)
     # as points, every edge left at a junction misses the rear's 0.4 s per vehicle
     assert micro["B"] - point["B"] == pytest.approx(3 * 5.0 / 12.5, abs=0.3)
+
+
+def test_a_rear_longer_than_a_period_is_counted_in_every_period_it_spans():
+    """A rear's time after the exit goes to each period it covers (and none past the
+    horizon): 50 s + 100 s over 60 s periods is 10 / 60 / 30 s, its length shared alike."""
+    from lift_bench.models.lift.output import EdgeSums
+    from lift_bench.models.lift.trajectory import DISTANCE, SAMPLED
+
+    class Rows:
+        def __init__(self):
+            self.added = {}
+
+        def add(self, link, periods, *fields):
+            for f, values in fields:
+                for k, p, v in zip(link, periods, values):
+                    self.added[(int(k), int(p), f)] = self.added.get((int(k), int(p), f), 0.0) + float(v)
+
+    sums = EdgeSums.__new__(EdgeSums)
+    sums.period, sums.horizon, sums.vehicle_length, sums._rows = 60.0, 180.0, 5.0, Rows()
+    sums._add_rears(np.array([0, 1, 2]), np.array([50.0, 170.0, 200.0]), np.array([100.0, 30.0, 1.0]))
+    got = sums._rows.added
+    assert [got[(0, p, SAMPLED)] for p in (0, 1, 2)] == pytest.approx([10.0, 60.0, 30.0])
+    assert [got[(0, p, DISTANCE)] for p in (0, 1, 2)] == pytest.approx([0.5, 3.0, 1.5])
+    assert got[(1, 2, SAMPLED)] == pytest.approx(10.0) and (1, 3, SAMPLED) not in got  # cut at the horizon
+    assert not any(k[0] == 2 for k in got)  # an exit after the horizon counts nowhere

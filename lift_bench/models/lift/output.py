@@ -129,7 +129,6 @@ class EdgeSums:
             self._rows.add(link[mask], np.floor_divide(times[mask], period).astype(np.int64), (field, None))
         self._rows.compact()
 
-
     def _add_rears(self, link: np.ndarray, exit_: np.ndarray, rear: np.ndarray) -> None:
         """A crossing vehicle's rear still on its link after the exit (``Visit.rear``), as
         SUMO's edgeData counts it: time on the link, and the rear's way, its length (the
@@ -137,16 +136,18 @@ class EdgeSums:
         on = (rear > 0.0) & (exit_ < self.horizon)
         if not on.any():
             return
-        link, start, rear = link[on], exit_[on], rear[on]
-        stop = np.minimum(start + rear, self.horizon)
-        period = self.period
-        first = np.floor_divide(start, period).astype(np.int64)
-        boundary = (first + 1) * period
-        for periods, lo, hi in ((first, start, np.minimum(stop, boundary)), (first + 1, boundary, stop)):
+        link, lo, rear = link[on], exit_[on], rear[on]
+        stop = np.minimum(lo + rear, self.horizon)
+        periods = np.floor_divide(lo, self.period).astype(np.int64)
+        while True:  # period by period: one or two for any rear shorter than a period
+            hi = np.minimum(stop, (periods + 1) * self.period)
             keep = hi > lo
+            if not keep.any():
+                return
             spent = (hi - lo)[keep]
             self._rows.add(link[keep], periods[keep], (SAMPLED, spent),
                            (DISTANCE, spent / rear[keep] * self.vehicle_length))
+            lo, periods = hi, periods + 1
 
 
 class _Stays:
