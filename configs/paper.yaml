@@ -1,5 +1,5 @@
 # The paper's parameters (tables 1 and 2). MESO tau* are SUMO's net time gaps (s).
-corridor: &urban
+corridor:
   micro: &urban_micro {step: 0.25, action_step: 1.0, sigma: 0.0, tau: 1.0}
   meso: &urban_meso
     step: 0.25
