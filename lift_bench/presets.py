@@ -223,6 +223,13 @@ class LiftParams:
     movement_speeds: bool = field(
         True, doc="a movement's exit headway is at least its own FD's, l_eff / v + tau_j at its internal lane's speed",
     )
+    recovery: float = field(
+        0.0, check=between(0.0, 0.95),
+        doc="with movement_speeds, on a one-lane link, the share of its leader's excess headway (over its own "
+            "movement's) a vehicle in a saturated discharge keeps: a slow turner slows the few vehicles behind "
+            "it, not only the next (calibrate measures it on a mixed stream); 0: only its leader's movement "
+            "headway binds it",
+    )
     speed_changes: bool = field(
         True, doc="a vehicle loses the time of braking to a movement's lower speed and of accelerating after it, "
                   "and of a start from standing (the vehicles' accel and decel)",

@@ -402,7 +402,6 @@ def test_yellow_used_extends_only_the_green_before_it_and_at_most_the_yellow():
     that follows a red does not; inf is ``yellow_is_green`` (the whole yellow)."""
     import math
 
-    from lift_bench.models.lift.signals import Signal
 
     phases = [(20.0, "G"), (3.0, "y"), (30.0, "r"), (3.0, "y"), (4.0, "r")]
     assert Signal.from_phases(phases, 0, 0.0, 0.0).windows == ((0.0, 20.0),)
@@ -572,6 +571,27 @@ def test_a_vehicle_behind_a_slow_turner_in_its_one_lane_crosses_at_the_turners_h
     times = exits(Engine(net, queue, TAU_F, REACTION, 0.0, movement_speeds=True, startup_headways=startup).run(200),
                   "A")
     assert np.diff(times) == pytest.approx([2.72, max(2.0, headway), max(1.77, headway), TAU_F])
+
+
+def test_a_turners_slowness_fades_over_the_vehicles_behind_it_with_recovery(tmp_path):
+    """recovery 0.6, the queue T S S S S on A's one lane from a red: the turner at 61 s, the
+    straight vehicle behind it the turner's headway h, the next ones tau_f + 0.6^k (h - tau_f)
+    (k = 1, 2, 3: each keeps that share of its leader's excess). A straight vehicle that
+    reached the line after the queue had gone was not held to its headway and hands nothing
+    on: the one right behind it keeps tau_f."""
+    net = lift_network(tee_net(tmp_path, [(50, "GG"), (10, "rr")]))
+    h = L_EFF / net.movements[("A", "T")].speed + TAU_J
+    excess = h - TAU_F
+    order = [("A", "T"), ("A", "S"), ("A", "S"), ("A", "S"), ("A", "S")]
+    queue = [Departure(f"v{k}", 45.0 + 0.5 * k, route) for k, route in enumerate(order)]
+    late = [Departure("late", 90.0, ("A", "S")), Departure("next", 90.5, ("A", "S"))]
+    times = exits(Engine(net, queue + late, TAU_F, REACTION, 0.0, movement_speeds=True, recovery=0.6).run(200), "A")
+    assert np.diff(times[:5]) == pytest.approx([h, TAU_F + 0.6 * excess, TAU_F + 0.36 * excess,
+                                                TAU_F + 0.216 * excess])
+    assert times[6] - times[5] == pytest.approx(TAU_F)
+    # without it, only the vehicle right behind the turner is slowed
+    times = exits(Engine(net, queue, TAU_F, REACTION, 0.0, movement_speeds=True).run(200), "A")
+    assert np.diff(times) == pytest.approx([h, TAU_F, TAU_F, TAU_F])
 
 
 def test_the_yellow_a_vehicle_cannot_stop_in_by_hand(tmp_path):

@@ -49,8 +49,12 @@ class Engine:
                  tau_turn: float | None = None, startup_headways=(), signals_at_route_ends: bool = False,
                  observer=None, movement_speeds: bool = False, gaps: dict | None = None,
                  turn_startup: bool = False, accel: float | None = None, major_window: float = 60.0,
-                 queue_starts: bool = False, rear_length: float = 0.0, stop_offset: float = 0.0):
+                 queue_starts: bool = False, rear_length: float = 0.0, stop_offset: float = 0.0,
+                 recovery: float = 0.0):
         self.network = network
+        # on a one-lane link, the share of its leader's excess headway a vehicle keeps
+        # (``_movement_headway``); 0: only its leader's movement binds it
+        self.recovery = recovery
         # a vehicle's length: it departs whole on its first link, and its rear stays on a link
         # after it crossed the stop line (``Visit.rear``), as SUMO counts it; 0: a point
         self.rear_length = rear_length
@@ -195,6 +199,10 @@ class Engine:
         visit.exit, visit.exit_due, visit.exit_seq = t, due, next(self._seq)
         # the first of this green, from a stop at the red
         onset = link.exit_onset
+        if self.recovery:  # what the next one keeps of this one's headway: only if it was held to it
+            move = self._route_moves[visit.vehicle][visit.leg]
+            held = due <= link.prev_exit + self._exit_headway(link, move) + EPS
+            link.carry = self._movement_headway(link, move) if held else 0.0
         if visit.ready < onset and link.prev_exit < onset:
             link.discharged = 1
         elif link.discharged:
@@ -500,9 +508,9 @@ class Engine:
         """Minimum time after the previous exit: ``startup_headways`` for the 2nd, 3rd, ...
         vehicle of a discharge that started at a red (with ``turn_startup``, on a turn at
         least ``tau_turn``, as the authors' code has it), then tau_f (``tau_turn`` on a turning movement), each
-        divided by the lanes; with ``movement_speeds``, at least the movement's own and, on a
-        one-lane link, the movement's of the vehicle before (which it cannot pass: it
-        reaches the line at that one's speed), start-up or not."""
+        divided by the lanes; with ``movement_speeds``, at least the movement's own
+        (``_movement_headway``: on a one-lane link also the vehicles' before it), start-up
+        or not."""
         lanes = link.lanes
         turning = self.tau_turn is not None and movement is not None and movement.turn
         if 1 <= link.discharged <= len(self.startup_headways):
@@ -514,11 +522,27 @@ class Engine:
             return self.tau_turn / lanes
         else:
             headway = link.headway
-        if movement is not None and movement.headway > headway:
-            headway = movement.headway
+        movement_headway = self._movement_headway(link, movement)
+        return movement_headway if movement_headway > headway else headway
+
+    def _movement_headway(self, link: Link, movement) -> float:
+        """The least headway the movements allow: its own and, on a one-lane link, its
+        leader's (it cannot pass it: it reaches the line at that one's speed) and, with
+        ``recovery``, that share of what the leader's exceeded its own (``Link.carry``: a
+        slow turner's followers in a saturated discharge regain their speed over a few
+        vehicles, not at once; on the built-in grid micro's straight followers keep 0.46 /
+        0.33 / 0.14 / 0.07 s over their own headway at one to four vehicles behind a turner)."""
+        own = movement.headway if movement is not None else 0.0
+        if link.lanes != 1:
+            return own
+        headway = own
         leader = link.prev_move
-        if lanes == 1 and leader is not None and leader.headway > headway:
+        if leader is not None and leader.headway > headway:
             headway = leader.headway
+        if self.recovery and link.carry > own:
+            kept = own + self.recovery * (link.carry - own)
+            if kept > headway:
+                headway = kept
         return headway
 
     def _due(self, supply: float) -> float:

@@ -67,6 +67,7 @@ class Link:
     prev_entry: float = -INF  # exact due time of the last entry: the headway clock
     prev_exit: float = -INF  # exact due time of the last exit
     prev_move: object = None  # the movement the last exit took (the leader of the next)
+    carry: float = 0.0  # the movement headway the last exit was held to (0: it was not)
     discharged: int = 0  # exits since a head started from a stop at a red; 0: not in a start-up
     exit_version: int = 0
     entry_version: int = 0
