@@ -51,6 +51,27 @@ def test_estimators_recover_known_headway_intercept_and_wave():
     assert est.vehicles_per_green(greens).mean == 13
 
 
+def test_the_recovery_share_from_mixed_discharges_by_hand():
+    """Two greens, a turner every fourth vehicle, straight vehicles 1.5 s apart plus 0.4 /
+    0.2 / 0.1 s at 1 / 2 / 3 behind a turner: those excesses (from the skip-th vehicle on,
+    and not across a gap of 4 s or more), and the share 0.5 they fit."""
+    from lift_bench.calibration.estimators import behind_turner_excess, recovery_share
+
+    def green(onset):
+        t, out, extra = onset, [], {1: 0.4, 2: 0.2, 3: 0.1}
+        for i in range(16):
+            turner = i % 4 == 0
+            t += 2.0 if turner else 1.5 + extra[i % 4]
+            out.append((t, turner))
+        out.append((t + 9.0, False))  # after a gap: not in the discharge
+        return onset, out
+
+    excess = behind_turner_excess([green(0.0), green(100.0)], 1.5, skip=4)
+    assert excess == pytest.approx({1: 0.4, 2: 0.2, 3: 0.1})
+    assert recovery_share(excess) == pytest.approx(0.5, abs=0.01)
+    assert recovery_share({1: -0.1, 2: 0.0}) == 0.0
+
+
 def test_yellow_use_counts_crossings_after_the_green():
     # per green 13 crossings; the 12th and 13th come after 22 s: 2.5 + 11 * 1.8 = 22.3
     used, latest = est.yellow_use(synthetic_greens(noise=0.0))
@@ -260,6 +281,13 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     startup = [float(h) for h in straight["startup_headways_s"].split()]
     assert list(params.lift.startup_headways) == startup and startup and startup[0] > params.lift.tau_f
     assert params.lift.yielding and params.lift.movement_speeds
+    # the mixed stream: a straight vehicle right behind a turner is slowed, and LIFT keeps the
+    # share of that slowness the ones further back keep
+    mixed = yaml.safe_load(preset.read_text())["provenance"]["mixed_stream"]
+    excess = mixed["excess_s_behind_turner"]
+    assert mixed["straight"] == "straight signalized" and mixed["turn"] in ("left signalized", "right signalized")
+    assert excess[1] > 0.1 and excess[1] > excess[max(excess)]
+    assert params.lift.recovery == mixed["recovery"] and 0.0 < params.lift.recovery < 0.95
     curves = [r for r in csv.DictReader(open(folder / "gap_acceptance.csv")) if r["direction"] == "left"]
     micro = [float(r["micro_veh_h"]) for r in curves]
     assert len(curves) == 7 and micro[0] > 1000 and micro[-1] < 0.3 * micro[0]

@@ -137,3 +137,35 @@ def standing_queue(greens: list[Green]) -> tuple[Estimate, Estimate]:
             offsets.append(d[0])
             spacings += list(np.diff(d))
     return _estimate(offsets), _estimate(spacings)
+
+
+def behind_turner_excess(greens, saturation: float, skip: int = 6, gap: float = 4.0) -> dict[int, float]:
+    """From mixed discharges (per green, its crossings in order as (time, whether a
+    turner)): for a straight vehicle k vehicles behind the last turner (1: right behind it),
+    its mean headway over ``saturation`` (a pure straight stream's). Only inside a
+    discharge: from the ``skip``-th vehicle of a green on (past the start-up), each headway
+    under ``gap`` s."""
+    by_k: dict[int, list[float]] = {}
+    for _onset, crossings in greens:
+        last = None  # index of the last turner
+        for i, (t, turner) in enumerate(crossings):
+            if turner:
+                last = i
+                continue
+            if i < skip or last is None or t - crossings[i - 1][0] >= gap:
+                continue
+            by_k.setdefault(i - last, []).append(t - crossings[i - 1][0] - saturation)
+    return {k: float(np.mean(v)) for k, v in sorted(by_k.items())}
+
+
+def recovery_share(excess: dict[int, float], steps: int = 96) -> float:
+    """The share phi of its leader's excess headway a straight vehicle keeps, fitted (least
+    squares over k >= 2, each k weighted alike) to excess_k = phi^(k - 1) excess_1; 0 where
+    the vehicle right behind a turner is not slowed (excess_1 <= 0)."""
+    first = excess.get(1, 0.0)
+    later = [(k, e) for k, e in excess.items() if k >= 2]
+    if first <= 0.0 or not later:
+        return 0.0
+    shares = np.linspace(0.0, 0.95, steps)
+    errors = [sum((first * phi ** (k - 1) - e) ** 2 for k, e in later) for phi in shares]
+    return float(shares[int(np.argmin(errors))])

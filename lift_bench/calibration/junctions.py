@@ -1,4 +1,4 @@
-"""Micro test junctions built from a network's own movements, and the two experiments the
+"""Micro test junctions built from a network's own movements, and the experiments the
 movement table measures on them.
 
 A test junction is a cross (or, for a minor road joining a major one, the same cross with
@@ -10,11 +10,15 @@ at a long green (its saturation headway and start-up loss, as the corridor's cal
 measures them). ``gap_acceptance``: a saturated minor stream from S against a Poisson major
 stream of a given flow on the road it must yield to (its capacity against that flow), and
 the same test as LIFT and lwr run it, with micro's major stream (``models_feed``).
+``mixed_saturation``: S's one-lane queue through a straight movement and a turn, every
+fifth vehicle turning (how far behind a turner a straight vehicle is slowed). ``free_flow``:
+lone vehicles through the movement.
 Nothing here reads a run's results.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -68,13 +72,14 @@ class Vehicle:
 
 
 def build(folder: Path, m: JunctionMovement, vehicle: Vehicle, vehicles: list[str], signal: tuple | None,
-          horizon: float, traffic_light: bool = False) -> BuiltScenario:
+          horizon: float, traffic_light: bool = False, also: JunctionMovement | None = None) -> BuiltScenario:
     """The cross junction C with arms S (the measured approach), N, W and E, each an edge in
     and an edge out; ``signal`` ((duration, state) phases over the links of C, in netconvert's
     link order) makes C a traffic light (``traffic_light`` alone: one with netconvert's own
     program), else a priority junction whose major road runs W-E (the minor road S-N
     yields, as SUMO decides it), or S-N for a movement of control ``priority`` (the major
-    road's). ``vehicles``: the route file's lines."""
+    road's). ``vehicles``: the route file's lines; ``also``: a second movement from S, of
+    another direction, with its own internal lane (``mixed_saturation``)."""
     folder.mkdir(parents=True, exist_ok=True)
     arms = {"S": (0.0, -ARM), "N": (0.0, ARM), "W": (-ARM, 0.0), "E": (ARM, 0.0)}
     traffic_light = traffic_light or signal is not None
@@ -89,9 +94,9 @@ def build(folder: Path, m: JunctionMovement, vehicle: Vehicle, vehicles: list[st
                              priority=priority))
         edges.append(element("edge", id=f"{a}out", from_="C", to=a.lower(), numLanes=m.lanes, speed=m.speed,
                              priority=priority))
-    target = f"{TARGETS[m.direction]}out"
-    connections = [element("connection", from_="S", to=target, fromLane=k, toLane=k, length=m.internal_length,
-                           speed=m.internal_speed) for k in range(m.lanes)]
+    connections = [element("connection", from_="S", to=f"{TARGETS[x.direction]}out", fromLane=k, toLane=k,
+                           length=x.internal_length, speed=x.internal_speed)
+                   for x in (m, also) if x is not None for k in range(m.lanes)]
     files = {"node-files": "j.nod.xml", "edge-files": "j.edg.xml", "connection-files": "j.con.xml"}
     write_xml(folder / "j.nod.xml", "nodes", nodes)
     write_xml(folder / "j.edg.xml", "edges", edges)
@@ -196,6 +201,34 @@ def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder
     with console_to(folder / "out" / "console.log"):
         run_micro(built, folder / "out", horizon, micro, lambda t: None, observe=observer)
     return observer.result(cycle)
+
+
+def mixed_saturation(straight: JunctionMovement, turn: JunctionMovement, vehicle: Vehicle, micro: MicroParams,
+                     folder: Path, seed: int, every: int = 5, red: float = 60.0, green: float = 60.0,
+                     cycles: int = 6, yellow: float = 0.0) -> list[tuple[float, list[tuple[float, bool]]]]:
+    """Worker body: a one-lane approach S whose standing queue discharges through a straight
+    movement and a turn at one long green, every ``every``-th vehicle turning (each
+    movement with its own internal lane): per green after the first, its onset and each
+    crossing (time, whether a turner), in order. How far behind a turner a straight vehicle
+    is still slowed is LIFT's ``recovery``."""
+    one = dataclasses.replace(straight, lanes=1)
+    cycle = red + green + yellow
+    horizon = cycles * cycle
+    routes = {"s": ["S", f"{TARGETS[straight.direction]}out"], "t": ["S", f"{TARGETS[turn.direction]}out"]}
+    vehicles = [element("route", id=k, edges=" ".join(r)) for k, r in routes.items()]
+    kinds = ["t" if k % every == every - 1 else "s" for k in range(int(horizon))]
+    vehicles += [element("vehicle", id=f"{kind}{k}", type="car", route=kind, depart=float(k), departLane=0,
+                         departPos="base", departSpeed="max") for k, kind in enumerate(kinds)]
+    probe = build(folder / "probe", one, vehicle, vehicles, None, 1.0, traffic_light=True, also=turn)
+    state = link_states(probe.net, {tuple(r) for r in routes.values()})
+    phases = ((red, "r" * len(state)), (green, state)) + (((yellow, state.replace("G", "y")),) if yellow > 0 else ())
+    built = build(folder, one, vehicle, vehicles, phases, horizon, also=turn)
+    onsets = [k * cycle + red for k in range(1, cycles)]
+    observer = _Crossings(_lanes("S", 1), onsets, micro.step, green)
+    with console_to(folder / "out" / "console.log"):
+        run_micro(built, folder / "out", horizon, micro, lambda t: None, observe=observer)
+    return [(onset, sorted((c, vid.startswith("t")) for vid, c in observer.crossings.items()
+                           if onset <= c < onset + cycle)) for onset in onsets]
 
 
 def gap_acceptance(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder: Path, seed: int,

@@ -6,7 +6,7 @@ A network's movements are grouped by direction (straight, left, right, uturn) an
 (signalized: a protected green; permissive: a green 'g' that yields; priority: the major
 road at a junction without a signal; minor: a link that yields there). Each type's test
 junction (``junctions``) has the type's median approach speed and lanes and its median
-internal lane, length and speed. On it micro is measured three ways:
+internal lane, length and speed. On it micro is measured four ways:
 
 - saturation (per direction): the saturation headway of a standing queue discharging at a
   long green, the first vehicle's lost time, the start-up wave, the stop offset; beside
@@ -14,6 +14,10 @@ internal lane, length and speed. On it micro is measured three ways:
   internal lane's speed (LIFT's ``movement_speeds`` rule);
 - free flow (every type): the time a lone vehicle loses through the junction, beside the
   braking and accelerating that LIFT's ``speed_changes`` rule counts;
+- mixed stream (once per network): a one-lane queue of straight vehicles and every fifth a
+  turner discharging at one green, the straight vehicles' headways by how far behind the
+  last turner they are, and the share of a leader's excess a follower keeps fitted to them
+  (LIFT's ``recovery``);
 - gap acceptance (types that yield): the capacity of a saturated minor stream against a
   Poisson major stream of 0 to 1800 veh/h; the critical gap and follow-up time of the
   Harders curve fitted to it (lwr's ``gaps``) and of each of LIFT's two rules fitted on the
@@ -39,10 +43,10 @@ from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
 from ..presets import Gap, Gaps, LiftParams, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
-from .estimators import startup_headways
+from .estimators import behind_turner_excess, recovery_share, startup_headways
 from .gap_fits import (fit_capacity_curve, fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts,
                        harders, lag_rule_counts, misfit)
-from .junctions import MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, saturation
+from .junctions import MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, mixed_saturation, saturation
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
 CONTROLS = ("signalized", "permissive", "priority", "minor")
@@ -184,6 +188,9 @@ class Table:
     reference: Row | None  # the most common straight type that does not yield: tau_j, reaction, stop offset
     flows: tuple[float, ...]
     yellow: float = 0.0  # s, the network's (median) yellow, after the saturation tests' greens
+    mixed: tuple | None = None  # (straight, turn): the types of the mixed-stream test (``mixed_pair``)
+    behind_turner: dict = field(default_factory=dict)  # k -> micro's straight excess headway k behind a turner (s)
+    recovery: float = math.nan  # LIFT's ``recovery`` fitted to it
 
 
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
@@ -212,6 +219,12 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
                     tasks[("gap", name, q, seed)] = (gap_acceptance, (t.test(), vehicle, micro,
                                                                       folder / _gap_folder(t, q, seed), seed, q,
                                                                       warmup, measured))
+    mixed = mixed_pair(types)
+    if mixed is not None:
+        tests = [dataclasses.replace(t.test(), control="signalized") for t in mixed]
+        for seed in seeds:
+            tasks[("mixed", seed)] = (mixed_saturation, (*tests, vehicle, micro, folder / f"mixed-{seed}", seed, 5,
+                                                         60.0, signal[0], 6, signal[1]))
     results = run_tasks(tasks)
     rows = [Row(t) for t in types]
     for row in rows:
@@ -234,7 +247,26 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
     tau_j = vehicle.effective_length / reference.saturation.wave_speed_pooled if reference else 1.0
     for row in rows:
         row.fd_headway = vehicle.effective_length / row.type.internal_speed + tau_j
-    return Table(rows, reference, tuple(flows), signal[1])
+    table = Table(rows, reference, tuple(flows), signal[1], mixed)
+    if mixed is not None:
+        pure = next(r for r in rows if r.type == mixed[0]).saturation_headway
+        table.behind_turner = behind_turner_excess([g for s in seeds for g in results[("mixed", s)]], pure)
+        table.recovery = recovery_share(table.behind_turner)
+    return table
+
+
+def mixed_pair(types: list[MovementType]) -> tuple[MovementType, MovementType] | None:
+    """The straight and the turn of the mixed-stream test: of the movement types that do
+    not yield, the most common straight one and the most common left or right turn, each
+    of one lane where the network has such (LIFT's ``recovery`` acts on one-lane links);
+    None without both."""
+    def pick(directions):
+        found = [t for t in types if not t.yields and t.direction in directions]
+        one = [t for t in found if t.lanes == 1]
+        return max(one or found, key=lambda t: t.count) if found else None
+
+    straight, turn = pick(("straight",)), pick(("left", "right"))
+    return (straight, turn) if straight is not None and turn is not None else None
 
 
 def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measured: float, window: float,
@@ -310,7 +342,9 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                                stop_offset=round(max(0.0, s.stop_offset.mean), 3), movement_speeds=True,
                                speed_changes=True, yielding=True, gaps=gaps,
                                startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0,
-                               yellow_kinematic=True, queue_starts=True, rear_on_edge=True)
+                               yellow_kinematic=True, queue_starts=True, rear_on_edge=True,
+                               recovery=(round(table.recovery, 2) if not math.isnan(table.recovery)
+                                         else base.lift.recovery))
     reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
                        f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
                        f"tau_j, reaction, start-up headways and stop offset from {ref.type.direction} "
@@ -322,13 +356,24 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
                        f"(per kind the lag rule or the Harders gate with its least lag, whichever LIFT's own test runs "
                        f"put nearer micro's), lwr's to "
-                       f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with")
+                       f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with"
+                       + _recovery_reason(table))
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))
     reasons["meso"] = (f"tauff = taufj = taujf = the net gap of the saturation headway {ref.saturation_headway:.3f} s "
                        f"at {speed:g} m/s; taujj = tau_j")
     return dataclasses.replace(base, lift=lift, meso=meso), reasons
+
+
+def _recovery_reason(table: Table) -> str:
+    if math.isnan(table.recovery):
+        return "; recovery stays the base preset's (no straight and turning type to mix)"
+    straight, turn = table.mixed
+    excess = " / ".join(f"{e:.2f}" for e in table.behind_turner.values())
+    return (f"; recovery = {table.recovery:.2f}, the share of a turner's excess headway a straight follower keeps "
+            f"(micro's straight vehicles 1, 2, ... behind a {turn.direction} turner on one lane: {excess} s over "
+            f"their pure stream's {next(r for r in table.rows if r.type == straight).saturation_headway:.2f} s)")
 
 
 def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmup: float, measured: float) -> None:

@@ -62,6 +62,7 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
         "vehicle": dataclasses.asdict(vehicle),
         "gap_acceptance": {"major_flows_veh_h": list(flows), "warmup_s": warmup, "measured_s": measured},
         "movements": [row.record() for row in table.rows],
+        "mixed_stream": _mixed_record(table),
         "choices": reasons,
     }
     from ..views.movements import movement_table
@@ -73,6 +74,16 @@ def calibrate_network(sc: Scenario, base: ModelParams, paper: ModelParams, comma
     figure = movement_table(table, params.lift, vehicle.effective_length, f"{sc.name}: micro movement table",
                             folder / "movements")[0]
     return NetworkCalibration(sc.name, table, params, paper, reasons, preset_path, figure, files)
+
+
+def _mixed_record(table: Table) -> dict | None:
+    """The mixed-stream test LIFT's ``recovery`` comes from (None: the network had no pair)."""
+    if table.mixed is None:
+        return None
+    straight, turn = table.mixed
+    return {"straight": f"{straight.direction} {straight.control}", "turn": f"{turn.direction} {turn.control}",
+            "every": 5, "excess_s_behind_turner": {int(k): round(e, 3) for k, e in table.behind_turner.items()},
+            "recovery": round(table.recovery, 2)}
 
 
 def _write_table(table: Table, path: Path) -> Path:
