@@ -129,9 +129,14 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
         if row.startup_headways:
             parts.append("start-up " + " ".join(f"{h:g}" for h in row.startup_headways) + " s")
         rows.append((name, ", ".join(parts), ""))
+    if cal.table.mixed is not None:
+        straight, turn = cal.table.mixed
+        excess = " ".join(f"{e:.2f}" for e in cal.table.behind_turner.values())
+        rows.append((f"mixed stream ({straight.direction}, every 5th {turn.direction})",
+                     f"excess 1, 2, ... behind a turner {excess} s", ""))
     lift, paper = cal.params.lift, cal.paper.lift
     for name in ("tau_f", "tau_j", "reaction", "stop_offset", "startup_headways", "yellow_used", "yellow_kinematic",
-                 "queue_starts", "rear_on_edge"):
+                 "queue_starts", "rear_on_edge", "recovery"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
     for direction in lift.gaps.table():
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)
