@@ -1,7 +1,8 @@
 """The calibration's movement table at a glance (``liftbench calibrate`` on a network): each
 type's saturation headway and free-flow delay in micro beside LIFT's rules, and each
 yielding type's capacity against the major flow, micro's beside Harders' formula fitted to
-it and lift's and lwr's on the same test junction.
+it and lift's and lwr's on the same test junction, and the mixed stream's slowness behind a
+turner, micro's beside LIFT's ``recovery``.
 """
 
 from __future__ import annotations
@@ -23,11 +24,12 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
     through the junction in micro beside LIFT's braking-and-accelerating rule (and, where it
     yields, the approach delay the preset's gaps give). Then, per
     yielding type, its capacity against the major flow: micro's points, the Harders curve
-    fitted to them, lift's and lwr's (with its capacity curve) on the same test junction."""
+    fitted to them, lift's and lwr's (with its capacity curve) on the same test junction.
+    Last, where the network has one, the mixed stream (``_mixed_panel``)."""
     rows = table.rows
     yielding = [r for r in rows if r.capacities]
     cols = 3
-    n_rows = 1 + math.ceil(len(yielding) / cols)
+    n_rows = 1 + math.ceil((len(yielding) + (table.mixed is not None)) / cols)
     fig = plt.figure(figsize=(4.6 * cols, 3.8 * n_rows))
     grid = fig.add_gridspec(n_rows, cols)
     labels = [f"{r.type.direction}\n{r.type.control}" for r in rows]
@@ -81,6 +83,26 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
         ax.set_ylim(bottom=0)
+    if table.mixed is not None:
+        _mixed_panel(fig.add_subplot(grid[1 + len(yielding) // cols, len(yielding) % cols]), table, lift)
     fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     return save(fig, stem, formats=("png",))
+
+
+def _mixed_panel(ax, table, lift) -> None:
+    """The mixed stream: micro's straight vehicles' excess headway by how far behind the last
+    turner they are, beside LIFT's on the same stream (the turner's movement headway over
+    the straight one's, then ``recovery`` times the one before)."""
+    straight, turn = (next(r for r in table.rows if r.type == t) for t in table.mixed)
+    k = np.array(list(table.behind_turner))
+    first = max(lift.tau_f, turn.fd_headway) - max(lift.tau_f, straight.fd_headway)
+    ax.bar(k - 0.2, list(table.behind_turner.values()), 0.4, color="black", alpha=0.7, label="micro")
+    ax.bar(k + 0.2, first * lift.recovery ** (k - 1), 0.4, color="tab:blue",
+           label=f"LIFT: recovery {lift.recovery:g}")
+    ax.set_xticks(k)
+    ax.set_xlabel(f"straight vehicles behind the last {turn.type.direction} turner")
+    ax.set_ylabel("headway over a straight stream's (s)")
+    ax.set_title("mixed stream, one lane, every 5th turning", fontsize=9)
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7)
