@@ -37,6 +37,7 @@ MODELS = "models"  # the folder of a gap-acceptance test as LIFT and lwr run it 
 MOVING = 0.1  # m/s
 # where each direction of the measured movement goes from the approach S
 TARGETS = {"straight": "N", "left": "W", "right": "E", "uturn": "S"}
+MIXED_EVERY = 5  # the mixed stream's every n-th vehicle turns (``mixed_saturation``)
 # the major streams a minor movement from S yields to at a priority junction (the major
 # road runs W-E both ways): a right turn merges into W->E; a left turn crosses W->E and merges
 # into E->W; straight on crosses both (a turnaround: ``major_routes``)
@@ -204,7 +205,7 @@ def saturation(m: JunctionMovement, vehicle: Vehicle, micro: MicroParams, folder
 
 
 def mixed_saturation(straight: JunctionMovement, turn: JunctionMovement, vehicle: Vehicle, micro: MicroParams,
-                     folder: Path, seed: int, every: int = 5, red: float = 60.0, green: float = 60.0,
+                     folder: Path, seed: int, every: int = MIXED_EVERY, red: float = 60.0, green: float = 60.0,
                      cycles: int = 6, yellow: float = 0.0) -> list[tuple[float, list[tuple[float, bool]]]]:
     """Worker body: a one-lane approach S whose standing queue discharges through a straight
     movement and a turn at one long green, every ``every``-th vehicle turning (each

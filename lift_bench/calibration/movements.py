@@ -46,7 +46,8 @@ from .derive import Measured, measure
 from .estimators import behind_turner_excess, recovery_share, startup_headways
 from .gap_fits import (fit_capacity_curve, fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts,
                        harders, lag_rule_counts, misfit)
-from .junctions import MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, mixed_saturation, saturation
+from .junctions import (MIXED_EVERY, MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, mixed_saturation,
+                        saturation)
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
 CONTROLS = ("signalized", "permissive", "priority", "minor")
@@ -189,8 +190,13 @@ class Table:
     flows: tuple[float, ...]
     yellow: float = 0.0  # s, the network's (median) yellow, after the saturation tests' greens
     mixed: tuple | None = None  # (straight, turn): the types of the mixed-stream test (``mixed_pair``)
+    mixed_every: int = MIXED_EVERY  # its every n-th vehicle turns
     behind_turner: dict = field(default_factory=dict)  # k -> micro's straight excess headway k behind a turner (s)
     recovery: float = math.nan  # LIFT's ``recovery`` fitted to it
+
+    def row(self, t: MovementType) -> Row:
+        """The row of movement type ``t``."""
+        return next(r for r in self.rows if r.type == t)
 
 
 def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParams, folder: Path, seeds,
@@ -223,8 +229,8 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
     if mixed is not None:
         tests = [dataclasses.replace(t.test(), control="signalized") for t in mixed]
         for seed in seeds:
-            tasks[("mixed", seed)] = (mixed_saturation, (*tests, vehicle, micro, folder / f"mixed-{seed}", seed, 5,
-                                                         60.0, signal[0], 6, signal[1]))
+            tasks[("mixed", seed)] = (mixed_saturation, (*tests, vehicle, micro, folder / f"mixed-{seed}", seed,
+                                                         MIXED_EVERY, 60.0, signal[0], 6, signal[1]))
     results = run_tasks(tasks)
     rows = [Row(t) for t in types]
     for row in rows:
@@ -249,7 +255,7 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
         row.fd_headway = vehicle.effective_length / row.type.internal_speed + tau_j
     table = Table(rows, reference, tuple(flows), signal[1], mixed)
     if mixed is not None:
-        pure = next(r for r in rows if r.type == mixed[0]).saturation_headway
+        pure = table.row(mixed[0]).saturation_headway
         table.behind_turner = behind_turner_excess([g for s in seeds for g in results[("mixed", s)]], pure)
         table.recovery = recovery_share(table.behind_turner)
     return table
@@ -373,7 +379,7 @@ def _recovery_reason(table: Table) -> str:
     excess = " / ".join(f"{e:.2f}" for e in table.behind_turner.values())
     return (f"; recovery = {table.recovery:.2f}, the share of a turner's excess headway a straight follower keeps "
             f"(micro's straight vehicles 1, 2, ... behind a {turn.direction} turner on one lane: {excess} s over "
-            f"their pure stream's {next(r for r in table.rows if r.type == straight).saturation_headway:.2f} s)")
+            f"their pure stream's {table.row(straight).saturation_headway:.2f} s)")
 
 
 def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmup: float, measured: float) -> None:

@@ -82,7 +82,8 @@ def _mixed_record(table: Table) -> dict | None:
         return None
     straight, turn = table.mixed
     return {"straight": f"{straight.direction} {straight.control}", "turn": f"{turn.direction} {turn.control}",
-            "every": 5, "excess_s_behind_turner": {int(k): round(e, 3) for k, e in table.behind_turner.items()},
+            "every": table.mixed_every,
+            "excess_s_behind_turner": {int(k): round(e, 3) for k, e in table.behind_turner.items()},
             "recovery": round(table.recovery, 2)}
 
 
@@ -132,7 +133,7 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
     if cal.table.mixed is not None:
         straight, turn = cal.table.mixed
         excess = " ".join(f"{e:.2f}" for e in cal.table.behind_turner.values())
-        rows.append((f"mixed stream ({straight.direction}, every 5th {turn.direction})",
+        rows.append((f"mixed stream ({straight.direction}, every {cal.table.mixed_every}th {turn.direction})",
                      f"excess 1, 2, ... behind a turner {excess} s", ""))
     lift, paper = cal.params.lift, cal.paper.lift
     for name in ("tau_f", "tau_j", "reaction", "stop_offset", "startup_headways", "yellow_used", "yellow_kinematic",

@@ -94,7 +94,7 @@ def _mixed_panel(ax, table, lift) -> None:
     """The mixed stream: micro's straight vehicles' excess headway by how far behind the last
     turner they are, beside LIFT's on the same stream (the turner's movement headway over
     the straight one's, then ``recovery`` times the one before)."""
-    straight, turn = (next(r for r in table.rows if r.type == t) for t in table.mixed)
+    straight, turn = (table.row(t) for t in table.mixed)
     k = np.array(list(table.behind_turner))
     first = max(lift.tau_f, turn.fd_headway) - max(lift.tau_f, straight.fd_headway)
     ax.bar(k - 0.2, list(table.behind_turner.values()), 0.4, color="black", alpha=0.7, label="micro")
@@ -103,6 +103,6 @@ def _mixed_panel(ax, table, lift) -> None:
     ax.set_xticks(k)
     ax.set_xlabel(f"straight vehicles behind the last {turn.type.direction} turner")
     ax.set_ylabel("headway over a straight stream's (s)")
-    ax.set_title("mixed stream, one lane, every 5th turning", fontsize=9)
+    ax.set_title(f"mixed stream, one lane, every {table.mixed_every}th turning", fontsize=9)
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7)
