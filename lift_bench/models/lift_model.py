@@ -111,7 +111,7 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
                     gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
                     accel=mix.accel if p.speed_changes else None, major_window=p.major_window,
                     queue_starts=p.queue_starts, rear_length=rear, stop_offset=p.stop_offset or 0.0,
-                    recovery=p.recovery if p.movement_speeds else 0.0)  # it scales movement headways
+                    recovery=p.recovery)
     return network, engine.run(horizon, progress), mix.length, sums
 
 

@@ -53,7 +53,8 @@ class Engine:
                  recovery: float = 0.0):
         self.network = network
         # on a one-lane link, the share of its leader's excess headway a vehicle keeps
-        # (``_movement_headway``); 0: only its leader's movement binds it
+        # (``_movement_headway``; movement headways are 0 without ``movement_speeds``, so it
+        # needs them); 0: only its leader's movement binds it
         self.recovery = recovery
         # a vehicle's length: it departs whole on its first link, and its rear stays on a link
         # after it crossed the stop line (``Visit.rear``), as SUMO counts it; 0: a point
