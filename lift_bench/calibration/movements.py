@@ -1,6 +1,7 @@
 """The movement table: SUMO micro measured on test junctions rebuilt from a network's own
-movement types, and the LIFT parameters derived from it (``liftbench calibrate`` on a grid,
-a user's network or an OpenStreetMap city).
+movement types (``liftbench calibrate`` on a grid, a user's network or an OpenStreetMap
+city), with LIFT's gap rules fitted to it and chosen by LIFT's own runs there;
+``network_preset`` derives the preset from it.
 
 A network's movements are grouped by direction (straight, left, right, uturn) and control
 (signalized: a protected green; permissive: a green 'g' that yields; priority: the major
@@ -38,9 +39,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..models.lift.kinematics import speed_change_delay, unstoppable_time
+from ..models.lift.kinematics import speed_change_delay
 from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
-from ..presets import Gap, Gaps, LiftParams, MicroParams, ModelParams
+from ..presets import LiftParams, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import behind_turner_excess, recovery_share, startup_headways
@@ -301,85 +302,6 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
     nearer = misfit(gate, crossings, seeds) < misfit(lag, crossings, seeds)
     row.lift_rule = "harders" if nearer and t.control != "permissive" else "lag"
     row.lwr_curve = fit_capacity_curve(crossings, warmup, end, lwr_window, t.lanes, seeds)
-
-
-def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
-    """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
-    of each direction) on its most common type, with the approach delay measured there;
-    else ``base``'s. ``model``: ``lift`` (the rule chosen for the type, fitted on micro's own
-    major streams) or ``lwr`` (Harders' formula, fitted against the nominal major flows, and
-    the capacity curve it runs with, fitted on micro's major streams)."""
-    fitted = {}
-    for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
-        kind = gap_kind(row.type.direction, row.type.control == "permissive")
-        rule = row.lift_rule if model == "lift" else "harders"
-        gap, follow, lag = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up, 0.0)
-        fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
-                           approach_delay=round(row.approach_delay, 2), rule=rule, min_lag=lag,
-                           curve=[list(p) for p in row.lwr_curve] if model == "lwr" else [])
-    return dataclasses.replace(base, **fitted)
-
-
-def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[ModelParams, dict]:
-    """LIFT from the table: tau_f the smallest saturation headway measured (the fastest
-    movement's; with ``movement_speeds`` a slower movement keeps its own FD's, l_eff / v +
-    tau_j), tau_j l_eff / w of the most common straight type's start-up wave, the reaction
-    its first vehicle's lost time, the stop offset where it stood; the rules that read the
-    network on (movement speeds, speed changes, yielding) and the fitted gaps. MESO (one
-    headway for every edge, to which SUMO adds l_eff / v itself): tauff = taufj = taujf the
-    net gap of the reference's saturation headway at its speed, taujj = tau_j. Micro is
-    unchanged. Also the reasons, in words."""
-    ref = table.reference
-    reasons = {}
-    gaps = gaps_of(table, base.lift.gaps, "lift")
-    lwr = dataclasses.replace(base.lwr, gaps=gaps_of(table, base.lwr.gaps or base.lift.gaps, "lwr"))
-    base = dataclasses.replace(base, lwr=lwr)
-    if ref is None:
-        lift = dataclasses.replace(base.lift, gaps=gaps)
-        reasons["lift"] = "the network has no straight movement that does not yield to measure a saturation " \
-                          "headway on: tau_f, tau_j and the reaction stay the base preset's"
-        return dataclasses.replace(base, lift=lift), reasons
-    fastest = min((r for r in table.rows if r.saturation is not None), key=lambda r: r.saturation_headway)
-    s = ref.saturation
-    tau_f = fastest.saturation_headway
-    tau_j = vehicle.effective_length / s.wave_speed_pooled
-    lift = dataclasses.replace(base.lift, tau_f=round(tau_f, 3), tau_j=round(tau_j, 3),
-                               reaction=round(max(0.0, s.first_lost_time.mean), 3),
-                               stop_offset=round(max(0.0, s.stop_offset.mean), 3), movement_speeds=True,
-                               speed_changes=True, yielding=True, gaps=gaps,
-                               startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0,
-                               yellow_kinematic=True, queue_starts=True, rear_on_edge=True,
-                               recovery=(round(table.recovery, 2) if not math.isnan(table.recovery)
-                                         else base.lift.recovery))
-    reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
-                       f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
-                       f"tau_j, reaction, start-up headways and stop offset from {ref.type.direction} "
-                       f"{ref.type.control} at {ref.type.speed:g} m/s ({ref.type.count} movements, the most common "
-                       f"straight type); a yellow counts as green while a vehicle can no longer stop before the line "
-                       f"(yellow_kinematic: {unstoppable_time(ref.type.speed, ref.type.internal_speed, vehicle.decel):.2f} s "
-                       f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
-                       f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
-                       f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
-                       f"(per kind the lag rule or the Harders gate with its least lag, whichever LIFT's own test runs "
-                       f"put nearer micro's), lwr's to "
-                       f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with"
-                       + _recovery_reason(table))
-    speed = ref.type.speed
-    net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
-    meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))
-    reasons["meso"] = (f"tauff = taufj = taujf = the net gap of the saturation headway {ref.saturation_headway:.3f} s "
-                       f"at {speed:g} m/s; taujj = tau_j")
-    return dataclasses.replace(base, lift=lift, meso=meso), reasons
-
-
-def _recovery_reason(table: Table) -> str:
-    if math.isnan(table.recovery):
-        return "; recovery stays the base preset's (no straight and turning type to mix)"
-    straight, turn = table.mixed
-    excess = " / ".join(f"{e:.2f}" for e in table.behind_turner.values())
-    return (f"; recovery = {table.recovery:.2f}, the share of a turner's excess headway a straight follower keeps "
-            f"(micro's straight vehicles 1, 2, ... behind a {turn.direction} turner on one lane: {excess} s over "
-            f"their pure stream's {table.row(straight).saturation_headway:.2f} s)")
 
 
 def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmup: float, measured: float) -> None:

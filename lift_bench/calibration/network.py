@@ -18,8 +18,8 @@ from ..models.lift.priority import RULE_NAMES
 from ..presets import ModelParams
 from ..scenarios import build
 from .junctions import Vehicle
-from .movements import (FLOWS, Table, choose_lift_rules, derive_network, measure_table, model_capacities,
-                        movement_types, network_signal)
+from .movements import FLOWS, Table, choose_lift_rules, measure_table, model_capacities, movement_types, network_signal
+from .network_preset import derive_network
 from .preset_file import provenance_header, write_preset
 
 KINDS = ("grid", "sumo", "osm")
