@@ -97,7 +97,7 @@ def _one_of(options):
     return check
 
 
-GAP_RULES = ("lag", "harders")
+GAP_RULES = ("lag", "harders", "curve")
 
 
 def _capacity_curve(points) -> str | None:
@@ -124,15 +124,16 @@ class Gap:
     movement it lets go first, the headway of those that follow it into one gap, the time a
     lone vehicle loses approaching it beyond its speed changes (SUMO's vehicles slow down
     before a link they must yield at, whether a foe comes or not), and LIFT's rule with them:
-    ``lag`` (a vehicle crosses a critical gap after the last major one) or ``harders`` (its
-    stream's headway is that of Harders' capacity against the major streams' recent flow;
-    ``calibrate`` takes the one nearer micro's measured curve). lwr uses the formula, or
-    ``curve`` where one is given: micro's measured capacities as a function of the flow lwr
-    averages (``calibrate`` fits it; LIFT's rules do not read it). With ``harders``,
-    ``min_lag`` is the least time after the last major vehicle at which one crosses: the
-    formula sees only a flow, and a major stream near its capacity (its vehicles a
-    saturation headway apart) has a flow the formula gives gaps to but hardly a gap; 0 for
-    none."""
+    ``lag`` (a vehicle crosses a critical gap after the last major one), ``harders`` (its
+    stream's headway is that of Harders' capacity against the major streams' recent flow)
+    or ``curve`` (the same gate with the capacity of ``curve`` instead of the formula's;
+    ``calibrate`` takes the one whose LIFT runs are nearest micro's measured curve). lwr
+    uses the formula, or ``curve`` where one is given, whatever the rule: micro's measured
+    capacities as a function of the flow the model averages (``calibrate`` fits LIFT's and
+    lwr's each over its own averaging window). With a gate (``harders``, ``curve``),
+    ``min_lag`` is the least time after the last major vehicle at which one crosses: a flow
+    sees no gaps, and a major stream near its capacity (its vehicles a saturation headway
+    apart) has a flow the formula gives gaps to but hardly a gap; 0 for none."""
 
     critical_gap: float = field(check=_seconds())
     follow_up: float = field(check=_seconds())
@@ -141,13 +142,16 @@ class Gap:
     min_lag: float = field(0.0, check=_seconds(zero=True))
     curve: list[list[float]] = field(
         [], check=_capacity_curve,
-        doc="lwr's capacity per lane (veh/h) against its major streams' averaged flow (veh/h): [flow, capacity] "
-            "points, linear between them and held beyond; none: Harders' formula (calibrate measures one)",
+        doc="capacity per lane (veh/h) against the major streams' averaged flow (veh/h): [flow, capacity] points, "
+            "linear between them and held beyond; lwr's wherever given, LIFT's with rule curve; none: Harders' "
+            "formula (calibrate measures one)",
     )
 
     def validate(self) -> str | None:
-        if self.min_lag and self.rule != "harders":
-            return f"min_lag: only with rule harders (the lag rule's critical gap is its lag), not {self.rule}"
+        if self.min_lag and self.rule == "lag":
+            return "min_lag: only with rule harders or curve (the lag rule's critical gap is its lag)"
+        if self.rule == "curve" and not self.curve:
+            return "rule curve: needs a curve (its [flow, capacity] points)"
         return None
 
 
@@ -170,10 +174,12 @@ class Gaps:
     uturn: Gap = field(Gap(critical_gap=14.2, follow_up=3.4, approach_delay=1.1))
     permissive_uturn: Gap = field(Gap(critical_gap=9.9, follow_up=3.0, approach_delay=1.1))
 
-    def table(self) -> dict[str, tuple[float, float, float, str, float]]:
+    def table(self) -> dict[str, tuple[float, float, float, str, float, tuple]]:
         """kind (each field's name) -> (critical gap, follow-up, approach delay (s), LIFT's
-        rule, its gate's least lag (s))."""
-        return {f.name: (g.critical_gap, g.follow_up, g.approach_delay, g.rule, g.min_lag)
+        rule, its gate's least lag (s), its capacity curve: (major flows, capacities per
+        lane) in veh/s, or () without one)."""
+        return {f.name: (g.critical_gap, g.follow_up, g.approach_delay, g.rule, g.min_lag,
+                         tuple(tuple(v / 3600.0 for v in side) for side in zip(*g.curve)))
                 for f in dataclasses.fields(self) for g in (getattr(self, f.name),)}
 
 

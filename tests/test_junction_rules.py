@@ -19,12 +19,13 @@ from lift_bench.models.lift.kinematics import rear_clear_time, speed_change_dela
 from lift_bench.models.lift.signals import Signal
 from lift_bench.models.lift.priority import harders as harders_veh_s
 from lift_bench.models.lwr import LwrEngine
+from lift_bench.presets import Gap
 
 from .lift_nets import L_EFF, lift_network, tee_net
 
 TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
-GAPS = {"straight": (6.8, 2.5, 1.5, "lag", 0.0), "left": (7.7, 2.9, 0.9, "lag", 0.0), "right": (9.3, 2.5, 1.1, "lag", 0.0),
-        "permissive": (6.3, 2.5, 0.9, "lag", 0.0)}
+GAPS = {"straight": (6.8, 2.5, 1.5, "lag", 0.0, ()), "left": (7.7, 2.9, 0.9, "lag", 0.0, ()), "right": (9.3, 2.5, 1.1, "lag", 0.0, ()),
+        "permissive": (6.3, 2.5, 0.9, "lag", 0.0, ())}
 CAR = Vehicle(5.0, 2.5)
 
 
@@ -243,21 +244,31 @@ def test_lag_rule_on_a_poisson_stream_is_harders(merge, flow):
     assert capacity == pytest.approx(harders_veh_s(q, *GAPS["right"][:2]), rel=0.06)
 
 
-def test_harders_gate_by_hand(crossing):
-    """The ``harders`` rule (straight minor 6.8 / 2.5 s, a 60 s average): minor vehicles queue
-    on S from the start to cross straight on, and one major vehicle crosses at 30 s. Before it the minors go a
-    follow-up apart (no major flow); after it each goes when the time since the minor before
-    it reaches the headway 1 / c of Harders' capacity against the major flow averaged then,
-    e^{-(s - 30) / 60} / 60 veh/s (solved here with brentq); the lag rule is not applied (a
-    minor crosses within 6.8 s of the major one)."""
+# the two gates by hand: the minors' capacity (veh/s) against the averaged major flow (veh/s)
+GATE_CASES = {
+    "harders": ((6.8, 2.5, 1.5, "harders", 0.0, ()), lambda q: harders_veh_s(q, 6.8, 2.5)),
+    "curve": ((6.8, 2.5, 1.5, "curve", 0.0, ((0.0, 1.0 / 60.0), (0.4, 0.1))), lambda q: 0.4 - 0.3 * min(q * 60.0, 1.0)),
+}
+
+
+@pytest.mark.parametrize("rule", sorted(GATE_CASES))
+def test_gate_by_hand(crossing, rule):
+    """A gate (straight minor): minor vehicles queue on S from the start to cross straight
+    on, and one major vehicle crosses at 30 s. Before it the minors go the capacity's
+    headway at no major flow apart (Harders': the follow-up, 2.5 s; the ``curve`` here, 0.4
+    veh/s at no flow falling linearly to 0.1 veh/s at 1/60 veh/s and held beyond: 2.5 s
+    too); after it each goes when the time since the minor before it reaches the headway
+    1 / c of the capacity against the major flow averaged then, e^{-(s - 30) / 60} / 60
+    veh/s (solved here with brentq); the lag rule is not applied (a minor crosses within
+    6.8 s of the major one)."""
     from scipy.optimize import brentq
 
+    gap, capacity = GATE_CASES[rule]
     net = read_network(crossing, L_EFF, TAU_J, 0.0)
     w = net.links["W"].length / net.links["W"].speed
-    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", 0.0))
     minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(60)]
-    result = Engine(net, [Departure("M", 30.0 - w, ("W", "Eout"))] + minors, TAU_F, REACTION, 0.0, gaps=gaps,
-                    major_window=60.0).run(120.0)
+    result = Engine(net, [Departure("M", 30.0 - w, ("W", "Eout"))] + minors, TAU_F, REACTION, 0.0,
+                    gaps=dict(GAPS, straight=gap), major_window=60.0).run(120.0)
     (major,) = exits(result, "W")
     assert major == pytest.approx(30.0, abs=0.5)
     times = exits(result, "S")
@@ -265,7 +276,7 @@ def test_harders_gate_by_hand(crossing):
     assert np.diff(before) == pytest.approx([2.5] * (len(before) - 1))
 
     def headway(s):
-        return 1.0 / harders_veh_s(math.exp(-(s - major) / 60.0) / 60.0, 6.8, 2.5)
+        return 1.0 / capacity(math.exp(-(s - major) / 60.0) / 60.0)
 
     expected, previous = [], before[-1]
     while True:
@@ -282,6 +293,12 @@ def test_harders_gate_by_hand(crossing):
     assert after[0] - major < 6.8
 
 
+def test_a_curve_gate_needs_its_curve():
+    assert "needs a curve" in Gap(critical_gap=6.8, follow_up=2.5, rule="curve").validate()
+    assert Gap(critical_gap=6.8, follow_up=2.5, rule="curve", min_lag=2.0, curve=[[0, 1440], [600, 360]]).validate() is None
+    assert "min_lag" in Gap(critical_gap=6.8, follow_up=2.5, rule="lag", min_lag=2.0).validate()
+
+
 def test_the_gate_waits_its_least_lag(crossing):
     """The ``harders`` rule with a least lag of 4 s (straight minor 6.8 / 2.5 s): a major
     platoon 3 s apart from 30 s, closer than the lag, holds the minor vehicles until 4 s
@@ -294,7 +311,7 @@ def test_the_gate_waits_its_least_lag(crossing):
     minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(40)]
     crossed = {}
     for lag in (4.0, 0.0):
-        gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", lag))
+        gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", lag, ()))
         result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps, major_window=60.0).run(120.0)
         crossed[lag] = exits(result, "W"), exits(result, "S")
     major, minor = crossed[4.0]
@@ -313,7 +330,7 @@ def test_harders_gate_passes_harders_capacity(merge):
     horizon = 3600.0
     majors = [Departure(f"M{k}", 5.0 * k, ("W", "Eout")) for k in range(int(horizon / 5.0))]
     minors = [Departure(f"m{k}", 0.5 * k, ("S", "Eout")) for k in range(int(horizon / 0.5))]
-    gaps = dict(GAPS, right=(9.3, 2.5, 1.1, "harders", 0.0))
+    gaps = dict(GAPS, right=(9.3, 2.5, 1.1, "harders", 0.0, ()))
     result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps).run(horizon)
     minor = [t for t in exits(result, "S") if t >= 600.0]
     assert len(minor) / (horizon - 600.0) == pytest.approx(harders_veh_s(0.2, 9.3, 2.5), rel=0.03)
@@ -510,7 +527,7 @@ def test_a_heavy_major_stream_holds_the_gate_until_its_flow_has_decayed(crossing
     averaged flow then has passed since the one before: found, not lost to a bracket that
     was too short or a bisection that never ends."""
     net = read_network(crossing, L_EFF, TAU_J, 0.0)
-    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", 0.0))
+    gaps = dict(GAPS, straight=(6.8, 2.5, 1.5, "harders", 0.0, ()))
     majors = [Departure(f"M{k}", TAU_F * k, ("W", "Eout")) for k in range(300)]
     minors = [Departure(f"m{k}", 0.0, ("S", "Nout")) for k in range(20)]
     result = Engine(net, majors + minors, TAU_F, REACTION, 0.0, gaps=gaps, major_window=60.0).run(3600.0)
@@ -728,9 +745,9 @@ def test_lift_on_a_gap_test_sees_the_major_stream_micro_had_at_the_junction(tmp_
 
 def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
     """On right-minor test junctions fed a Poisson major stream, "micro's" capacities are
-    LIFT's own with one of its two fitted rules: ``choose_lift_rules`` runs LIFT with each
-    and keeps that one (misfit 0), whichever the replays had chosen, and the other's misfit
-    is larger."""
+    LIFT's own with one of its fitted rules (the lag rule, the Harders gate with its least
+    lag, the curve gate with it): ``choose_lift_rules`` runs LIFT with each and keeps that
+    one (misfit 0), whichever the replays had chosen, and every other's misfit is larger."""
     from lift_bench.calibration.junctions import MODELS, _route_lines, major_routes, models_feed
     from lift_bench.calibration.movements import (MovementType, Row, Table, _gap_folder, _minor_counts,
                                                   choose_lift_rules)
@@ -754,19 +771,25 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
         models_feed(built, folder / MODELS, CAR, routes, departures, crossings)
     paper = load_preset("paper").for_scenario("corridor", "corridor")
     lift = dataclasses.replace(paper.lift, yielding=True)
-    for truth in ("lag", "harders"):
+    for truth in ("lag", "harders", "curve+lag"):
         row = Row(kind, lag_critical_gap=7.0, lag_follow_up=2.5, gate_critical_gap=9.0, gate_follow_up=2.5,
-                  gate_min_lag=4.0, lift_rule="harders" if truth == "lag" else "lag")
-        gap = dataclasses.replace(lift.gaps.right, rule=truth, critical_gap=7.0 if truth == "lag" else 9.0,
-                                  follow_up=2.5, min_lag=0.0 if truth == "lag" else 4.0)
-        made = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, right=gap))
+                  gate_min_lag=4.0, lift_rule="harders" if truth == "lag" else "lag",
+                  lift_curve=((0.0, 1440.0), (600.0, 150.0), (1200.0, 60.0)))
+        made = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, right=row.lift_gap(lift.gaps.right, truth)))
         counts = _minor_counts(row, lambda built: lift_model.simulate(built, made, horizon)[1], flows, tmp_path, seeds,
                                warmup, horizon)
         row.capacities = {q: counts[q][0] / measured * 3600.0 for q in flows}
         choose_lift_rules(Table([row], None, flows), lift, tmp_path, seeds, warmup, measured)
-        other = "harders" if truth == "lag" else "lag"
         assert row.lift_rule == truth and row.lift_misfits[truth] == pytest.approx(0.0, abs=1e-9)
-        assert row.lift_misfits[other] > 0.02, row.lift_misfits
+        assert sorted(row.lift_misfits) == sorted(("lag", "harders", "curve", "curve+lag"))
+        assert all(m > 0.02 for rule, m in row.lift_misfits.items() if rule != truth), row.lift_misfits
+    # the preset takes the chosen curve gate: its curve, the gate's least lag
+    from lift_bench.calibration.network_preset import gaps_of
+
+    row.critical_gap, row.follow_up, row.approach_delay = 9.3, 2.5, 1.1
+    right = gaps_of(Table([row], None, flows), lift.gaps, "lift").right
+    assert (right.rule, right.min_lag, right.critical_gap) == ("curve", 4.0, 9.0) and right.validate() is None
+    assert right.curve == [list(p) for p in row.lift_curve]
 
 
 def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_would_pass(tmp_path):

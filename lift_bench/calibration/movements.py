@@ -21,9 +21,10 @@ internal lane, length and speed. On it micro is measured four ways:
   (LIFT's ``recovery``);
 - gap acceptance (types that yield): the capacity of a saturated minor stream against a
   Poisson major stream of 0 to 1800 veh/h; the critical gap and follow-up time of the
-  Harders curve fitted to it (lwr's ``gaps``) and of each of LIFT's two rules fitted on the
-  major crossings micro's minor stream saw, the nearer rule chosen (LIFT's ``gaps``), with
-  LIFT's and lwr's own capacities on the same test junction beside it.
+  Harders curve fitted to it (lwr's ``gaps``), each of LIFT's rules fitted on the major
+  crossings micro's minor stream saw (the lag rule, the Harders gate with a least lag, the
+  capacity curve of the curve gate), the nearest chosen by LIFT's own runs (LIFT's
+  ``gaps``), with LIFT's and lwr's own capacities on the same test junction beside it.
 
 Nothing here reads a run's results.
 """
@@ -40,8 +41,8 @@ from pathlib import Path
 import numpy as np
 
 from ..models.lift.kinematics import speed_change_delay
-from ..models.lift.priority import DIRECTIONS, MINOR, gap_kind
-from ..presets import LiftParams, MicroParams, ModelParams
+from ..models.lift.priority import DIRECTIONS, MINOR, RULE_NAMES, gap_kind
+from ..presets import Gap, LiftParams, MicroParams, ModelParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import behind_turner_excess, recovery_share, startup_headways
@@ -51,6 +52,11 @@ from .junctions import (MIXED_EVERY, MODELS, JunctionMovement, Vehicle, free_flo
                         saturation)
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
+# LIFT's rules calibrate tries for a yielding type, by LIFT's own runs on its test junctions:
+# the lag rule, the Harders gate with its least lag, and the curve gate (micro's capacity
+# against the averaged major flow, fitted as lwr's is) without and with that least lag
+LIFT_RULES = ("lag", "harders", "curve", "curve+lag")
+PRESET_RULE = {"lag": "lag", "harders": "harders", "curve": "curve", "curve+lag": "curve"}  # the preset's ``rule``
 CONTROLS = ("signalized", "permissive", "priority", "minor")
 
 
@@ -146,8 +152,9 @@ class Row:
     gate_critical_gap: float = math.nan  # s, fitted to LIFT's ``harders`` rule on micro's major crossings
     gate_follow_up: float = math.nan  # s, the same
     gate_min_lag: float = math.nan  # s, the gate's least lag after a major vehicle, fitted with its critical gap
-    lift_rule: str = ""  # the one of LIFT's two rules nearer micro's crossings: replayed, then LIFT's own runs
+    lift_rule: str = ""  # LIFT's rule nearer micro's crossings (``LIFT_RULES``): replayed, then LIFT's own runs
     lift_misfits: dict = field(default_factory=dict)  # rule -> LIFT's own runs' misfit (``choose_lift_rules``)
+    lift_curve: tuple = ()  # (averaged major flow, capacity per lane), veh/h: LIFT's curve gate's, as lwr's
     lwr_curve: tuple = ()  # (averaged major flow, capacity per lane), veh/h: lwr's, fitted on micro's major crossings
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
     models: dict = field(default_factory=dict)  # model -> {major flow: capacity} on the same junction
@@ -158,10 +165,35 @@ class Row:
 
     @property
     def lift_gaps(self) -> tuple[float, float, float]:
-        """(critical gap, follow-up, least lag) of LIFT's chosen rule (the lag rule's: 0)."""
-        if self.lift_rule == "harders":
-            return self.gate_critical_gap, self.gate_follow_up, self.gate_min_lag
-        return self.lag_critical_gap, self.lag_follow_up, 0.0
+        """(critical gap, follow-up, least lag) of LIFT's chosen rule (the lag rule's: 0; a
+        curve gate's critical gap and follow-up are the Harders gate's, which it uses only
+        after a foe's green onset)."""
+        return self.lift_rule_gaps(self.lift_rule)
+
+    def lift_rule_gaps(self, rule: str) -> tuple[float, float, float]:
+        """(critical gap, follow-up, least lag) with LIFT's ``rule`` (one of ``LIFT_RULES``)."""
+        if rule == "lag":
+            return self.lag_critical_gap, self.lag_follow_up, 0.0
+        return self.gate_critical_gap, self.gate_follow_up, 0.0 if rule == "curve" else self.gate_min_lag
+
+    def lift_rule_text(self, units: bool = False) -> str:
+        """LIFT's chosen rule in words, with its parameters (``units``: named, in s)."""
+        gap, follow, lag = self.lift_gaps
+        s = " s" if units else ""
+        if self.lift_rule.startswith("curve"):
+            what = f"{RULE_NAMES['curve']} of {len(self.lift_curve)} points"
+        else:
+            what = RULE_NAMES[self.lift_rule] + (f" t_c {gap:.1f} s, t_f {follow:.1f} s" if units
+                                                 else f" {gap:.1f}/{follow:.1f}")
+        return what + (f", lag >= {lag:g}{s}" if lag else "")
+
+    def lift_gap(self, base: Gap, rule: str | None = None) -> Gap:
+        """LIFT's gap parameters with ``rule`` (default: the chosen one), the rest ``base``'s."""
+        rule = rule or self.lift_rule
+        gap, follow, lag = self.lift_rule_gaps(rule)
+        return dataclasses.replace(base, critical_gap=round(gap, 2), follow_up=round(follow, 2),
+                                   rule=PRESET_RULE[rule], min_lag=lag,
+                                   curve=[list(p) for p in self.lift_curve] if rule.startswith("curve") else [])
 
     def record(self) -> dict:
         t = self.type
@@ -177,6 +209,9 @@ class Row:
                 "gate_min_lag_s": _r(self.gate_min_lag), "lift_rule": self.lift_rule,
                 "lift_misfit_lag": _r(self.lift_misfits.get("lag")),
                 "lift_misfit_gate": _r(self.lift_misfits.get("harders")),
+                "lift_misfit_curve": _r(self.lift_misfits.get("curve")),
+                "lift_misfit_curve_lag": _r(self.lift_misfits.get("curve+lag")),
+                "lift_curve_veh_h": " ".join(f"{q:g}:{c:g}" for q, c in self.lift_curve),
                 "lwr_curve_veh_h": " ".join(f"{q:g}:{c:g}" for q, c in self.lwr_curve)}
 
 
@@ -301,13 +336,15 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
                             t.lanes)[0, 0] for m, _ in crossings]
     nearer = misfit(gate, crossings, seeds) < misfit(lag, crossings, seeds)
     row.lift_rule = "harders" if nearer and t.control != "permissive" else "lag"
+    if t.control != "permissive":
+        row.lift_curve = fit_capacity_curve(crossings, warmup, end, window, t.lanes, seeds)
     row.lwr_curve = fit_capacity_curve(crossings, warmup, end, lwr_window, t.lanes, seeds)
 
 
 def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmup: float, measured: float) -> None:
     """Per yielding type not at a permissive green (which keeps the lag rule), LIFT itself
-    run on the type's test junctions with each of its two fitted rules (its gaps for the
-    type's kind), and the rule whose counts are nearer micro's (``misfit``: the largest
+    run on the type's test junctions with each of its fitted rules (``LIFT_RULES``, its gaps
+    for the type's kind), and the rule whose counts are nearer micro's (``misfit``: the largest
     error of a flow's mean, relative, at least 3 % of the free capacity) kept in
     ``Row.lift_rule``, each rule's misfit in ``Row.lift_misfits``. The replays that fitted
     the rules choose first (``_fit_gap_rules``), but they leave out what LIFT adds (its
@@ -323,11 +360,8 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
         kind = gap_kind(row.type.direction, False)
         runs = [(None, micro * measured / 3600.0) for micro in row.capacities.values() for _ in seeds]
         base = getattr(lift.gaps, kind)
-        for rule, (gap, follow, lag) in (("lag", (row.lag_critical_gap, row.lag_follow_up, 0.0)),
-                                         ("harders", (row.gate_critical_gap, row.gate_follow_up, row.gate_min_lag))):
-            gaps = dataclasses.replace(lift.gaps, **{kind: dataclasses.replace(
-                base, critical_gap=round(gap, 2), follow_up=round(follow, 2), rule=rule, min_lag=lag)})
-            trial = dataclasses.replace(lift, gaps=gaps)
+        for rule in LIFT_RULES if row.lift_curve else LIFT_RULES[:2]:
+            trial = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, **{kind: row.lift_gap(base, rule)}))
             counts = _minor_counts(row, lambda built: lift_model.simulate(built, trial, horizon)[1], table.flows,
                                    folder, seeds, warmup, horizon)
             row.lift_misfits[rule] = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds))

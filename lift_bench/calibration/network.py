@@ -14,7 +14,6 @@ from pathlib import Path
 from .. import workers
 from ..config import Scenario
 from ..errors import UserError
-from ..models.lift.priority import RULE_NAMES
 from ..presets import ModelParams
 from ..scenarios import build
 from .junctions import Vehicle
@@ -123,10 +122,8 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
             parts.append(f"headway {row.saturation_headway:.2f} s (FD {row.fd_headway:.2f})")
         parts.append(f"delay {row.free_delay:.2f} s (rule {row.kinematic_delay:.2f})")
         if row.critical_gap == row.critical_gap:
-            gap, follow, lag = row.lift_gaps
             parts.append(f"approach +{row.approach_delay:.2f} s, gap {row.critical_gap:.1f}/{row.follow_up:.1f} s "
-                         f"(lift: {RULE_NAMES[row.lift_rule]} {gap:.1f}/{follow:.1f}"
-                         + (f", lag >= {lag:g}" if lag else "") + ")")
+                         f"(lift: {row.lift_rule_text()})")
         if row.startup_headways:
             parts.append("start-up " + " ".join(f"{h:g}" for h in row.startup_headways) + " s")
         rows.append((name, ", ".join(parts), ""))

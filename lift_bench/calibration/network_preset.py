@@ -19,16 +19,16 @@ def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
     of each direction) on its most common type, with the approach delay measured there;
     else ``base``'s. ``model``: ``lift`` (the rule chosen for the type, fitted on micro's own
-    major streams) or ``lwr`` (Harders' formula, fitted against the nominal major flows, and
-    the capacity curve it runs with, fitted on micro's major streams)."""
+    major streams, with its capacity curve if it is the curve gate) or ``lwr`` (Harders'
+    formula, fitted against the nominal major flows, and the capacity curve it runs with,
+    fitted on micro's major streams)."""
     fitted = {}
     for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
         kind = gap_kind(row.type.direction, row.type.control == "permissive")
-        rule = row.lift_rule if model == "lift" else "harders"
-        gap, follow, lag = row.lift_gaps if model == "lift" else (row.critical_gap, row.follow_up, 0.0)
-        fitted[kind] = Gap(critical_gap=round(gap, 2), follow_up=round(follow, 2),
-                           approach_delay=round(row.approach_delay, 2), rule=rule, min_lag=lag,
-                           curve=[list(p) for p in row.lwr_curve] if model == "lwr" else [])
+        measured = Gap(critical_gap=round(row.critical_gap, 2), follow_up=round(row.follow_up, 2),
+                       approach_delay=round(row.approach_delay, 2), rule="harders",
+                       curve=[list(p) for p in row.lwr_curve])
+        fitted[kind] = row.lift_gap(measured) if model == "lift" else measured
     return dataclasses.replace(base, **fitted)
 
 
@@ -72,8 +72,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"on that type; micro's vehicles took {s.yellow_crossings.mean:.2f} per {table.yellow:g} s yellow "
                        f"at the end of a saturated test green, {s.yellow_crossings.mean * ref.saturation_headway:.2f} s "
                        f"of it at the saturation headway, deciding at their action steps); gaps fitted to LIFT's rules on micro's major streams "
-                       f"(per kind the lag rule or the Harders gate with its least lag, whichever LIFT's own test runs "
-                       f"put nearer micro's), lwr's to "
+                       f"(per kind the lag rule, the Harders gate with its least lag, or the curve gate with micro's capacity "
+                       f"curve, without or with that lag, whichever LIFT's own test runs put nearer micro's), lwr's to "
                        f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with"
                        + _recovery_reason(table))
     speed = ref.type.speed

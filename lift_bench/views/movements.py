@@ -13,7 +13,7 @@ from pathlib import Path
 import matplotlib.pyplot as plt
 import numpy as np
 
-from ..models.lift.priority import RULE_NAMES, gap_kind
+from ..models.lift.priority import gap_kind
 from ..plots import save, style
 
 
@@ -70,10 +70,8 @@ def movement_table(table, lift, effective_length: float, title: str, stem: Path)
         ax.plot(fine, r.fitted(fine), color="tab:gray", ls="--",
                 label=f"Harders' formula: t_c {r.critical_gap:.1f} s, t_f {r.follow_up:.1f} s")
         for i, (model, values) in enumerate(r.models.items()):
-            gap, follow, lag = r.lift_gaps
             if model == "lift":
-                label = (f"lift: {RULE_NAMES[r.lift_rule]} t_c {gap:.1f} s, t_f {follow:.1f} s"
-                         + (f", lag >= {lag:g} s" if lag else ""))
+                label = f"lift: {r.lift_rule_text(units=True)}"
             else:
                 label = f"{model}: micro's capacity curve" if model == "lwr" and r.lwr_curve else model
             ax.plot(list(values), list(values.values()), marker=".", label=label, **style(model, i))

@@ -26,7 +26,7 @@ from collections import deque
 from ...errors import UserError
 from .kinematics import queue_start_spread, rear_clear_time, route_delays
 from .network import Network
-from .priority import gate_time
+from .priority import GATES, gate_time, lane_capacity
 from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
@@ -65,8 +65,10 @@ class Engine:
         self.queue_starts = queue_starts and accel is not None  # a start at a red costs time after the line
         self.tau_f = tau_f
         self.movement_speeds = movement_speeds
-        self.gaps = gaps  # kind -> (critical gap, follow-up, approach delay, rule, least lag); None: no movement yields
-        self.major_window = major_window  # the ``harders`` rule's averaging time (s)
+        # kind -> (critical gap, follow-up, approach delay, rule, least lag, capacity curve (veh/s));
+        # None: no movement yields
+        self.gaps = gaps
+        self.major_window = major_window  # a gate's averaging time (s)
         self.observer = observer  # exited(link id, visit) and close({link id: visits still on it})
         self.reaction = reaction
         self.dt = dt
@@ -124,8 +126,10 @@ class Engine:
                 turn.braking, turn.accelerating = movement.braking, movement.accelerating
             right = movement.right
             if right is not None and self.gaps is not None:
-                critical_gap, follow_up, approach, rule, min_lag = self.gaps[right.kind]
-                turn.right, turn.critical_gap, turn.gate, turn.lanes = right, critical_gap, rule == "harders", movement.lanes
+                critical_gap, follow_up, approach, rule, min_lag, curve = self.gaps[right.kind]
+                turn.right, turn.critical_gap, turn.gate, turn.lanes = right, critical_gap, rule in GATES, movement.lanes
+                if turn.gate:
+                    turn.capacity = lane_capacity(critical_gap, follow_up, curve if rule == "curve" else ())
                 turn.lag = min_lag if turn.gate else critical_gap
                 turn.follow_up = follow_up / movement.lanes
                 if self.accel is not None:
@@ -407,11 +411,11 @@ class Engine:
         crossed in the last critical gap, and a follow-up time after its link's last exit (a
         stop sign: a start-up reaction after it reached the stop line, too); each later time
         is checked against the signal again. Gap acceptance with the lag to the last major
-        vehicle: on Poisson major flows its capacity is Harders' formula. With the ``harders``
-        rule (``gate``) instead, it crosses a headway after its link's last exit, the headway
-        of Harders' capacity against its foes' averaged flow then (``gate_time``), and at
-        least its ``min_lag`` after the last foe's crossing (either rule's least time after
-        a foe is ``Turn.lag``)."""
+        vehicle: on Poisson major flows its capacity is Harders' formula. With a gate (rule
+        ``harders`` or ``curve``) instead, it crosses a headway after its link's last exit, the
+        headway of its capacity (Harders' or the curve's) against its foes' averaged flow then
+        (``gate_time``), and at least its ``min_lag`` after the last foe's crossing (either
+        rule's least time after a foe is ``Turn.lag``)."""
         for _ in range(50):
             if not movement.right.at(supply):
                 return due, supply, onset
@@ -420,8 +424,7 @@ class Engine:
             previous = movement.left_at if movement.from_lanes else link.prev_exit
             if movement.gate:
                 foes = [(foe.rate, foe.rate_time) for foe in movement.foes if foe.rate > 0.0]
-                earliest = gate_time(previous, foes, movement.lanes, movement.critical_gap,
-                                     movement.follow_up * movement.lanes, self.major_window, supply)
+                earliest = gate_time(previous, foes, movement.lanes, movement.capacity, self.major_window, supply)
             else:
                 earliest = previous + movement.follow_up
             if movement.lag:

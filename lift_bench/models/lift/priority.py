@@ -13,12 +13,16 @@ major link (``M``) yield to nobody here: LIFT's merge, first come first served, 
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
 from .signals import Signal
 
-RULE_NAMES = {"lag": "lag rule", "harders": "Harders gate"}  # LIFT's two gap rules (a preset's ``rule``)
+# LIFT's gap rules (a preset's ``rule``): the lag rule, and two gates of a capacity against the
+# foes' averaged flow, Harders' formula's or a measured curve's
+RULE_NAMES = {"lag": "lag rule", "harders": "Harders gate", "curve": "curve gate"}
+GATES = ("harders", "curve")
 MINOR = set("m=sw")  # unsignalized connection states that yield
 STOP = set("sw")  # ... and that stop first
 DIRECTIONS = {"s": "straight", "l": "left", "L": "left", "t": "uturn", "r": "right", "R": "right"}
@@ -93,19 +97,39 @@ def harders(major: float, critical_gap: float, follow_up: float) -> float:
     return major * math.exp(-major * critical_gap) / -math.expm1(-major * follow_up)
 
 
-def gate_time(previous: float, foes, lanes: int, critical_gap: float, follow_up: float, window: float,
-              t: float) -> float:
-    """The Harders gate: the first time s >= ``t`` at which s - ``previous`` is at least the
-    headway of Harders' capacity (over ``lanes``, each one ``follow_up``) against the foes'
-    flow at s, each foe (rate veh/s, at time) an exponential average over ``window`` that
-    only decays after its time. The flow only decays between foe crossings (each reschedules
-    the head), so the headway only shrinks with s: the time is bracketed by doubling steps of
-    the window (a heavy flow's headway can be astronomically long until it has decayed),
-    then found by bisection, to a microsecond."""
+def lane_capacity(critical_gap: float, follow_up: float, curve=()):
+    """A yielding lane's capacity (veh/s) as a function of its foes' flow (veh/s): the
+    ``curve`` ((major flows, capacities), veh/s, rising flows, capacities never rising;
+    linear between its points and held beyond them) where there is one, else Harders'
+    formula."""
+    if not curve:
+        return lambda major: harders(major, critical_gap, follow_up)
+    flows, capacities = curve
+
+    def capacity(major: float) -> float:
+        k = bisect.bisect_right(flows, major)
+        if k == 0:
+            return capacities[0]
+        if k == len(flows):
+            return capacities[-1]
+        share = (major - flows[k - 1]) / (flows[k] - flows[k - 1])
+        return capacities[k - 1] + share * (capacities[k] - capacities[k - 1])
+
+    return capacity
+
+
+def gate_time(previous: float, foes, lanes: int, per_lane, window: float, t: float) -> float:
+    """The gate: the first time s >= ``t`` at which s - ``previous`` is at least the headway
+    of ``lanes`` times a lane's capacity ``per_lane`` (``lane_capacity``) against the foes' flow at
+    s, each foe (rate veh/s, at time) an exponential average over ``window`` that only
+    decays after its time. The flow only decays between foe crossings (each reschedules the
+    head) and the capacity never rises with the flow, so the headway only shrinks with s:
+    the time is bracketed by doubling steps of the window (a heavy flow's headway can be
+    astronomically long until it has decayed), then found by bisection, to a microsecond."""
 
     def late(s: float) -> bool:  # s falls short of the headway
         major = sum(rate * math.exp(-max(0.0, s - at) / window) for rate, at in foes)
-        capacity = lanes * harders(major, critical_gap, follow_up)
+        capacity = lanes * per_lane(major)
         return capacity <= 0.0 or s - previous < 1.0 / capacity - 1e-9
 
     if not late(t):

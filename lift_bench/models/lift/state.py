@@ -149,7 +149,8 @@ class Turn:
     right: object = None  # its ``priority.Yield`` (None: it does not yield)
     critical_gap: float = 0.0
     follow_up: float = 0.0  # per lane count already
-    gate: bool = False  # the ``harders`` rule: a capacity gate, not the lag rule
+    gate: bool = False  # a gate (``harders`` or ``curve``), not the lag rule
+    capacity: object = None  # a gate's capacity per lane against its foes' flow (``priority.lane_capacity``)
     lag: float = 0.0  # least time after the last foe's crossing (s): the lag rule's critical gap, the gate's min_lag
     lanes: int = 1
     from_lanes: frozenset = frozenset()  # the lanes of its link it leaves from (empty: every lane)

@@ -27,7 +27,7 @@ DIRECTION_WORDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R":
 
 
 def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAMES) -> list[str]:
-    """``gaps`` (direction -> critical gap, follow-up, approach delay, rule, least lag; None: lift and lwr do not
+    """``gaps`` (direction -> critical gap, follow-up, approach delay, rule, least lag, ...; None: lift and lwr do not
     yield); ``rule_names``: what the model calls each rule (lwr's "harders" is Harders'
     capacity, not LIFT's gate)."""
     net = sumolib.net.readNet(str(net_file), withPrograms=True)
@@ -44,10 +44,10 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
             out.append(f"{what}: lift and lwr have no yielding and serve them as unhindered, so a difference on "
                        "these links is a model limitation, not a bug")
         else:
-            table = ", ".join(f"{d} ({rule_names[rule]})" if rule == "curve" else
-                              f"{d} {c:g} s / {f:g} s ({rule_names[rule]}"
+            table = ", ".join((f"{d} ({rule_names[rule]}" if rule == "curve" else
+                               f"{d} {c:g} s / {f:g} s ({rule_names[rule]}")
                               + (f", at least {lag:g} s after the last major vehicle" if lag else "") + ")"
-                              for d, (c, f, _, rule, lag) in gaps.items())
+                              for d, (c, f, _, rule, lag, *_) in gaps.items())
             out.append(f"{what}: lift and lwr yield there too, by gap acceptance against the movements SUMO's "
                        f"right of way puts first (critical gap / follow-up and the model's rule, per kind: {table}; "
                        "lwr's is Harders' capacity, or the preset's capacity curve where it has one, which calibrate "
