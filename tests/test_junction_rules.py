@@ -293,6 +293,21 @@ def test_gate_by_hand(crossing, rule):
     assert after[0] - major < 6.8
 
 
+def test_a_curve_is_corrected_by_lifts_own_run():
+    """Each point of a curve gate's curve is scaled by micro's capacity over LIFT's at its
+    flow, then kept from rising with the flow; a curve with another number of points than
+    the flows, or a flow where LIFT passed nothing and micro some, is not corrected."""
+    from lift_bench.calibration.movements import corrected_curve
+
+    curve = ((0.0, 1400.0), (300.0, 800.0), (600.0, 300.0), (900.0, 100.0))
+    micro, lift = [1400.0, 700.0, 330.0, 0.0], [1400.0, 800.0, 300.0, 50.0]
+    assert corrected_curve(curve, micro, lift) == ((0.0, 1400.0), (300.0, 700.0), (600.0, 330.0), (900.0, 0.0))
+    assert corrected_curve(curve, micro, [1400.0, 500.0, 100.0, 50.0]) == (
+        (0.0, 1400.0), (300.0, 1120.0), (600.0, 990.0), (900.0, 0.0))
+    assert corrected_curve(curve[:3], micro, lift) == ()
+    assert corrected_curve(curve, [1400.0, 700.0, 330.0, 10.0], [1400.0, 800.0, 300.0, 0.0]) == ()
+
+
 def test_a_curve_gate_needs_its_curve():
     assert "needs a curve" in Gap(critical_gap=6.8, follow_up=2.5, rule="curve").validate()
     assert Gap(critical_gap=6.8, follow_up=2.5, rule="curve", min_lag=2.0, curve=[[0, 1440], [600, 360]]).validate() is None

@@ -57,6 +57,10 @@ FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major
 # against the averaged major flow, fitted as lwr's is) without and with that least lag
 LIFT_RULES = ("lag", "harders", "curve", "curve+lag")
 PRESET_RULE = {"lag": "lag", "harders": "harders", "curve": "curve", "curve+lag": "curve"}  # the preset's ``rule``
+# the curve gate's corrections by LIFT's own runs (``corrected_curve``): its curve is fitted on
+# a replay of the gate's integral, which leaves out LIFT's whole vehicles and, with the least
+# lag, the lag; each pass scales it by micro's capacity over LIFT's at each flow
+CURVE_PASSES = 2
 CONTROLS = ("signalized", "permissive", "priority", "minor")
 
 
@@ -187,13 +191,15 @@ class Row:
                                                  else f" {gap:.1f}/{follow:.1f}")
         return what + (f", lag >= {lag:g}{s}" if lag else "")
 
-    def lift_gap(self, base: Gap, rule: str | None = None) -> Gap:
-        """LIFT's gap parameters with ``rule`` (default: the chosen one), the rest ``base``'s."""
+    def lift_gap(self, base: Gap, rule: str | None = None, curve: tuple | None = None) -> Gap:
+        """LIFT's gap parameters with ``rule`` (default: the chosen one) and, for a curve gate,
+        ``curve`` (default: ``lift_curve``), the rest ``base``'s."""
         rule = rule or self.lift_rule
         gap, follow, lag = self.lift_rule_gaps(rule)
+        curve = self.lift_curve if curve is None else curve
         return dataclasses.replace(base, critical_gap=round(gap, 2), follow_up=round(follow, 2),
                                    rule=PRESET_RULE[rule], min_lag=lag,
-                                   curve=[list(p) for p in self.lift_curve] if rule.startswith("curve") else [])
+                                   curve=[list(p) for p in curve] if rule.startswith("curve") else [])
 
     def record(self) -> dict:
         t = self.type
@@ -346,7 +352,9 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
     run on the type's test junctions with each of its fitted rules (``LIFT_RULES``, its gaps
     for the type's kind), and the rule whose counts are nearer micro's (``misfit``: the largest
     error of a flow's mean, relative, at least 3 % of the free capacity) kept in
-    ``Row.lift_rule``, each rule's misfit in ``Row.lift_misfits``. The replays that fitted
+    ``Row.lift_rule``, each rule's misfit in ``Row.lift_misfits``; a curve gate's curve is
+    corrected by those runs ``CURVE_PASSES`` times (``corrected_curve``), its best kept in
+    ``Row.lift_curve`` if it is chosen. The replays that fitted
     the rules choose first (``_fit_gap_rules``), but they leave out what LIFT adds (its
     headway clock, its green and room checks), and on the test city's minor turnaround the
     two disagreed: the replay chose the gate, 37 and 42 % short at 300 and 600 veh/h in
@@ -360,12 +368,39 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
         kind = gap_kind(row.type.direction, False)
         runs = [(None, micro * measured / 3600.0) for micro in row.capacities.values() for _ in seeds]
         base = getattr(lift.gaps, kind)
+        curves = {}
         for rule in LIFT_RULES if row.lift_curve else LIFT_RULES[:2]:
-            trial = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, **{kind: row.lift_gap(base, rule)}))
-            counts = _minor_counts(row, lambda built: lift_model.simulate(built, trial, horizon)[1], table.flows,
-                                   folder, seeds, warmup, horizon)
-            row.lift_misfits[rule] = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds))
+            curve = row.lift_curve
+            for _ in range(1 + CURVE_PASSES if rule.startswith("curve") else 1):
+                gap = row.lift_gap(base, rule, curve)
+                trial = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, **{kind: gap}))
+                counts = _minor_counts(row, lambda built: lift_model.simulate(built, trial, horizon)[1], table.flows,
+                                       folder, seeds, warmup, horizon)
+                score = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds))
+                if score < row.lift_misfits.get(rule, math.inf):
+                    row.lift_misfits[rule], curves[rule] = score, curve
+                curve = corrected_curve(curve, list(row.capacities.values()),
+                                        [float(np.mean(counts[q])) / measured * 3600.0 for q in table.flows])
+                if not curve:
+                    break
         row.lift_rule = min(row.lift_misfits, key=lambda r: (row.lift_misfits[r], r != row.lift_rule))
+        if row.lift_rule.startswith("curve"):
+            row.lift_curve = curves[row.lift_rule]
+
+
+def corrected_curve(curve, micro, lift) -> tuple:
+    """A curve gate's curve corrected by LIFT's own run on the test junction: each point's
+    capacity times micro's capacity over LIFT's at its flow (the curve has one point per
+    test flow, in order, each at that flow's averaged major flow), then never rising with
+    the flow; () where it has not one point per flow or LIFT passed nothing at a flow
+    micro passed some."""
+    if len(curve) != len(micro) or any(b <= 0.0 < a for a, b in zip(micro, lift)):
+        return ()
+    out, least = [], math.inf
+    for (q, c), a, b in zip(curve, micro, lift):
+        least = min(least, c * a / b if b > 0.0 else 0.0)
+        out.append((q, round(least, 1)))
+    return tuple(out)
 
 
 def _minor_counts(row: Row, simulate, flows, folder: Path, seeds, warmup: float,
