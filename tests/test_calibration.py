@@ -66,8 +66,12 @@ def test_the_recovery_share_from_mixed_discharges_by_hand():
         out.append((t + 9.0, False))  # after a gap: not in the discharge
         return onset, out
 
-    excess = behind_turner_excess([green(0.0), green(100.0)], 1.5, skip=4)
+    excess = behind_turner_excess([green(0.0), green(100.0)], 1.5, 4, skip=4)
     assert excess == pytest.approx({1: 0.4, 2: 0.2, 3: 0.1})
+    # a straight vehicle out of the scheduled order (a fifth after a turner, every fourth turning) is not counted
+    late = (200.0, green(200.0)[1][:16] + [(green(200.0)[1][15][0] + 1.5, False), (green(200.0)[1][15][0] + 3.0, False)])
+    assert behind_turner_excess([green(0.0), green(100.0), late], 1.5, 4, skip=4) == pytest.approx(excess)
+    assert 4 in behind_turner_excess([late], 1.5, 8, skip=4)
     assert recovery_share(excess) == pytest.approx(0.5, abs=0.01)
     assert recovery_share({1: -0.1, 2: 0.0}) == 0.0
 

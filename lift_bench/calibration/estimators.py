@@ -139,12 +139,16 @@ def standing_queue(greens: list[Green]) -> tuple[Estimate, Estimate]:
     return _estimate(offsets), _estimate(spacings)
 
 
-def behind_turner_excess(greens, saturation: float, skip: int = 6, gap: float = 4.0) -> dict[int, float]:
+def behind_turner_excess(greens, saturation: float, every: int, skip: int = 6,
+                         gap: float = 4.0) -> dict[int, float]:
     """From mixed discharges (per green, its crossings in order as (time, whether a
-    turner)): for a straight vehicle k vehicles behind the last turner (1: right behind it),
-    its mean headway over ``saturation`` (a pure straight stream's). Only inside a
-    discharge: from the ``skip``-th vehicle of a green on (past the start-up), each headway
-    under ``gap`` s."""
+    turner)), every ``every``-th vehicle scheduled to turn: for a straight vehicle k
+    vehicles behind the last turner (1: right behind it), its mean headway over
+    ``saturation`` (a pure straight stream's). Only inside a discharge: from the
+    ``skip``-th vehicle of a green on (past the start-up), each headway under ``gap`` s, and
+    k below ``every``: a straight vehicle ``every`` or more behind one crossed out of the
+    order the test scheduled (on an OpenStreetMap cut, micro's test once had one 5 behind
+    at 1.24 s over the pure stream, which alone took the fitted share to its 0.95 bound)."""
     by_k: dict[int, list[float]] = {}
     for _onset, crossings in greens:
         last = None  # index of the last turner
@@ -152,7 +156,7 @@ def behind_turner_excess(greens, saturation: float, skip: int = 6, gap: float = 
             if turner:
                 last = i
                 continue
-            if i < skip or last is None or t - crossings[i - 1][0] >= gap:
+            if i < skip or last is None or i - last >= every or t - crossings[i - 1][0] >= gap:
                 continue
             by_k.setdefault(i - last, []).append(t - crossings[i - 1][0] - saturation)
     return {k: float(np.mean(v)) for k, v in sorted(by_k.items())}

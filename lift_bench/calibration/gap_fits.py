@@ -195,12 +195,12 @@ def fit_capacity_curve(runs, start: float, end: float, window: float, lanes: int
     return tuple((float(q), round(float(c), 1)) for q, c in zip(knots, capacities))
 
 
-def misfit(counts, runs, seeds: int) -> float:
+def misfit(counts, runs, seeds: int, floor: float = GATE_FLOOR) -> float:
     """How far a rule's replayed counts are from micro's over ``runs`` (in order of major
     flow, ``seeds`` runs each): the largest error of the mean count of a flow, relative to
-    ``_relative``'s scale."""
+    ``_relative``'s scale (at least ``floor`` of the largest count)."""
     model, observed = _means(counts, seeds), _means([count for _, count in runs], seeds)
-    return float(np.max(np.abs(model - observed) / _relative(observed, GATE_FLOOR)))
+    return float(np.max(np.abs(model - observed) / _relative(observed, floor)))
 
 
 def fit_lag_rule(runs, start: float, end: float, lanes: int = 1) -> tuple[float, float]:

@@ -61,6 +61,12 @@ PRESET_RULE = {"lag": "lag", "harders": "harders", "curve": "curve", "curve+lag"
 # a replay of the gate's integral, which leaves out LIFT's whole vehicles and, with the least
 # lag, the lag; each pass scales it by micro's capacity over LIFT's at each flow
 CURVE_PASSES = 2
+# LIFT's own runs choose its rule by the largest relative error of a flow's capacity, at
+# least 1 % of the free capacity (14 veh/h on one lane): the saturated end, where micro
+# passes a handful of vehicles, still counts. With the fits' 3 % the test city's right turn
+# joining took the curve gate, within 2.6 % to 1 500 veh/h but 8.0 against micro's 6.7 veh/h
+# at 1 800 (+19 %), over the gate's 7.3 % at most
+CHOICE_FLOOR = 0.01
 CONTROLS = ("signalized", "permissive", "priority", "minor")
 
 
@@ -298,7 +304,8 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
     table = Table(rows, reference, tuple(flows), signal[1], mixed)
     if mixed is not None:
         pure = table.row(mixed[0]).saturation_headway
-        table.behind_turner = behind_turner_excess([g for s in seeds for g in results[("mixed", s)]], pure)
+        table.behind_turner = behind_turner_excess([g for s in seeds for g in results[("mixed", s)]], pure,
+                                                   MIXED_EVERY)
         table.recovery = recovery_share(table.behind_turner)
     return table
 
@@ -351,7 +358,7 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
     """Per yielding type not at a permissive green (which keeps the lag rule), LIFT itself
     run on the type's test junctions with each of its fitted rules (``LIFT_RULES``, its gaps
     for the type's kind), and the rule whose counts are nearer micro's (``misfit``: the largest
-    error of a flow's mean, relative, at least 3 % of the free capacity) kept in
+    error of a flow's mean, relative, at least ``CHOICE_FLOOR`` of the free capacity) kept in
     ``Row.lift_rule``, each rule's misfit in ``Row.lift_misfits``; a curve gate's curve is
     corrected by those runs ``CURVE_PASSES`` times (``corrected_curve``), its best kept in
     ``Row.lift_curve`` if it is chosen. The replays that fitted
@@ -376,7 +383,7 @@ def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmu
                 trial = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, **{kind: gap}))
                 counts = _minor_counts(row, lambda built: lift_model.simulate(built, trial, horizon)[1], table.flows,
                                        folder, seeds, warmup, horizon)
-                score = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds))
+                score = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds), CHOICE_FLOOR)
                 if score < row.lift_misfits.get(rule, math.inf):
                     row.lift_misfits[rule], curves[rule] = score, curve
                 curve = corrected_curve(curve, list(row.capacities.values()),
