@@ -100,11 +100,12 @@ def harders(major: float, critical_gap: float, follow_up: float) -> float:
 def lane_capacity(critical_gap: float, follow_up: float, curve=()):
     """A yielding lane's capacity (veh/s) as a function of its foes' flow (veh/s): the
     ``curve`` ((major flows, capacities), veh/s, rising flows, capacities never rising;
-    linear between its points and held beyond them) where there is one, else Harders'
-    formula."""
-    if not curve:
+    linear between its points and held beyond them, as ``np.interp`` computes it, to the
+    last bit) where there is one, else Harders' formula. LIFT's gates and lwr's yielding
+    movements both take it."""
+    if not len(curve):
         return lambda major: harders(major, critical_gap, follow_up)
-    flows, capacities = curve
+    flows, capacities = (tuple(float(v) for v in side) for side in curve)
 
     def capacity(major: float) -> float:
         k = bisect.bisect_right(flows, major)
@@ -112,8 +113,8 @@ def lane_capacity(critical_gap: float, follow_up: float, curve=()):
             return capacities[0]
         if k == len(flows):
             return capacities[-1]
-        share = (major - flows[k - 1]) / (flows[k] - flows[k - 1])
-        return capacities[k - 1] + share * (capacities[k] - capacities[k - 1])
+        slope = (capacities[k] - capacities[k - 1]) / (flows[k] - flows[k - 1])
+        return slope * (major - flows[k - 1]) + capacities[k - 1]
 
     return capacity
 

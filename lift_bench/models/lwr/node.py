@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..lift.priority import harders
+from ..lift.priority import lane_capacity
 
 EPS = 1e-9
 NO_LINK = -1  # a route's end: the network's exit, which never restricts
@@ -20,12 +20,10 @@ NO_LINK = -1  # a route's end: the network's exit, which never restricts
 def yield_capacity(kind: str, gaps: dict, curves: dict):
     """The capacity (veh/s per lane) of a yielding movement of ``kind`` against its foes'
     flow (veh/s): its capacity curve (``curves[kind]``: major flows, capacities, veh/s;
-    linear between, held beyond), else Harders' formula with its ``gaps``."""
-    if kind in curves:
-        flows, capacities = curves[kind]
-        return lambda major: float(np.interp(major, flows, capacities))
+    linear between, held beyond), else Harders' formula with its ``gaps``
+    (``priority.lane_capacity``, LIFT's gates')."""
     critical_gap, follow_up = gaps[kind][:2]
-    return lambda major: harders(major, critical_gap, follow_up)
+    return lane_capacity(critical_gap, follow_up, curves.get(kind, ()))
 
 
 def shares(pieces, total: float) -> dict:
