@@ -297,7 +297,7 @@ def test_a_curve_is_corrected_by_lifts_own_run():
     """Each point of a curve gate's curve is scaled by micro's capacity over LIFT's at its
     flow, then kept from rising with the flow; a curve with another number of points than
     the flows, or a flow where LIFT passed nothing and micro some, is not corrected."""
-    from lift_bench.calibration.movements import corrected_curve
+    from lift_bench.calibration.model_runs import corrected_curve
 
     curve = ((0.0, 1400.0), (300.0, 800.0), (600.0, 300.0), (900.0, 100.0))
     micro, lift = [1400.0, 700.0, 330.0, 0.0], [1400.0, 800.0, 300.0, 50.0]
@@ -764,8 +764,8 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
     lag, the curve gate with it): ``choose_lift_rules`` runs LIFT with each and keeps that
     one (misfit 0), whichever the replays had chosen, and every other's misfit is larger."""
     from lift_bench.calibration.junctions import MODELS, _route_lines, major_routes, models_feed
-    from lift_bench.calibration.movements import (MovementType, Row, Table, _gap_folder, _minor_counts,
-                                                  choose_lift_rules)
+    from lift_bench.calibration.model_runs import _minor_counts, choose_lift_rules
+    from lift_bench.calibration.movements import MovementType, Row, Table, gap_folder
     from lift_bench.models import lift_model
     from lift_bench.presets import load_preset
 
@@ -780,7 +780,7 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
         departures = [(float(t), f"m{k}", "minor", 0) for k, t in enumerate(np.arange(0.0, horizon, 1.0))]
         departures += [(round(float(t), 2), f"W{k}", "majorW", 0) for k, t in enumerate(majors[majors < horizon])]
         departures.sort()
-        folder = tmp_path / _gap_folder(kind, q, 1)
+        folder = tmp_path / gap_folder(kind, q, 1)
         built = build(folder, m, CAR, _route_lines(routes, departures), None, horizon)
         crossings = {vid: t + 8.0 for t, vid, route, _ in departures if route != "minor"}
         models_feed(built, folder / MODELS, CAR, routes, departures, crossings)

@@ -1,7 +1,7 @@
 """The movement table: SUMO micro measured on test junctions rebuilt from a network's own
 movement types (``liftbench calibrate`` on a grid, a user's network or an OpenStreetMap
-city), with LIFT's gap rules fitted to it and chosen by LIFT's own runs there;
-``network_preset`` derives the preset from it.
+city), with LIFT's gap rules fitted to it (``model_runs`` chooses among them by LIFT's own
+runs there); ``network_preset`` derives the preset from it.
 
 A network's movements are grouped by direction (straight, left, right, uturn) and control
 (signalized: a protected green; permissive: a green 'g' that yields; priority: the major
@@ -24,7 +24,8 @@ internal lane, length and speed. On it micro is measured four ways:
   Harders curve fitted to it (lwr's ``gaps``), each of LIFT's rules fitted on the major
   crossings micro's minor stream saw (the lag rule, the Harders gate with a least lag, the
   capacity curve of the curve gate), the nearest chosen by LIFT's own runs (LIFT's
-  ``gaps``), with LIFT's and lwr's own capacities on the same test junction beside it.
+  ``gaps``; ``model_runs``, which also runs LIFT and lwr on the same test junction beside
+  micro).
 
 Nothing here reads a run's results.
 """
@@ -41,14 +42,14 @@ from pathlib import Path
 import numpy as np
 
 from ..models.lift.kinematics import speed_change_delay
-from ..models.lift.priority import DIRECTIONS, MINOR, RULE_NAMES, gap_kind
-from ..presets import Gap, LiftParams, MicroParams, ModelParams
+from ..models.lift.priority import DIRECTIONS, MINOR, RULE_NAMES
+from ..presets import Gap, MicroParams
 from ..sumo_tools import internal_path, road_edges, road_lanes, road_movements
 from .derive import Measured, measure
 from .estimators import behind_turner_excess, recovery_share, startup_headways
 from .gap_fits import (fit_capacity_curve, fit_gaps, fit_gate_lag, fit_gate_rule, fit_lag_rule, gate_lag_counts,
                        harders, lag_rule_counts, misfit)
-from .junctions import (MIXED_EVERY, MODELS, JunctionMovement, Vehicle, free_flow, gap_acceptance, mixed_saturation,
+from .junctions import (MIXED_EVERY, JunctionMovement, Vehicle, free_flow, gap_acceptance, mixed_saturation,
                         saturation)
 
 FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major stream
@@ -57,16 +58,6 @@ FLOWS = (0.0, 300.0, 600.0, 900.0, 1200.0, 1500.0, 1800.0)  # veh/h of the major
 # against the averaged major flow, fitted as lwr's is) without and with that least lag
 LIFT_RULES = ("lag", "harders", "curve", "curve+lag")
 PRESET_RULE = {"lag": "lag", "harders": "harders", "curve": "curve", "curve+lag": "curve"}  # the preset's ``rule``
-# the curve gate's corrections by LIFT's own runs (``corrected_curve``): its curve is fitted on
-# a replay of the gate's integral, which leaves out LIFT's whole vehicles and, with the least
-# lag, the lag; each pass scales it by micro's capacity over LIFT's at each flow
-CURVE_PASSES = 2
-# LIFT's own runs choose its rule by the largest relative error of a flow's capacity, at
-# least 1 % of the free capacity (14 veh/h on one lane): the saturated end, where micro
-# passes a handful of vehicles, still counts. With the fits' 3 % the test city's right turn
-# joining took the curve gate, within 2.6 % to 1 500 veh/h but 8.0 against micro's 6.7 veh/h
-# at 1 800 (+19 %), over the gate's 7.3 % at most
-CHOICE_FLOOR = 0.01
 CONTROLS = ("signalized", "permissive", "priority", "minor")
 
 
@@ -163,7 +154,7 @@ class Row:
     gate_follow_up: float = math.nan  # s, the same
     gate_min_lag: float = math.nan  # s, the gate's least lag after a major vehicle, fitted with its critical gap
     lift_rule: str = ""  # LIFT's rule nearer micro's crossings (``LIFT_RULES``): replayed, then LIFT's own runs
-    lift_misfits: dict = field(default_factory=dict)  # rule -> LIFT's own runs' misfit (``choose_lift_rules``)
+    lift_misfits: dict = field(default_factory=dict)  # rule -> LIFT's own runs' misfit (``model_runs.choose_lift_rules``)
     lift_curve: tuple = ()  # (averaged major flow, capacity per lane), veh/h: LIFT's curve gate's, as lwr's
     lwr_curve: tuple = ()  # (averaged major flow, capacity per lane), veh/h: lwr's, fitted on micro's major crossings
     capacities: dict = field(default_factory=dict)  # major flow (veh/h) -> micro capacity (veh/h)
@@ -271,7 +262,7 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
             for q in flows:
                 for seed in seeds:
                     tasks[("gap", name, q, seed)] = (gap_acceptance, (t.test(), vehicle, micro,
-                                                                      folder / _gap_folder(t, q, seed), seed, q,
+                                                                      folder / gap_folder(t, q, seed), seed, q,
                                                                       warmup, measured))
     mixed = mixed_pair(types)
     if mixed is not None:
@@ -354,96 +345,5 @@ def _fit_gap_rules(row: Row, runs: list, flows, seeds: int, warmup: float, measu
     row.lwr_curve = fit_capacity_curve(crossings, warmup, end, lwr_window, t.lanes, seeds)
 
 
-def choose_lift_rules(table: Table, lift: LiftParams, folder: Path, seeds, warmup: float, measured: float) -> None:
-    """Per yielding type not at a permissive green (which keeps the lag rule), LIFT itself
-    run on the type's test junctions with each of its fitted rules (``LIFT_RULES``, its gaps
-    for the type's kind), and the rule whose counts are nearer micro's (``misfit``: the largest
-    error of a flow's mean, relative, at least ``CHOICE_FLOOR`` of the free capacity) kept in
-    ``Row.lift_rule``, each rule's misfit in ``Row.lift_misfits``; a curve gate's curve is
-    corrected by those runs ``CURVE_PASSES`` times (``corrected_curve``), its best kept in
-    ``Row.lift_curve`` if it is chosen. The replays that fitted
-    the rules choose first (``_fit_gap_rules``), but they leave out what LIFT adds (its
-    headway clock, its green and room checks), and on the test city's minor turnaround the
-    two disagreed: the replay chose the gate, 37 and 42 % short at 300 and 600 veh/h in
-    LIFT's runs, where the lag rule is 19 and 40 % short."""
-    from ..models import lift_model
-
-    horizon = warmup + measured
-    for row in table.rows:
-        if not row.capacities or row.type.control == "permissive":
-            continue
-        kind = gap_kind(row.type.direction, False)
-        runs = [(None, micro * measured / 3600.0) for micro in row.capacities.values() for _ in seeds]
-        base = getattr(lift.gaps, kind)
-        curves = {}
-        for rule in LIFT_RULES if row.lift_curve else LIFT_RULES[:2]:
-            curve = row.lift_curve
-            for _ in range(1 + CURVE_PASSES if rule.startswith("curve") else 1):
-                gap = row.lift_gap(base, rule, curve)
-                trial = dataclasses.replace(lift, gaps=dataclasses.replace(lift.gaps, **{kind: gap}))
-                counts = _minor_counts(row, lambda built: lift_model.simulate(built, trial, horizon)[1], table.flows,
-                                       folder, seeds, warmup, horizon)
-                score = misfit([n for q in table.flows for n in counts[q]], runs, len(seeds), CHOICE_FLOOR)
-                if score < row.lift_misfits.get(rule, math.inf):
-                    row.lift_misfits[rule], curves[rule] = score, curve
-                curve = corrected_curve(curve, list(row.capacities.values()),
-                                        [float(np.mean(counts[q])) / measured * 3600.0 for q in table.flows])
-                if not curve:
-                    break
-        row.lift_rule = min(row.lift_misfits, key=lambda r: (row.lift_misfits[r], r != row.lift_rule))
-        if row.lift_rule.startswith("curve"):
-            row.lift_curve = curves[row.lift_rule]
-
-
-def corrected_curve(curve, micro, lift) -> tuple:
-    """A curve gate's curve corrected by LIFT's own run on the test junction: each point's
-    capacity times micro's capacity over LIFT's at its flow (the curve has one point per
-    test flow, in order, each at that flow's averaged major flow), then never rising with
-    the flow; () where it has not one point per flow or LIFT passed nothing at a flow
-    micro passed some."""
-    if len(curve) != len(micro) or any(b <= 0.0 < a for a, b in zip(micro, lift)):
-        return ()
-    out, least = [], math.inf
-    for (q, c), a, b in zip(curve, micro, lift):
-        least = min(least, c * a / b if b > 0.0 else 0.0)
-        out.append((q, round(least, 1)))
-    return tuple(out)
-
-
-def _minor_counts(row: Row, simulate, flows, folder: Path, seeds, warmup: float,
-                  horizon: float) -> dict[float, list]:
-    """Per major flow, the minor vehicles a model (``simulate``: a built test junction ->
-    its result) lets arrive after the warm-up on each seed's test junction."""
-    from ..scenarios.common import BuiltScenario
-
-    counts: dict[float, list] = defaultdict(list)
-    for q in flows:
-        for seed in seeds:
-            result = simulate(BuiltScenario("j", folder / _gap_folder(row.type, q, seed) / MODELS, horizon, seed))
-            counts[q].append(sum(1 for d, t in zip(result.departures, result.arrived)
-                                 if d.id.startswith("m") and t is not None and t >= warmup))
-    return counts
-
-
-def model_capacities(table: Table, params: ModelParams, folder: Path, seeds, warmup: float,
-                     measured: float) -> None:
-    """LIFT's and lwr's capacities on every yielding type's test junctions (the ones micro
-    ran on, with its minor departures and its major stream as it reached the junction:
-    ``junctions.models_feed``), into ``Row.models``: minor vehicles arrived per hour after
-    the warm-up (micro counts its stop-line crossings; saturated, both are the capacity)."""
-    from ..models import lift_model, lwr_model
-
-    horizon = warmup + measured
-    models = {"lift": lambda built: lift_model.simulate(built, params.lift, horizon)[1],
-              "lwr": lambda built: lwr_model.simulate(built, params, horizon)[1]}
-    for row in table.rows:
-        if not row.type.yields:
-            continue
-        row.models = {name: {q: float(np.mean(v)) / measured * 3600.0
-                             for q, v in _minor_counts(row, simulate, table.flows, folder, seeds, warmup,
-                                                       horizon).items()}
-                      for name, simulate in models.items()}
-
-
-def _gap_folder(t: MovementType, flow: float, seed: int) -> str:
+def gap_folder(t: MovementType, flow: float, seed: int) -> str:
     return f"gap-{t.direction}-{t.control}-{flow:g}-{seed}"

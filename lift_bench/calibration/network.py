@@ -17,7 +17,8 @@ from ..errors import UserError
 from ..presets import ModelParams
 from ..scenarios import build
 from .junctions import Vehicle
-from .movements import FLOWS, Table, choose_lift_rules, measure_table, model_capacities, movement_types, network_signal
+from .model_runs import choose_lift_rules, model_capacities
+from .movements import FLOWS, Table, measure_table, movement_types, network_signal
 from .network_preset import derive_network
 from .preset_file import provenance_header, write_preset
 
