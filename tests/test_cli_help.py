@@ -39,3 +39,13 @@ def test_the_commands_are_those_the_readme_lists():
 def test_version(capsys):
     assert cli.main(["--version"]) == 0
     assert capsys.readouterr().out.strip() == f"liftbench {__version__}"
+
+
+def test_an_option_names_what_it_takes_in_each_command(capsys):
+    """calibrate's --out is the preset file it writes; run's is the results folder."""
+    shown = {}
+    for command in ("calibrate", "run"):
+        assert cli.main([command, "--help"]) == 0
+        option = next(o for o in _options(capsys.readouterr().out) if o.startswith("--out "))
+        shown[command] = option.split()[1]
+    assert shown == {"calibrate": "FILE", "run": "DIR"}

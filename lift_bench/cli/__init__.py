@@ -43,19 +43,22 @@ METAVARS = {
     "sizes": "SIDES", "scheduler": "ADDRESS", "sigma": "X", "edges": "EDGES", "ref": "MODEL",
     "scenario": "SCENARIO", "target": "TARGET", "route": "EDGES", "uxsim_core": "CORE", "gap_seconds": "SECONDS",
 }
+# where one command's option of that name is something else: calibrate's --out is the preset file
+COMMAND_METAVARS = {("calibrate", "out"): "FILE"}
 
 
 def command():
     """The click command of the app, with the metavars above (typer would show the
     Python type)."""
     group = typer.main.get_command(app)
-    for sub in group.commands.values():
+    for name, sub in group.commands.items():
         for param in sub.params:
+            metavar = COMMAND_METAVARS.get((name, param.name)) or METAVARS.get(param.name, param.name.upper())
             if param.param_type_name == "argument":
-                param.metavar = METAVARS.get(param.name, param.name.upper())
+                param.metavar = metavar
                 param.display_type_rich = lambda ctx: None  # the name says it: no "<str>" after it
             elif not param.is_flag:
-                param.metavar = METAVARS.get(param.name, param.name.upper())
+                param.metavar = metavar
     return group
 
 
