@@ -810,7 +810,8 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
 def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_would_pass(tmp_path):
     """A two-lane approach whose turns have lanes of their own gets the note that lwr keeps
     one queue per edge (SUMO's vehicles pass a waiting turner on another lane, and LIFT's
-    pass one held yielding); a one-lane approach does not."""
+    pass one held yielding) and that neither model chooses lanes; a one-lane approach does
+    not."""
     from lift_bench.models.lift.unmodelled import notes
 
     said = {}
@@ -820,6 +821,7 @@ def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_wou
         said[lanes] = [n for n in notes(net) if "one queue per edge" in n]
     assert not said[1]
     assert len(said[2]) == 1 and "lane 0: " in said[2][0] and "lane 1: " in said[2][0], said[2]
+    assert "neither chooses lanes" in said[2][0]  # SUMO's strategic lane choice, which LIFT and lwr lack
 
 
 def _turn_lane_net(folder: Path, lanes: int, state: str | None = None) -> Path:

@@ -4,7 +4,7 @@ Both serve every movement as soon as its signal is green and the next link has r
 merge competing movements first come, first served (LIFT) or by capacity shares (lwr). lwr
 keeps one queue per link, so a vehicle held at its movement holds those behind it on every
 lane; LIFT lets a vehicle pass one held yielding or before a full link on a lane the held
-one does not use.
+one does not use. Neither chooses lanes: a link's room is all its lanes'.
 SUMO's models make some movements yield: permissive greens (``g``, e.g. a left turn
 through oncoming traffic) and minor links at unsignalized junctions. Both also run every
 signal's first program as fixed-time, where SUMO may run it actuated.
@@ -62,7 +62,11 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
                    "SUMO's pass it on another lane; lift lets one that does not yield pass a vehicle held yielding "
                    "or before a full edge on a lane the held one's movement does not use, but not one held at a red "
                    "of its own; where such vehicles wait often, lwr can queue far more than micro (a netgenerate 4 x "
-                   "4 grid of two-lane roads with permissive lefts: lwr +194 % of micro's vehicle-hours, lift -5.5 %)")
+                   "4 grid of two-lane roads with permissive lefts: lwr +194 % of micro's vehicle-hours, lift -5.5 %); "
+                   "and neither chooses lanes: an edge's room and its straight traffic's capacity are all its lanes', "
+                   "where SUMO's vehicles keep to the lanes their turns further on need, so that one lane can fill "
+                   "and spill back while the others stay empty (a three-lane arterial of Luxembourg's OSM import: "
+                   "lift +5.7 % of micro's vehicle-hours before micro's first deadlock)")
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
