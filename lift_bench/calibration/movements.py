@@ -164,22 +164,17 @@ class Row:
         """The fitted Harders curve (veh/h, over the type's lanes) at major flows (veh/h)."""
         return self.type.lanes * harders(flows, self.critical_gap, self.follow_up)
 
-    @property
-    def lift_gaps(self) -> tuple[float, float, float]:
-        """(critical gap, follow-up, least lag) of LIFT's chosen rule (the lag rule's: 0; a
-        curve gate's critical gap and follow-up are the Harders gate's, which it uses only
-        after a foe's green onset)."""
-        return self.lift_rule_gaps(self.lift_rule)
-
     def lift_rule_gaps(self, rule: str) -> tuple[float, float, float]:
-        """(critical gap, follow-up, least lag) with LIFT's ``rule`` (one of ``LIFT_RULES``)."""
+        """(critical gap, follow-up, least lag) with LIFT's ``rule`` (one of ``LIFT_RULES``;
+        the lag rule's least lag: 0; a curve gate's critical gap and follow-up are the Harders
+        gate's, which it uses only after a foe's green onset)."""
         if rule == "lag":
             return self.lag_critical_gap, self.lag_follow_up, 0.0
         return self.gate_critical_gap, self.gate_follow_up, 0.0 if rule == "curve" else self.gate_min_lag
 
     def lift_rule_text(self, units: bool = False) -> str:
         """LIFT's chosen rule in words, with its parameters (``units``: named, in s)."""
-        gap, follow, lag = self.lift_gaps
+        gap, follow, lag = self.lift_rule_gaps(self.lift_rule)
         s = " s" if units else ""
         if self.lift_rule.startswith("curve"):
             what = f"{RULE_NAMES['curve']} of {len(self.lift_curve)} points"
