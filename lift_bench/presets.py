@@ -236,6 +236,23 @@ class LiftParams:
             "it, not only the next (calibrate measures it on a mixed stream); 0: only its leader's movement "
             "headway binds it",
     )
+    lane_queues: bool = field(
+        False, doc="a movement that leaves from some of a link's lanes queues in them: its vehicles have those "
+                   "lanes' share of the link's storage and others pass them on the other lanes; on the links "
+                   "before, a vehicle held waits in the lanes leading into them once they are within "
+                   "lane_lookahead (SUMO's strategic lane change), and must use them across stubs shorter than "
+                   "two vehicle lengths (a queued vehicle's); False: a link's lanes are pooled, as in the paper",
+    )
+    lane_lookahead: float = field(
+        10.0, check=between(0.0, 1000.0, " s"),
+        doc="with lane_queues, how far ahead, in seconds at the link's speed (times lookahead_left leftwards, "
+            "plus two vehicle lengths), a vehicle moves to the lanes its route needs: SUMO's LC2013 looks "
+            "10 s x lcStrategic ahead",
+    )
+    lookahead_left: float = field(
+        2.0, check=between(0.1, 10.0),
+        doc="with lane_queues, lane_lookahead's factor for a change leftwards (SUMO's lcLookaheadLeft)",
+    )
     speed_changes: bool = field(
         True, doc="a vehicle loses the time of braking to a movement's lower speed and of accelerating after it, "
                   "and of a start from standing (the vehicles' accel and decel)",

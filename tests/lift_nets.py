@@ -107,6 +107,39 @@ def tee_net(folder: Path, cycle_states, speed: float = 12.5) -> Path:
                                     "connection-files": "t.con.xml", "tllogic-files": "t.tll.xml"})
 
 
+def turn_lane_net(folder: Path, lanes: int, state: str | None = None, upstream: float = 0.0) -> Path:
+    """Approach S (``lanes`` lanes, 200 m, 13.89 m/s) into a signal C: straight on to Nout
+    from every lane, left to Wout from its leftmost lane only; N's one lane straight on to
+    Sout. ``upstream``: a link U of that length before S, lane to lane (0: none). ``state``:
+    C's one phase (None: netconvert's program, to read its link order)."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder.mkdir(parents=True, exist_ok=True)
+    xy = {"c": (0.0, 0.0), "s": (0.0, -200.0), "n": (0.0, 200.0), "w": (-200.0, 0.0)}
+    edges = [("S", "s", "c", lanes), ("Nout", "c", "n", lanes), ("Wout", "c", "w", 1), ("N", "n", "c", 1),
+             ("Sout", "c", "s", 1)]
+    connections = [element("connection", from_="S", to="Nout", fromLane=k, toLane=k) for k in range(lanes)]
+    if upstream:
+        xy["u"] = (0.0, -200.0 - upstream)
+        edges.append(("U", "u", "s", lanes))
+        connections += [element("connection", from_="U", to="S", fromLane=k, toLane=k) for k in range(lanes)]
+    write_xml(folder / "t.nod.xml", "nodes", [element("node", id=k, x=x, y=y, type="traffic_light" if k == "c" else
+                                                      "priority", **({"tl": "C"} if k == "c" else {}))
+                                              for k, (x, y) in xy.items()])
+    write_xml(folder / "t.edg.xml", "edges", [element("edge", id=e, from_=a, to=b, numLanes=n, speed=13.89)
+                                              for e, a, b, n in edges])
+    connections += [element("connection", from_="S", to="Wout", fromLane=lanes - 1, toLane=0),
+                    element("connection", from_="N", to="Sout", fromLane=0, toLane=0)]
+    write_xml(folder / "t.con.xml", "connections", connections)
+    files = {"node-files": "t.nod.xml", "edge-files": "t.edg.xml", "connection-files": "t.con.xml"}
+    if state is not None:
+        write_xml(folder / "t.tll.xml", "tlLogics",
+                  [element("tlLogic", close=False, id="C", type="static", programID="0", offset=0.0),
+                   element("phase", indent=2, duration=1000.0, state=state), "    </tlLogic>"])
+        files["tllogic-files"] = "t.tll.xml"
+    return netconvert(folder, "t", files)
+
+
 def built_scenario(folder: Path, net: Path, departures, horizon: float, length: float = 5.0,
                    min_gap: float = 2.5) -> BuiltScenario:
     """A built scenario of our own on ``net``: a route file with one vehicle type and

@@ -285,6 +285,8 @@ def test_calibrate_on_a_users_network_measures_its_movement_types(tmp_path):
     startup = [float(h) for h in straight["startup_headways_s"].split()]
     assert list(params.lift.startup_headways) == startup and startup and startup[0] > params.lift.tau_f
     assert params.lift.yielding and params.lift.movement_speeds
+    # turns queue in their own lanes, with micro's strategic look-ahead (SUMO's defaults here)
+    assert params.lift.lane_queues and (params.lift.lane_lookahead, params.lift.lookahead_left) == (10.0, 2.0)
     # the mixed stream: a straight vehicle right behind a turner is slowed, and LIFT keeps the
     # share of that slowness the ones further back keep
     mixed = yaml.safe_load(preset.read_text())["provenance"]["mixed_stream"]

@@ -21,7 +21,7 @@ from lift_bench.models.lift.priority import harders as harders_veh_s
 from lift_bench.models.lwr import LwrEngine
 from lift_bench.presets import Gap
 
-from .lift_nets import L_EFF, lift_network, tee_net
+from .lift_nets import L_EFF, lift_network, tee_net, turn_lane_net
 
 TAU_F, TAU_J, REACTION = 1.67, 1.0, 1.0
 GAPS = {"straight": (6.8, 2.5, 1.5, "lag", 0.0, ()), "left": (7.7, 2.9, 0.9, "lag", 0.0, ()), "right": (9.3, 2.5, 1.1, "lag", 0.0, ()),
@@ -810,8 +810,8 @@ def test_calibrate_keeps_the_rule_lifts_own_runs_make_nearer_micro(tmp_path):
 def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_would_pass(tmp_path):
     """A two-lane approach whose turns have lanes of their own gets the note that lwr keeps
     one queue per edge (SUMO's vehicles pass a waiting turner on another lane, and LIFT's
-    pass one held yielding) and that neither model chooses lanes; a one-lane approach does
-    not."""
+    pass one held yielding) and that neither model chooses lanes, or, with LIFT's lane
+    queues, what LIFT does instead; a one-lane approach does not."""
     from lift_bench.models.lift.unmodelled import notes
 
     said = {}
@@ -822,34 +822,10 @@ def test_a_run_says_where_one_queue_per_edge_holds_vehicles_that_other_lanes_wou
     assert not said[1]
     assert len(said[2]) == 1 and "lane 0: " in said[2][0] and "lane 1: " in said[2][0], said[2]
     assert "neither chooses lanes" in said[2][0]  # SUMO's strategic lane choice, which LIFT and lwr lack
-
-
-def _turn_lane_net(folder: Path, lanes: int, state: str | None = None) -> Path:
-    """Approach S (``lanes`` lanes, 200 m, 13.89 m/s) into a signal C: straight on to Nout
-    from every lane, left to Wout from its leftmost lane only; N's one lane straight on to
-    Sout. ``state``: C's one phase (None: netconvert's program, to read its link order)."""
-    from lift_bench.scenarios.common import element, netconvert, write_xml
-
-    folder.mkdir(parents=True, exist_ok=True)
-    xy = {"c": (0.0, 0.0), "s": (0.0, -200.0), "n": (0.0, 200.0), "w": (-200.0, 0.0)}
-    write_xml(folder / "t.nod.xml", "nodes", [element("node", id=k, x=x, y=y, type="traffic_light" if k == "c" else
-                                                      "priority", **({"tl": "C"} if k == "c" else {}))
-                                              for k, (x, y) in xy.items()])
-    edges = [("S", "s", "c", lanes), ("Nout", "c", "n", lanes), ("Wout", "c", "w", 1), ("N", "n", "c", 1),
-             ("Sout", "c", "s", 1)]
-    write_xml(folder / "t.edg.xml", "edges", [element("edge", id=e, from_=a, to=b, numLanes=n, speed=13.89)
-                                              for e, a, b, n in edges])
-    connections = [element("connection", from_="S", to="Nout", fromLane=k, toLane=k) for k in range(lanes)]
-    connections += [element("connection", from_="S", to="Wout", fromLane=lanes - 1, toLane=0),
-                    element("connection", from_="N", to="Sout", fromLane=0, toLane=0)]
-    write_xml(folder / "t.con.xml", "connections", connections)
-    files = {"node-files": "t.nod.xml", "edge-files": "t.edg.xml", "connection-files": "t.con.xml"}
-    if state is not None:
-        write_xml(folder / "t.tll.xml", "tlLogics",
-                  [element("tlLogic", close=False, id="C", type="static", programID="0", offset=0.0),
-                   element("phase", indent=2, duration=200.0, state=state), "    </tlLogic>"])
-        files["tllogic-files"] = "t.tll.xml"
-    return netconvert(folder, "t", files)
+    # with lane queues (calibrate's), lift's part says what it does instead, and its look-ahead
+    (queued,) = [n for n in notes(net, lane_queues=(10.0, 2.0)) if "one queue per edge" in n]
+    assert "lift queues such a movement in its own lanes" in queued and "10 s at the speed limit, x 2 leftwards" in queued
+    assert "neither chooses lanes" not in queued
 
 
 def test_a_vehicle_passes_a_waiting_turner_on_a_lane_the_turner_does_not_use(tmp_path):
@@ -862,9 +838,9 @@ def test_a_vehicle_passes_a_waiting_turner_on_a_lane_the_turner_does_not_use(tmp
 
     crossed = {}
     for lanes in (1, 2):
-        probe = _turn_lane_net(tmp_path / f"probe{lanes}", lanes)
+        probe = turn_lane_net(tmp_path / f"probe{lanes}", lanes)
         state = link_states(probe, {("N", "Sout"), ("S", "Nout")}, {("S", "Wout")})
-        net = read_network(_turn_lane_net(tmp_path / f"lanes{lanes}", lanes, state), L_EFF, TAU_J, 0.0)
+        net = read_network(turn_lane_net(tmp_path / f"lanes{lanes}", lanes, state), L_EFF, TAU_J, 0.0)
         assert net.movements[("S", "Wout")].right is not None and net.movements[("S", "Wout")].lanes == 1
         majors = [Departure(f"N{k}", 2.0 * k, ("N", "Sout")) for k in range(30)]
         minors = [Departure("turner", 10.0, ("S", "Wout")), Departure("straight", 11.0, ("S", "Nout"))]

@@ -62,7 +62,8 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                                startup_headways=list(ref.startup_headways), yellow_is_green=False, yellow_used=0.0,
                                yellow_kinematic=True, queue_starts=True, rear_on_edge=True,
                                recovery=(round(table.recovery, 2) if not math.isnan(table.recovery)
-                                         else base.lift.recovery))
+                                         else base.lift.recovery),
+                               **lane_queues(base.micro.lane_change))
     reasons["lift"] = (f"tau_f = {tau_f:.3f} s, the saturation headway of {fastest.type.direction} "
                        f"{fastest.type.control} movements ({fastest.type.internal_speed:g} m/s), the smallest; "
                        f"tau_j, reaction, start-up headways and stop offset from {ref.type.direction} "
@@ -75,13 +76,30 @@ def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[M
                        f"(per kind the lag rule, the Harders gate with its least lag, or the curve gate with micro's capacity "
                        f"curve, without or with that lag, whichever LIFT's own test runs put nearer micro's), lwr's to "
                        f"Harders' formula, and micro's capacity curve, fitted on the same streams, which lwr runs with"
-                       + _recovery_reason(table))
+                       + _recovery_reason(table)
+                       + _lane_reason(lift))
     speed = ref.type.speed
     net_gap = round(max(ref.saturation_headway - vehicle.effective_length / speed, 0.01), 3)
     meso = dataclasses.replace(base.meso, tauff=net_gap, taufj=net_gap, taujf=net_gap, taujj=round(tau_j, 3))
     reasons["meso"] = (f"tauff = taufj = taujf = the net gap of the saturation headway {ref.saturation_headway:.3f} s "
                        f"at {speed:g} m/s; taujj = tau_j")
     return dataclasses.replace(base, lift=lift, meso=meso), reasons
+
+
+def lane_queues(lane_change: dict) -> dict:
+    """LIFT's lane queues from micro's lane-change parameters: on, with SUMO's LC2013
+    look-ahead, 10 s x lcStrategic (1) and lcLookaheadLeft (2) times that leftwards; with
+    strategic changes off (lcStrategic < 0) a vehicle moves to its lanes only where it must,
+    so the look-ahead is 0 (two vehicle lengths)."""
+    strategic = float(lane_change.get("lcStrategic", 1.0))
+    return {"lane_queues": True, "lane_lookahead": round(10.0 * max(strategic, 0.0), 3),
+            "lookahead_left": float(lane_change.get("lcLookaheadLeft", 2.0))}
+
+
+def _lane_reason(lift) -> str:
+    return (f"; lane_queues on: a turn's queue has its own lanes' share of the link's storage, as micro's stands "
+            f"in them, with micro's strategic look-ahead, {lift.lane_lookahead:g} s (x {lift.lookahead_left:g} "
+            f"leftwards; SUMO's LC2013: 10 s x lcStrategic, x lcLookaheadLeft)")
 
 
 def _recovery_reason(table: Table) -> str:

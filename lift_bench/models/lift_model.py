@@ -60,7 +60,8 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     never, short = unusable_greens(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends)
     gaps = p.gaps.table() if p.yielding else None
     modelled = ("speedFactor",) if p.speed_factors else ()
-    notes = (unmodelled(built.net, gaps) + vehicle_notes(built, modelled) + short_edge_notes(network)
+    lanes = (p.lane_lookahead, p.lookahead_left) if p.lane_queues else None
+    notes = (unmodelled(built.net, gaps, lane_queues=lanes) + vehicle_notes(built, modelled) + short_edge_notes(network)
              + green_notes(never, short, "lift and lwr", p.reaction) + ([] if p.rear_on_edge else [point_note("lift")]))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
 
@@ -111,7 +112,8 @@ def simulate(built: BuiltScenario, p: LiftParams, horizon: float, progress=None,
                     gaps=p.gaps.table() if p.yielding else None, turn_startup=p.turn_startup,
                     accel=mix.accel if p.speed_changes else None, major_window=p.major_window,
                     queue_starts=p.queue_starts, rear_length=rear, stop_offset=p.stop_offset or 0.0,
-                    recovery=p.recovery)
+                    recovery=p.recovery, lane_queues=p.lane_queues,
+                    lane_lookahead=p.lane_lookahead, lookahead_left=p.lookahead_left)
     return network, engine.run(horizon, progress), mix.length, sums
 
 

@@ -27,7 +27,7 @@ from ...errors import UserError
 from .kinematics import queue_start_spread, rear_clear_time, route_delays
 from .network import Network
 from .priority import GATES, gate_time, lane_capacity
-from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit
+from .state import EPS, INF, Departure, LaneRoom, LiftResult, Link, Turn, Visit, count_entry
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
 # how many vehicles may pass in turn while one head is scheduled (each passes a held one,
@@ -50,8 +50,15 @@ class Engine:
                  observer=None, movement_speeds: bool = False, gaps: dict | None = None,
                  turn_startup: bool = False, accel: float | None = None, major_window: float = 60.0,
                  queue_starts: bool = False, rear_length: float = 0.0, stop_offset: float = 0.0,
-                 recovery: float = 0.0):
+                 recovery: float = 0.0, lane_queues: bool = False, lane_lookahead: float = 10.0,
+                 lookahead_left: float = 2.0):
         self.network = network
+        # a movement's lanes store its vehicles' share of the link's storage (``_lanes``,
+        # ``LaneRoom``); False: a link's lanes are pooled
+        self.lane_queues = lane_queues
+        # with it, how far ahead (s at the link's speed, times ``lookahead_left`` leftwards) a
+        # vehicle moves to the lanes its route needs, where it then waits (``_lanes``)
+        self.lane_lookahead, self.lookahead_left = lane_lookahead, lookahead_left
         # on a one-lane link, the share of its leader's excess headway a vehicle keeps
         # (``_movement_headway``; movement headways are 0 without ``movement_speeds``, so it
         # needs them); 0: only its leader's movement binds it
@@ -98,6 +105,12 @@ class Engine:
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
         self._route_delays = [routes[dep.route][2] for dep in self.departures]
+        # per vehicle, on each link, the lanes it must use and those it waits in when held
+        # (empty: any; ``_lanes``), and the LaneRooms it counts in
+        self._route_lanes = [routes[dep.route][3] for dep in self.departures]
+        self._route_waits = [routes[dep.route][4] for dep in self.departures]
+        rooms = self._lane_rooms(routes)
+        self._route_rooms = [rooms[dep.route] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             link = self.links[dep.route[0]]
             if not link.demand:
@@ -120,6 +133,7 @@ class Engine:
             turn.speed = min(movement.speed, turn.source.spec.speed)
             if movement.lanes < turn.source.spec.lanes:
                 turn.from_lanes = movement.from_lanes
+            turn.lane_map = movement.lane_map
             if self.movement_speeds:
                 turn.headway = max(self.tau_f, movement.headway) / movement.lanes
             if self.accel is not None:
@@ -215,6 +229,8 @@ class Engine:
         link.prev_exit = due
         link.prev_move = self._route_moves[visit.vehicle][visit.leg]
         link.exit_times.append(due)
+        for room in self._route_rooms[visit.vehicle][visit.leg]:
+            room.exit_times.append(due)
         down = self._route_links[visit.vehicle][visit.leg + 1]
         if self.rear_length and down is not None:
             visit.rear = self._rear_time(link, visit.vehicle, link.prev_move)
@@ -279,14 +295,10 @@ class Engine:
         if self.observer is None:
             link.visits.append(visit)
         link.prev_entry = due
-        # count the entry, and forget exits that no later entry's room can depend on (exit
-        # k - 1 of the next entry's k)
-        link.entries += 1
-        keep_from = math.ceil(link.entries + 1 - link.storage - EPS) - 1
-        exit_times = link.exit_times
-        while exit_times and link.exits_dropped + 1 < keep_from:
-            exit_times.popleft()
-            link.exits_dropped += 1
+        count_entry(link)
+        for room in self._route_rooms[vehicle][leg]:
+            room.prev_entry = due
+            count_entry(room)
 
     # --- supplies -----------------------------------------------------------------------
 
@@ -299,7 +311,8 @@ class Engine:
         took one in, so its headway clock and room moved on (later). A head's supply
         depends only on its own link and the room of the link it goes to next, so of the
         other links only predecessors whose head is bound for ``freed`` or ``filled`` can
-        change, and ``freed``/``filled``'s own demand. Where room grew, only a head that
+        change, and ``freed``/``filled``'s own demand (and, with ``lane_queues``, ``filled``'s
+        head, if it waits in some lanes: the newcomer may pass it). Where room grew, only a head that
         waited for that room can move (``_room_bound``); where it shrank, the room is
         recomputed and the signal step only if the head's time before its signal moved.
 
@@ -319,6 +332,10 @@ class Engine:
                     self._refresh_exit(pred, filled)
             if filled.demand and filled is not freed:
                 self._schedule_entry(filled)
+            if self.lane_queues and filled not in new_heads and len(filled.queue) > 1:
+                head = filled.queue[0]  # held in some lanes: the newcomer may pass it on another
+                if self._route_waits[head.vehicle][head.leg]:
+                    self._schedule_exit(filled)
 
     def _schedule_exit(self, link: Link) -> None:
         """Compute the exit supply of ``link``'s (new) head and schedule it."""
@@ -337,8 +354,8 @@ class Engine:
             link.exit_room = -INF
             self._set_exit(link, head, None, own)
         else:
-            link.exit_room = room = self._route_links[vehicle][leg + 1].entry_supply(movement.internal_time)
-            if room > own + EPS and movement.from_lanes and self._pass(link, head, movement, room):
+            link.exit_room = room = self._room(link.head_next, vehicle, leg + 1, movement.internal_time)
+            if room > own + EPS and self._route_waits[vehicle][leg] and self._pass(link, head, room):
                 return
             self._set_exit(link, head, movement, own if own >= room else room)
             if movement.yielders and movement.right is None and movement.signal is not None:
@@ -353,12 +370,12 @@ class Engine:
     def _refresh_exit(self, link: Link, down: Link) -> None:
         """The room of ``down``, where ``link``'s head goes next, moved: reschedule the head
         if its time before the signal did."""
-        movement = link.head_move
-        room = down.entry_supply(movement.internal_time)
+        movement, head = link.head_move, link.queue[0]
+        room = self._room(down, head.vehicle, head.leg + 1, movement.internal_time)
         own, before = link.exit_own, link.exit_room
         link.exit_room = room
         if (own if own >= room else room) != (own if own >= before else before):
-            self._set_exit(link, link.queue[0], movement, own if own >= room else room)
+            self._set_exit(link, head, movement, own if own >= room else room)
 
     def _set_exit(self, link: Link, head, movement, t: float) -> None:
         """Schedule ``link``'s head (taking ``movement`` next) at the first allowed step at
@@ -368,10 +385,14 @@ class Engine:
             due, supply, onset = self._due(t), t, -INF
         else:
             due, supply, onset = self._signal_step(link, signal, head.ready, t)
+            # with lane queues, a head at a red of its own is passed on the other lanes too
+            if (self.lane_queues and due > self._due(t) + EPS and self._route_waits[head.vehicle][head.leg]
+                    and self._pass(link, head, due)):
+                return
         if movement is not None and movement.right is not None and due != INF:
             free = due
             due, supply, onset = self._yield_step(link, head, movement, signal, due, supply, onset)
-            if due > free + EPS and movement.from_lanes and self._pass(link, head, movement, due):
+            if due > free + EPS and self._route_waits[head.vehicle][head.leg] and self._pass(link, head, due):
                 return
         key = None if due == INF else (due if due >= self.now else self.now, supply)
         if key != link.exit_key:
@@ -448,39 +469,43 @@ class Engine:
                 break
         return due, supply, onset
 
-    def _pass(self, link: Link, head, movement: Turn, due: float) -> bool:
+    def _pass(self, link: Link, head, due: float) -> bool:
         """Let a vehicle behind a head held at its movement (yielding, or waiting for room
-        on its next link, at ``due``) go first: the first one behind it that does not yield,
-        can leave from a lane that neither the head's movement nor any vehicle it passes
-        uses, and could leave before ``due`` (its own headway and its next link's room);
-        SUMO's would pass them on that lane. Then schedule the new head; the old one is the
-        head again once it has gone. Only a movement that leaves from some of its link's
-        lanes holds (``Turn.from_lanes``), so a one-lane link stays one FIFO queue."""
-        every = set(range(link.lanes))
-        blocked = set(movement.from_lanes)
+        on its next link, at ``due``; with ``lane_queues`` at a red of its own too) go first:
+        the first one behind it that does not yield, can leave from a lane it may use that
+        neither the head nor any vehicle it passes waits in, and could leave before ``due``
+        (its own headway and its next link's room); SUMO's would pass them on that lane.
+        Then schedule the new head; the old one is the head again once it has gone. Only a
+        vehicle that waits in some of its link's lanes holds (``_lanes``), so a one-lane
+        link stays one FIFO queue. Without ``lane_queues`` the search ends at the first
+        vehicle whose lanes are free but which could not leave sooner either; with it, that
+        one is held too, and the search goes on past it."""
+        every = link.spec.car_lanes or frozenset(range(link.lanes))
+        blocked = self._route_waits[head.vehicle][head.leg]
         queue = link.queue
         for k in range(1, len(queue)):
             behind = queue[k]
             other = self._route_moves[behind.vehicle][behind.leg]
-            own = set(other.from_lanes) if other is not None and other.from_lanes else every
+            own = self._route_lanes[behind.vehicle][behind.leg] or every
             if (other is None or other.right is None) and own - blocked:
                 at = max(behind.ready, link.prev_exit + self._exit_headway(link, other))
                 if other is not None:
                     down = self._route_links[behind.vehicle][behind.leg + 1]
-                    at = max(at, down.entry_supply(other.internal_time))
-                if at >= due:
+                    at = max(at, self._room(down, behind.vehicle, behind.leg + 1, other.internal_time))
+                if at < due:
+                    if self._passes >= PASS_DEPTH:
+                        return False
+                    del queue[k]
+                    queue.appendleft(behind)
+                    self._passes += 1
+                    try:
+                        self._schedule_exit(link)
+                    finally:
+                        self._passes -= 1
+                    return True
+                if not self.lane_queues:
                     return False
-                if self._passes >= PASS_DEPTH:
-                    return False
-                del queue[k]
-                queue.appendleft(behind)
-                self._passes += 1
-                try:
-                    self._schedule_exit(link)
-                finally:
-                    self._passes -= 1
-                return True
-            blocked |= own
+            blocked = blocked | (self._route_waits[behind.vehicle][behind.leg] or every)
             if blocked >= every:
                 return False
         return False
@@ -549,6 +574,16 @@ class Engine:
                 headway = kept
         return headway
 
+    def _room(self, link: Link, vehicle: int, leg: int, delay: float) -> float:
+        """When ``vehicle`` may enter ``link`` (its ``leg``): the link's receiving condition and
+        that of every LaneRoom it counts in."""
+        room = link.entry_supply(delay)
+        for lanes in self._route_rooms[vehicle][leg]:
+            supply = lanes.entry_supply(delay)
+            if supply > room:
+                room = supply
+        return room
+
     def _due(self, supply: float) -> float:
         """The step at which an event due at ``supply`` happens: the first step at or after
         it (``supply`` itself if dt = 0).
@@ -567,7 +602,7 @@ class Engine:
         """Schedule the admission of the first vehicle of ``link``'s demand, unless it is
         scheduled there already."""
         if link.demand:
-            link.entry_room = room = link.entry_supply()
+            link.entry_room = room = self._room(link, link.demand[0], 0, 0.0)
             depart = self.departures[link.demand[0]].depart
             supply = depart if depart >= room else room
             due = self._due(supply)
@@ -606,5 +641,69 @@ class Engine:
                 turn = self._movement(key, moves)
             turns.append(turn)
         lengths = [link.spec.length for link in route_links]
-        return tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths)
+        return (tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths),
+                self._lanes(route_links, turns, False), self._lanes(route_links, turns, self.lane_queues))
+
+    def _lanes(self, links: list, turns: list, ahead_at_speed: bool) -> tuple:
+        """Per leg of a route, the lanes of its link the vehicle uses (empty: any): those its
+        movement leaves from, where that is not every lane.
+
+        With ``lane_queues``, also the lanes leading into those on the links before, as far
+        as SUMO's strategic lane change (LC2013) looks ahead: laDist = 10 s x lcStrategic x
+        the vehicle's look-ahead speed (``lookahead_left`` times that leftwards) + 2 l_eff
+        before the stop line that needs them. A vehicle arrives at speed, so it waits in
+        those lanes when held (``ahead_at_speed``: the link's speed, for ``_pass``). But a
+        queued vehicle's look-ahead speed decays towards its own, so the lanes it must use,
+        which decide storage (``LaneRoom``) and which lanes it may pass a held vehicle on,
+        reach only the two lengths: across stubs. (Storage and passing bound at the free
+        speed's laDist gridlocked a two-lane netgenerate grid that micro runs through:
+        docs/findings.md.) A merged chain of short edges passes no lanes on (its lanes are
+        its edges'). Where a movement's own lanes and those its route needs further on
+        meet, the vehicle uses both; where they do not, its movement's."""
+        sets = [frozenset()] * (len(links) + 1)
+        # the lanes needed on the next link, and how far ahead of its upstream end the stop
+        # line that needs them is
+        need, ahead = frozenset(), INF
+        for i in range(len(turns) - 1, -1, -1):
+            link, turn = links[i], turns[i]
+            lanes, carried = turn.from_lanes, False
+            if need:
+                into = frozenset(f for f, t in turn.lane_map if t in need)
+                reach = 2.0 * self.network.effective_length
+                if ahead_at_speed:
+                    rightwards = min(link.spec.car_lanes, default=0) in into
+                    reach += self.lane_lookahead * (1.0 if rightwards else self.lookahead_left) * link.spec.speed
+                if lanes:
+                    lanes = lanes & into or lanes
+                elif turn.internal_length + ahead <= reach:
+                    lanes, carried = into, True
+            if len(lanes) >= link.lanes:
+                lanes = frozenset()
+            sets[i] = lanes
+            if not self.lane_queues or not lanes or len(link.spec.edges) > 1:
+                need, ahead = frozenset(), INF
+            else:
+                need, ahead = lanes, (ahead + turn.internal_length if carried else 0.0) + link.spec.length
+        return tuple(sets)
+
+    def _lane_rooms(self, routes) -> dict:
+        """Per route, per leg, the LaneRooms its vehicles count in: a link has one for every
+        set of lanes some route keeps to on it, and a vehicle counts in each that holds
+        its own set (all vehicles bound for lanes {1, 2} count in {1, 2}'s room, those for
+        {2} in {2}'s too)."""
+        wanted: dict = {}
+        if not self.lane_queues:  # the links' rooms alone
+            return {route: tuple(() for _ in route_links) for route, (route_links, _, _, _, _) in routes.items()}
+        for route_links, _, _, lanes, _ in routes.values():
+            for link, keep in zip(route_links, lanes):
+                if link is not None and keep:
+                    wanted.setdefault(link, set()).add(keep)
+        rooms = {link: [LaneRoom(link.storage * len(keep) / link.lanes, self.tau_f / len(keep), link.space_tt, keep)
+                        for keep in sorted(sets, key=sorted)] for link, sets in wanted.items()}
+        out, shared = {}, {}
+        for route, (route_links, _, _, lanes, _) in routes.items():
+            legs = tuple(() if link is None or not keep else
+                         tuple(r for r in rooms[link] if keep <= r.lanes) for link, keep in zip(route_links, lanes))
+            out[route] = shared.setdefault(legs, legs)
+        return out
 

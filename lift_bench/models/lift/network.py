@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...errors import UserError
-from ...sumo_tools import internal_path, road_edges, road_lanes, road_movements
+from ...sumo_tools import ROAD_CLASS, internal_path, road_edges, road_lanes, road_movements
 from .net_xml import read_net
 from .kinematics import speed_change_delay, unstoppable_time
 from .priority import DIRECTIONS, MINOR, STOP, Yield, link_indexes, prohibitors
@@ -41,6 +41,7 @@ class LinkSpec:
     space_tt: float  # tau_j * length / l_eff: a space's trip from stop line to upstream end
     predecessors: tuple[str, ...]
     edges: tuple[EdgePart, ...] = ()  # its SUMO edges, upstream first (one but for a merged chain)
+    car_lanes: frozenset = frozenset()  # the indices of its last edge's car lanes (movements leave from these)
 
 
 @dataclass(frozen=True, slots=True)
@@ -58,6 +59,7 @@ class Movement:
     accelerating: tuple[float, float, float] | None = None
     lanes: int = 1  # the lanes of its link it leaves from
     from_lanes: frozenset = frozenset({0})  # their indices
+    lane_map: frozenset = frozenset()  # (from lane, to lane) index pairs of its connections
     right: Yield | None = None  # how it yields to other movements (``priority``); None: it does not
 
     @property
@@ -183,7 +185,8 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
                 length, time, signal, turn, speed=speed, headway=effective_length / speed + tau_j, braking=braking,
                 accelerating=accelerating,
                 lanes=len({c.getFromLane().getIndex() for c in connections}), right=right,
-                from_lanes=frozenset(c.getFromLane().getIndex() for c in connections))
+                from_lanes=frozenset(c.getFromLane().getIndex() for c in connections),
+                lane_map=frozenset((c.getFromLane().getIndex(), c.getToLane().getIndex()) for c in connections))
             into[target_link] = max(into.get(target_link, 0.0), time)
             if signal is not None:
                 signalized.append((turn, signal))
@@ -223,7 +226,8 @@ def _link(net, edges: list, outgoing: dict, order: int, effective_length: float,
     free_time = sum(p.length / p.speed for p in parts) + sum(j[1] for j in joins)
     return LinkSpec(id=parts[0].id, order=order, length=length, lanes=lanes,
                     speed=parts[0].speed if len(parts) == 1 else length / free_time, storage=stored,
-                    space_tt=tau_j * length / effective_length, predecessors=predecessors, edges=parts)
+                    space_tt=tau_j * length / effective_length, predecessors=predecessors, edges=parts,
+                    car_lanes=frozenset(lane.getIndex() for lane in last.getLanes() if lane.allows(ROAD_CLASS)))
 
 
 def capacity_storage(spec: LinkSpec, into: float, tau_f: float | None) -> float:

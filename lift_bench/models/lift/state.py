@@ -54,6 +54,51 @@ class Visit:
     rear: float = 0.0
 
 
+def entry_supply(self, delay: float = 0.0) -> float:
+    """Earliest time the next vehicle may enter: headway since the last entry, and room.
+
+    Room is LTM's receiving condition N_up(t) <= N_down(t - L/w) + S with the real-valued
+    storage S (``LinkSpec.storage``): the m-th vehicle needs N_down to have reached
+    x = m - S one space trip L/w earlier. N_down is the exit count, its k-th step spread
+    over the exit headway before exit k (the flow that crosses the stop line at capacity
+    just before it), so the (k - x) remaining part of that step is passed (k - x) * h
+    before e_k; never before e_k itself, the exit that makes the room. Where S is an
+    integer this is today's rule, e_k + L/w with k = m - S; a fractional S no longer
+    rounds storage down, so a link at capacity passes n / tau_f whatever its length
+    (q_c (L/v + L/w) = k_j L, which floor(k_j L) fails on short links).
+
+    A vehicle that enters across a junction reaches the link's upstream end ``delay``
+    (its movement's internal lane) after it crossed the stop line, and needs the space
+    there only then. Counting the internal lane as travel time but not as room would
+    cost capacity even in free flow (q_c (d + L/v + L/w) > k_j L): 2880 instead of 2951
+    veh/h through the lane drop's 8.4 m merge lane before B, and 2 % on every corridor
+    link behind a 15 m intersection.
+    """
+    earliest = self.prev_entry + self.headway
+    x = self.entries + 1 - self.storage
+    if x <= EPS:
+        return earliest
+    k = math.ceil(x - EPS)
+    i = k - 1 - self.exits_dropped
+    if i >= len(self.exit_times):
+        return INF
+    e_k = self.exit_times[i]
+    gap = e_k - self.exit_times[i - 1] if i >= 1 else self.headway
+    ramp = min(self.headway, gap) * (k - x)
+    return max(earliest, e_k, e_k + self.space_tt - ramp - delay)
+
+
+def count_entry(room) -> None:
+    """Count an entry into ``room`` (a Link or a LaneRoom) and forget the exits no later
+    entry's room can depend on (exit k - 1 of the next entry's k)."""
+    room.entries += 1
+    keep_from = math.ceil(room.entries + 1 - room.storage - EPS) - 1
+    exit_times = room.exit_times
+    while exit_times and room.exits_dropped + 1 < keep_from:
+        exit_times.popleft()
+        room.exits_dropped += 1
+
+
 @dataclass(eq=False, slots=True)  # identity semantics: links go into sets
 class Link:
     spec: LinkSpec
@@ -98,38 +143,28 @@ class Link:
         self.id, self.order, self.lanes = spec.id, spec.order, spec.lanes
         self.storage, self.space_tt, self.free_time = spec.storage, spec.space_tt, spec.length / spec.speed
 
-    def entry_supply(self, delay: float = 0.0) -> float:
-        """Earliest time the next vehicle may enter: headway since the last entry, and room.
+    entry_supply = entry_supply  # LTM's receiving condition (below, shared with ``LaneRoom``)
 
-        Room is LTM's receiving condition N_up(t) <= N_down(t - L/w) + S with the real-valued
-        storage S (``LinkSpec.storage``): the m-th vehicle needs N_down to have reached
-        x = m - S one space trip L/w earlier. N_down is the exit count, its k-th step spread
-        over the exit headway before exit k (the flow that crosses the stop line at capacity
-        just before it), so the (k - x) remaining part of that step is passed (k - x) * h
-        before e_k; never before e_k itself, the exit that makes the room. Where S is an
-        integer this is today's rule, e_k + L/w with k = m - S; a fractional S no longer
-        rounds storage down, so a link at capacity passes n / tau_f whatever its length
-        (q_c (L/v + L/w) = k_j L, which floor(k_j L) fails on short links).
 
-        A vehicle that enters across a junction reaches the link's upstream end ``delay``
-        (its movement's internal lane) after it crossed the stop line, and needs the space
-        there only then. Counting the internal lane as travel time but not as room would
-        cost capacity even in free flow (q_c (d + L/v + L/w) > k_j L): 2880 instead of 2951
-        veh/h through the lane drop's 8.4 m merge lane before B, and 2 % on every corridor
-        link behind a 15 m intersection.
-        """
-        earliest = self.prev_entry + self.headway
-        x = self.entries + 1 - self.storage
-        if x <= EPS:
-            return earliest
-        k = math.ceil(x - EPS)
-        i = k - 1 - self.exits_dropped
-        if i >= len(self.exit_times):
-            return INF
-        e_k = self.exit_times[i]
-        gap = e_k - self.exit_times[i - 1] if i >= 1 else self.headway
-        ramp = min(self.headway, gap) * (k - x)
-        return max(earliest, e_k, e_k + self.space_tt - ramp - delay)
+@dataclass(eq=False, slots=True)
+class LaneRoom:
+    """The room of some of a link's lanes for the vehicles that keep to them (their movement
+    leaves from those lanes, or from a stub just downstream: the engine's ``lane_queues``):
+    the same receiving condition as the link's, on those lanes' share of its storage,
+    counting only those vehicles. A vehicle that may use any lane counts in the link's room
+    alone. Micro's queue for a left turn from one lane of three fills that lane and spills
+    back while the other two stay empty; pooled, it would store three lanes' worth."""
+
+    storage: float
+    headway: float  # tau_f / its lanes
+    space_tt: float
+    lanes: frozenset  # their indices
+    exit_times: deque = field(default_factory=deque)
+    exits_dropped: int = 0
+    entries: int = 0
+    prev_entry: float = -INF
+
+    entry_supply = entry_supply
 
 
 @dataclass(eq=False, slots=True)
@@ -154,6 +189,7 @@ class Turn:
     lag: float = 0.0  # least time after the last foe's crossing (s): the lag rule's critical gap, the gate's min_lag
     lanes: int = 1
     from_lanes: frozenset = frozenset()  # the lanes of its link it leaves from (empty: every lane)
+    lane_map: frozenset = frozenset()  # (from lane, to lane) pairs of its connections
     foes: tuple = ()  # the Turns it yields to
     source: "Link | None" = None  # the link it leaves (as a foe: where its head stands)
     speed: float = INF  # its free speed over the stop line (m/s): its internal lane's or its link's, the slower

@@ -4,7 +4,9 @@ Both serve every movement as soon as its signal is green and the next link has r
 merge competing movements first come, first served (LIFT) or by capacity shares (lwr). lwr
 keeps one queue per link, so a vehicle held at its movement holds those behind it on every
 lane; LIFT lets a vehicle pass one held yielding or before a full link on a lane the held
-one does not use. Neither chooses lanes: a link's room is all its lanes'.
+one does not use, and, with ``lane_queues``, queues a turn in its own lanes (their share of
+the room, passed at a red too, waited in on the links before). lwr's room is all a link's
+lanes', and so is LIFT's without ``lane_queues``.
 SUMO's models make some movements yield: permissive greens (``g``, e.g. a left turn
 through oncoming traffic) and minor links at unsignalized junctions. Both also run every
 signal's first program as fixed-time, where SUMO may run it actuated.
@@ -26,10 +28,12 @@ EXAMPLES = 3
 DIRECTION_WORDS = {"s": "straight", "l": "left", "L": "left", "r": "right", "R": "right", "t": "turnaround"}
 
 
-def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAMES) -> list[str]:
+def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAMES,
+          lane_queues: tuple[float, float] | None = None) -> list[str]:
     """``gaps`` (direction -> critical gap, follow-up, approach delay, rule, least lag, ...; None: lift and lwr do not
     yield); ``rule_names``: what the model calls each rule (lwr's "harders" is Harders'
-    capacity, not LIFT's gate)."""
+    capacity, not LIFT's gate); ``lane_queues``: LIFT's look-ahead and its leftward factor
+    where it queues turns in their own lanes (None: it pools them)."""
     net = sumolib.net.readNet(str(net_file), withPrograms=True)
     programs = {t.getID(): first_program(t) for t in net.getTrafficLights()}
     programs = {tls: p for tls, p in programs.items() if p is not None}
@@ -59,14 +63,9 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
         out.append(f"{len(split)} edge(s) of more than one lane give some of their movements lanes of their own "
                    f"(e.g. {shown}): lwr keeps one queue per edge, so a vehicle held at its movement (yielding, "
                    "at a red of its own, before a full next edge) holds every vehicle behind it on every lane, where "
-                   "SUMO's pass it on another lane; lift lets one that does not yield pass a vehicle held yielding "
-                   "or before a full edge on a lane the held one's movement does not use, but not one held at a red "
-                   "of its own; where such vehicles wait often, lwr can queue far more than micro (a netgenerate 4 x "
-                   "4 grid of two-lane roads with permissive lefts: lwr +194 % of micro's vehicle-hours, lift -5.5 %); "
-                   "and neither chooses lanes: an edge's room and its straight traffic's capacity are all its lanes', "
-                   "where SUMO's vehicles keep to the lanes their turns further on need, so that one lane can fill "
-                   "and spill back while the others stay empty (a three-lane arterial of Luxembourg's OSM import: "
-                   "lift +5.7 % of micro's vehicle-hours before micro's first deadlock)")
+                   "SUMO's pass it on another lane, and its room is all the edge's lanes'; where such vehicles wait "
+                   "often, lwr can queue far more than micro (a netgenerate 4 x 4 grid of two-lane roads with "
+                   "permissive lefts: lwr +194 % of micro's vehicle-hours, lift -5.5 %); " + _lift_lanes(lane_queues))
     actuated = sorted(tls for tls, p in programs.items() if p.getType() != "static")
     if actuated:
         out.append(
@@ -75,6 +74,22 @@ def notes(net_file: Path, gaps: dict | None = None, rule_names: dict = RULE_NAME
             "as fixed-time, SUMO's models run it as written"
         )
     return out
+
+
+def _lift_lanes(lane_queues: tuple[float, float] | None) -> str:
+    if lane_queues is None:
+        return ("lift lets one that does not yield pass a vehicle held yielding or before a full edge on a lane the "
+                "held one's movement does not use, but not one held at a red of its own, and neither chooses lanes: "
+                "an edge's room and its straight traffic's capacity are all its lanes', where SUMO's vehicles keep to "
+                "the lanes their turns further on need, so that one lane can fill and spill back while the others "
+                "stay empty (a three-lane arterial of Luxembourg's OSM import: lift +5.7 % of micro's vehicle-hours "
+                "before micro's first deadlock; lane_queues, which calibrate turns on, queues turns in their lanes)")
+    lookahead, left = lane_queues
+    return (f"lift queues such a movement in its own lanes (lane_queues): they store their share of the edge's room, "
+            f"a vehicle held there (yielding, at a red of its own, before a full edge) is passed on the other lanes, "
+            f"and on the edges before, a held vehicle waits in the lanes that lead there once they are within SUMO's "
+            f"strategic look-ahead ({lookahead:g} s at the speed limit, x {left:g} leftwards); it changes no lanes "
+            f"otherwise, so an edge's straight traffic has all its lanes' capacity")
 
 
 def _yielding_movements(net, programs: dict) -> list[tuple[str, str, str]]:
