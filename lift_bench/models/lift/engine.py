@@ -33,6 +33,12 @@ EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algo
 # how many vehicles may pass in turn while one head is scheduled (each passes a held one,
 # and may itself be held and passed): a bound on the recursion, far above what a queue needs
 PASS_DEPTH = 64
+def _masks(sets: tuple, shared: dict) -> tuple:
+    """Lane sets as bit masks (bit i: lane i), one tuple per distinct route's sets."""
+    masks = tuple(sum(1 << lane for lane in lanes) for lanes in sets)
+    return shared.setdefault(masks, masks)
+
+
 class Engine:
     """Discrete-time LIFT with step ``dt``; ``dt = 0`` runs the same rules as an exact
     continuous-time event model.
@@ -105,12 +111,15 @@ class Engine:
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
         self._route_delays = [routes[dep.route][2] for dep in self.departures]
-        # per vehicle, on each link, the lanes it must use and those it waits in when held
-        # (empty: any; ``_lanes``), and the LaneRooms it counts in
-        self._route_lanes = [routes[dep.route][3] for dep in self.departures]
-        self._route_waits = [routes[dep.route][4] for dep in self.departures]
+        # per vehicle, on each link, the LaneRooms it counts in, and, as bit masks of lane
+        # indices (0: any lane; ``_lanes``), the lanes it must use and those it waits in when held
         rooms = self._lane_rooms(routes)
         self._route_rooms = [rooms[dep.route] for dep in self.departures]
+        masks, shared = {}, {}
+        for route, (_, _, _, lanes, waits) in routes.items():
+            masks[route] = (_masks(lanes, shared), _masks(waits, shared))
+        self._route_lanes = [masks[dep.route][0] for dep in self.departures]
+        self._route_waits = [masks[dep.route][1] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             link = self.links[dep.route[0]]
             if not link.demand:
@@ -480,14 +489,14 @@ class Engine:
         link stays one FIFO queue. Without ``lane_queues`` the search ends at the first
         vehicle whose lanes are free but which could not leave sooner either; with it, that
         one is held too, and the search goes on past it."""
-        every = link.spec.car_lanes or frozenset(range(link.lanes))
+        every = link.every
         blocked = self._route_waits[head.vehicle][head.leg]
         queue = link.queue
         for k in range(1, len(queue)):
             behind = queue[k]
             other = self._route_moves[behind.vehicle][behind.leg]
             own = self._route_lanes[behind.vehicle][behind.leg] or every
-            if (other is None or other.right is None) and own - blocked:
+            if (other is None or other.right is None) and own & ~blocked:
                 at = max(behind.ready, link.prev_exit + self._exit_headway(link, other))
                 if other is not None:
                     down = self._route_links[behind.vehicle][behind.leg + 1]
@@ -505,8 +514,8 @@ class Engine:
                     return True
                 if not self.lane_queues:
                     return False
-            blocked = blocked | (self._route_waits[behind.vehicle][behind.leg] or every)
-            if blocked >= every:
+            blocked |= self._route_waits[behind.vehicle][behind.leg] or every
+            if blocked & every == every:
                 return False
         return False
 

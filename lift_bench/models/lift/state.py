@@ -137,11 +137,13 @@ class Link:
     storage: float = field(init=False)
     space_tt: float = field(init=False)
     free_time: float = field(init=False)  # length / speed: from the upstream end to the stop line
+    every: int = field(init=False)  # its car lanes as a bit mask (bit i: lane i)
 
     def __post_init__(self):
         spec = self.spec
         self.id, self.order, self.lanes = spec.id, spec.order, spec.lanes
         self.storage, self.space_tt, self.free_time = spec.storage, spec.space_tt, spec.length / spec.speed
+        self.every = sum(1 << lane for lane in spec.car_lanes) or (1 << spec.lanes) - 1
 
     entry_supply = entry_supply  # LTM's receiving condition (below, shared with ``LaneRoom``)
 
