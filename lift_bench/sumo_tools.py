@@ -57,28 +57,54 @@ def strip_header(path: Path) -> None:
 # Every model drives road vehicles, so a network's sidewalks, bike lanes, footpaths and
 # pedestrian areas (netconvert's --sidewalks.guess, any OSM import) are not part of it: they
 # would count as lanes (doubling a link's storage and capacity) or as links no car can use.
+# An edge no car may use but buses, taxis or delivery vehicles may (a bus-only street) is a
+# road too, of those lanes: a user's demand may drive such vehicles there (Bologna's Acosta
+# scenario routes buses and vClass "ignoring" cars over its bus-only edges).
 ROAD_CLASS = "passenger"
+SERVICE_CLASSES = ("bus", "coach", "taxi", "delivery", "emergency", "authority")
+
+
+def road_lane_indices(edge) -> tuple[int, ...]:
+    """Indices of the lanes of a sumolib edge that the models drive: its car lanes, or, on an
+    edge without any, the lanes buses, taxis or delivery vehicles may use."""
+    lanes = edge.getLanes()
+    cars = tuple(lane.getIndex() for lane in lanes if lane.allows(ROAD_CLASS))
+    if cars:
+        return cars
+    return tuple(lane.getIndex() for lane in lanes if any(lane.allows(c) for c in SERVICE_CLASSES))
 
 
 def road_lanes(edge) -> int:
-    """Lanes of a sumolib edge that cars may use."""
-    return sum(1 for lane in edge.getLanes() if lane.allows(ROAD_CLASS))
+    """Lanes of a sumolib edge that the models drive (``road_lane_indices``)."""
+    return len(road_lane_indices(edge))
 
 
 def road_edges(net) -> list:
-    """Normal (not internal, crossing or walking-area) edges with at least one car lane."""
+    """Normal (not internal, crossing or walking-area) edges with at least one road lane."""
     return [e for e in net.getEdges(withInternal=False) if e.getFunction() == "" and road_lanes(e)]
 
 
 def road_movements(edge) -> list:
     """(target edge, connections) for every road edge ``edge`` leads to, by target id, with
-    only the connections from its car lanes."""
+    only the connections between road lanes (``road_lane_indices``), and, into or out of an
+    edge without car lanes, those a bus, taxi or delivery vehicle may take (from a bus lane
+    of a street with car lanes onto a bus-only one)."""
     out = []
+    own = set(road_lane_indices(edge))
     for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
-        cars = [c for c in connections if c.getFromLane().allows(ROAD_CLASS) and c.getToLane().allows(ROAD_CLASS)]
-        if cars and target.getFunction() == "" and road_lanes(target):
+        if target.getFunction() != "" or not road_lanes(target):
+            continue
+        into = set(road_lane_indices(target))
+        service = not _has_cars(edge) or not _has_cars(target)
+        cars = [c for c in connections if (c.getFromLane().getIndex() in own and c.getToLane().getIndex() in into)
+                or (service and any(c.getFromLane().allows(k) and c.getToLane().allows(k) for k in SERVICE_CLASSES))]
+        if cars:
             out.append((target, cars))
     return out
+
+
+def _has_cars(edge) -> bool:
+    return any(lane.allows(ROAD_CLASS) for lane in edge.getLanes())
 
 
 def internal_path(net, conn) -> tuple[float, float]:

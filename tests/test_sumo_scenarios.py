@@ -299,3 +299,66 @@ def test_sumo_tripinfo_is_completed_with_vehicles_never_inserted(tmp_path):
         text = (run / model / "tripinfo.xml").read_text()
         assert text.count("<tripinfo ") == 20, model
     assert 'depart="-1.00"' in (run / "meso" / "tripinfo.xml").read_text()  # added, never inserted
+
+
+def test_buses_on_a_bus_only_street_with_a_bus_stop_run_in_every_model(tmp_path):
+    """A user's scenario as SUMO's own scenarios have them (Bologna's Acosta): buses leave a
+    street's bus lane for a bus-only street and stop at a bus stop that an additional file
+    defines, beside a detector. Every model drives every bus: the bus-only street is a road
+    of its bus lane (lift and lwr refused its edge before), SUMO's models load the bus stop
+    (micro failed on the unknown stop), and the detector, loaded by none, is in the notes
+    and writes nothing."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder = tmp_path / "user"
+    folder.mkdir()
+    write_xml(folder / "b.nod.xml", "nodes", [element("node", id=k, x=x, y=0.0, type="priority")
+                                              for k, x in (("a", 0.0), ("b", 200.0), ("c", 400.0), ("d", 600.0))])
+    (folder / "b.edg.xml").write_text(textwrap.dedent("""\
+        <edges>
+            <edge id="E1" from="a" to="b" numLanes="2" speed="13.89">
+                <lane index="0" allow="bus"/>
+            </edge>
+            <edge id="E2" from="b" to="c" numLanes="1" speed="13.89" allow="bus"/>
+            <edge id="E3" from="c" to="d" numLanes="1" speed="13.89"/>
+        </edges>
+    """))
+    netconvert(folder, "b", {"node-files": "b.nod.xml", "edge-files": "b.edg.xml"})
+    (folder / "stops.add.xml").write_text(textwrap.dedent("""\
+        <additional>
+            <busStop id="bs" lane="E3_0" startPos="100" endPos="130"/>
+            <inductionLoop id="loop" lane="E3_0" pos="50" period="60" file="loop.out.xml"/>
+        </additional>
+    """))
+    (folder / "buses.rou.xml").write_text(textwrap.dedent("""\
+        <routes>
+            <vType id="bus" vClass="bus" length="12" minGap="3"/>
+            <flow id="line" type="bus" begin="0" end="240" period="60" departLane="0">
+                <route edges="E1 E2 E3"/>
+                <stop busStop="bs" duration="10"/>
+            </flow>
+        </routes>
+    """))
+    (folder / "s.yaml").write_text(textwrap.dedent("""\
+        name: buses
+        kind: sumo
+        net: b.net.xml
+        routes: [buses.rou.xml]
+        additional: [stops.add.xml]
+        horizon: 420
+    """))
+    proc = liftbench("run", str(folder / "s.yaml"), "--models", "micro,meso,lift,lwr", "--no-progress", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "results" / "buses" / "latest").resolve()
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["vehicles"] == 4
+    for model in ("micro", "meso", "lift", "lwr"):
+        infos = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")
+        assert sorted(float(t.arrival) > 0 for t in infos) == [True] * 4, model
+    assert (run / "scenario" / "buses.stops.add.xml").read_text().count("<busStop") == 1
+    micro = {t.id: float(t.duration) for t in sumolib.xml.parse(str(run / "micro" / "tripinfo.xml"), "tripinfo")}
+    lift = {t.id: float(t.duration) for t in sumolib.xml.parse(str(run / "lift" / "tripinfo.xml"), "tripinfo")}
+    assert all(micro[v] > lift[v] + 10.0 for v in micro)  # micro's buses stop 10 s; lift's drive through
+    assert any("inductionLoop x 1 are not loaded" in n for n in manifest["notes"])
+    assert any("stop on the way" in n for n in manifest["notes"])
+    assert not list(tmp_path.rglob("loop.out.xml"))

@@ -88,7 +88,7 @@ def run_sumo(
         binary("sumo"),
         "--net-file", str(built.net),
         "--route-files", str(routes or built.routes),
-        "--additional-files", ",".join(str(p) for p in (definition, *additional)),
+        "--additional-files", ",".join(str(p) for p in (definition, *additional) + ((built.stops,) if built.stops else ())),
         "--begin", "0",
         "--end", f"{horizon:g}",
         "--step-length", f"{step:g}",

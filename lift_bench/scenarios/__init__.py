@@ -75,7 +75,10 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
                             f"than the {MAX_DEPARTURES} liftbench runs")
         write_departures(vehicles, built.departures)
         note = mix_of(vehicles, vtypes).note()
-        write_build_info(scenario, tmp, len(vehicles), [note] if note else [], feature_counts(vehicles))
+        notes = [note] if note else []
+        if scenario.kind == "sumo":
+            notes += sumo.unloaded_notes(scenario.layout.additional)
+        write_build_info(scenario, tmp, len(vehicles), notes, feature_counts(vehicles))
     return dataclasses.replace(built, folder=Path(folder))
 
 

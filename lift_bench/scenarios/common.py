@@ -35,6 +35,9 @@ class Departure:
     lane: int
 
 
+STOPS_SUFFIX = ".stops.add.xml"  # a scenario's stopping places (``sumo.write_stopping_places``)
+
+
 @dataclass(frozen=True)
 class BuiltScenario:
     """Paths of a built scenario; everything a model run needs.
@@ -61,6 +64,12 @@ class BuiltScenario:
     @property
     def departures(self) -> Path:
         return self.folder / "departures.csv"
+
+    @property
+    def stops(self) -> Path | None:
+        """The stopping places SUMO's models load (a ``sumo`` scenario's; None: it has none)."""
+        path = self.folder / f"{self.name}{STOPS_SUFFIX}"
+        return path if path.is_file() else None
 
     @cached_property
     def vehicle_mix(self) -> VehicleMix:

@@ -5,7 +5,9 @@ reads them, through sumolib), or a kind ``sumo`` YAML naming either a sumocfg or
 route files. Built:
 
 The net is copied into the build folder; the route files (and additional files, for the
-vehicle types they may define) are copied into ``inputs/``. SUMO's own ``duarouter``
+vehicle types they may define) are copied into ``inputs/``, and the stopping places the
+additional files define (bus stops, parking areas, ...) into ``<name>.stops.add.xml``, which
+SUMO's models load: a vehicle's ``<stop>`` names them. SUMO's own ``duarouter``
 expands trips, flows, route and type distributions into one explicit ``<vehicle>`` per
 departure with its route written out, seeded, so every model drives the same vehicles.
 Vehicles departing at or after the horizon are dropped, as every model would never
@@ -27,9 +29,14 @@ from ..errors import UserError
 from ..scenario_files import SumoBody, common_fields, existing_file, name_from_file
 from ..schema import ConfigError, build as build_schema
 from ..sumo_tools import road_edges, run_tool
+from .common import STOPS_SUFFIX
 from .routes import RouteGroups, write_speed_factors
 
 INPUTS = "inputs"
+STOPPING_PLACES = ("busStop", "trainStop", "containerStop", "chargingStation", "parkingArea")
+# what of an additional file the scenario uses: vehicle types and routes (duarouter reads
+# them) and the stopping places
+LOADED = {"vType", "vTypeDistribution", "route", "routeDistribution", *STOPPING_PLACES}
 
 
 def from_sumocfg(path: Path, horizon: float | None) -> Scenario:
@@ -120,7 +127,41 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
                       files.begin, scenario.horizon)
     except UserError as exc:
         raise UserError(f"{scenario.source}: routes: {exc}") from None
+    write_stopping_places(additional, folder / f"{scenario.name}{STOPS_SUFFIX}")
     return groups
+
+
+def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
+    """What of the additional files no model loads (signal programs, detectors, ...), counted
+    by element, in words for the run's notes (none: an empty list)."""
+    counts: dict[str, int] = {}
+    for path in additional:
+        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as fh:
+            for el in ET.parse(fh).getroot():
+                if el.tag not in LOADED and isinstance(el.tag, str):
+                    counts[el.tag] = counts.get(el.tag, 0) + 1
+    if not counts:
+        return []
+    what = ", ".join(f"{tag} x {n}" for tag, n in sorted(counts.items()))
+    return [f"the additional files' {what} are not loaded by any model: they all run the net's own signal "
+            "programs, and nothing writes outside the run (vehicle types and stopping places are loaded)"]
+
+
+def write_stopping_places(additional: list[Path], out: Path) -> None:
+    """Copy the stopping places of the additional files into ``out`` (none: no file). SUMO's
+    models load it: a vehicle's ``<stop busStop=...>`` names one, and SUMO refuses a stop
+    at a place it does not know. Nothing else of the additional files is loaded: detectors
+    would write their outputs outside the run, and every model runs the net's own signal
+    programs. (duarouter has read the files already, so they parse.)"""
+    places = []
+    for path in additional:
+        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as fh:
+            places += [el for el in ET.parse(fh).getroot() if el.tag in STOPPING_PLACES]
+    if places:
+        root = ET.Element("additional")
+        root.extend(places)
+        ET.indent(root)
+        ET.ElementTree(root).write(out, encoding="UTF-8", xml_declaration=True)
 
 
 def copy_net(source: Path, target: Path) -> Path:

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ...errors import UserError
-from ...sumo_tools import ROAD_CLASS, internal_path, road_edges, road_lanes, road_movements
+from ...sumo_tools import internal_path, road_edges, road_lane_indices, road_lanes, road_movements
 from .net_xml import read_net
 from .kinematics import speed_change_delay, unstoppable_time
 from .priority import DIRECTIONS, MINOR, STOP, Yield, link_indexes, prohibitors
@@ -227,7 +227,7 @@ def _link(net, edges: list, outgoing: dict, order: int, effective_length: float,
     return LinkSpec(id=parts[0].id, order=order, length=length, lanes=lanes,
                     speed=parts[0].speed if len(parts) == 1 else length / free_time, storage=stored,
                     space_tt=tau_j * length / effective_length, predecessors=predecessors, edges=parts,
-                    car_lanes=frozenset(lane.getIndex() for lane in last.getLanes() if lane.allows(ROAD_CLASS)))
+                    car_lanes=frozenset(road_lane_indices(last)))
 
 
 def capacity_storage(spec: LinkSpec, into: float, tau_f: float | None) -> float:
