@@ -74,6 +74,9 @@ def test_the_recovery_share_from_mixed_discharges_by_hand():
     assert 4 in behind_turner_excess([late], 1.5, 8, skip=4)
     assert recovery_share(excess) == pytest.approx(0.5, abs=0.01)
     assert recovery_share({1: -0.1, 2: 0.0}) == 0.0
+    # no headway right behind the turner inside a discharge: fitted from the nearest measured
+    assert recovery_share({2: 0.4, 3: 0.2, 4: 0.1}) == pytest.approx(0.5, abs=0.01)
+    assert recovery_share({}) == 0.0
 
 
 def test_yellow_use_counts_crossings_after_the_green():

@@ -164,12 +164,18 @@ def behind_turner_excess(greens, saturation: float, every: int, skip: int = 6,
 
 def recovery_share(excess: dict[int, float], steps: int = 96) -> float:
     """The share phi of its leader's excess headway a straight vehicle keeps, fitted (least
-    squares over k >= 2, each k weighted alike) to excess_k = phi^(k - 1) excess_1; 0 where
-    the vehicle right behind a turner is not slowed (excess_1 <= 0)."""
-    first = excess.get(1, 0.0)
-    later = [(k, e) for k, e in excess.items() if k >= 2]
+    squares over the later k, each weighted alike) to excess_k = phi^(k - k0) excess_k0,
+    k0 the nearest follower measured: 1, right behind the turner, unless no headway behind
+    it was inside a discharge (a slow turner at a priority junction keeps the next one more
+    than ``behind_turner_excess``'s gap behind: Bologna's Acosta, 0.39 / 0.21 / 0.10 s at
+    k = 2 / 3 / 4 and none at 1). 0 where that follower is not slowed (excess_k0 <= 0)."""
+    if not excess:
+        return 0.0
+    k0 = min(excess)
+    first = excess[k0]
+    later = [(k, e) for k, e in excess.items() if k > k0]
     if first <= 0.0 or not later:
         return 0.0
     shares = np.linspace(0.0, 0.95, steps)
-    errors = [sum((first * phi ** (k - 1) - e) ** 2 for k, e in later) for phi in shares]
+    errors = [sum((first * phi ** (k - k0) - e) ** 2 for k, e in later) for phi in shares]
     return float(shares[int(np.argmin(errors))])

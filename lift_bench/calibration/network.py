@@ -130,12 +130,12 @@ def summary_rows(cal: NetworkCalibration) -> list[tuple[str, str, str]]:
         rows.append((name, ", ".join(parts), ""))
     if cal.table.mixed is not None:
         straight, turn = cal.table.mixed
-        excess = " ".join(f"{e:.2f}" for e in cal.table.behind_turner.values())
+        excess = ", ".join(f"{k} behind {e:.2f} s" for k, e in cal.table.behind_turner.items())
         rows.append((f"mixed stream ({straight.direction}, every {cal.table.mixed_every}th {turn.direction})",
-                     f"excess 1, 2, ... behind a turner {excess} s", ""))
+                     f"excess over a straight stream's headway, {excess}", ""))
     lift, paper = cal.params.lift, cal.paper.lift
     for name in ("tau_f", "tau_j", "reaction", "stop_offset", "startup_headways", "yellow_used", "yellow_kinematic",
-                 "queue_starts", "rear_on_edge", "recovery"):
+                 "queue_starts", "rear_on_edge", "recovery", "lane_queues"):
         rows.append((f"lift {name}", str(getattr(lift, name)), str(getattr(paper, name))))
     for direction in lift.gaps.table():
         g, p = getattr(lift.gaps, direction), getattr(paper.gaps, direction)

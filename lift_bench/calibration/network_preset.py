@@ -106,7 +106,7 @@ def _recovery_reason(table: Table) -> str:
     if math.isnan(table.recovery):
         return "; recovery stays the base preset's (no straight and turning type to mix)"
     straight, turn = table.mixed
-    excess = " / ".join(f"{e:.2f}" for e in table.behind_turner.values())
+    excess = ", ".join(f"{k} behind {e:.2f} s" for k, e in table.behind_turner.items())
     return (f"; recovery = {table.recovery:.2f}, the share of a turner's excess headway a straight follower keeps "
-            f"(micro's straight vehicles 1, 2, ... behind a {turn.direction} turner on one lane: {excess} s over "
+            f"(micro's straight vehicles behind a {turn.direction} turner on one lane: {excess} over "
             f"their pure stream's {table.row(straight).saturation_headway:.2f} s)")
