@@ -84,11 +84,12 @@ def run_sumo(
 
     out.mkdir(parents=True, exist_ok=True)
     definition = edgedata_additional(out, xml)
+    stops = (built.stops,) if built.stops else ()  # the scenario's stopping places, which its <stop>s name
     args = [
         binary("sumo"),
         "--net-file", str(built.net),
         "--route-files", str(routes or built.routes),
-        "--additional-files", ",".join(str(p) for p in (definition, *additional) + ((built.stops,) if built.stops else ())),
+        "--additional-files", ",".join(str(p) for p in (definition, *additional, *stops)),
         "--begin", "0",
         "--end", f"{horizon:g}",
         "--step-length", f"{step:g}",

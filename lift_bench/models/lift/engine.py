@@ -25,20 +25,15 @@ from collections import deque
 
 from ...errors import UserError
 from .kinematics import queue_start_spread, rear_clear_time, route_delays
+from .lanes import LaneRule, lane_rooms, masks, route_lanes
 from .network import Network
 from .priority import GATES, gate_time, lane_capacity
-from .state import EPS, INF, Departure, LaneRoom, LiftResult, Link, Turn, Visit, count_entry
+from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit, count_entry
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
 # how many vehicles may pass in turn while one head is scheduled (each passes a held one,
 # and may itself be held and passed): a bound on the recursion, far above what a queue needs
 PASS_DEPTH = 64
-def _masks(sets: tuple, shared: dict) -> tuple:
-    """Lane sets as bit masks (bit i: lane i), one tuple per distinct route's sets."""
-    masks = tuple(sum(1 << lane for lane in lanes) for lanes in sets)
-    return shared.setdefault(masks, masks)
-
-
 class Engine:
     """Discrete-time LIFT with step ``dt``; ``dt = 0`` runs the same rules as an exact
     continuous-time event model.
@@ -59,12 +54,10 @@ class Engine:
                  recovery: float = 0.0, lane_queues: bool = False, lane_lookahead: float = 10.0,
                  lookahead_left: float = 2.0):
         self.network = network
-        # a movement's lanes store its vehicles' share of the link's storage (``_lanes``,
-        # ``LaneRoom``); False: a link's lanes are pooled
+        # a turn queues in its own lanes, with their share of the link's storage, and a vehicle
+        # waits in the lanes its route needs within the look-ahead (``lanes``); off: pooled
         self.lane_queues = lane_queues
-        # with it, how far ahead (s at the link's speed, times ``lookahead_left`` leftwards) a
-        # vehicle moves to the lanes its route needs, where it then waits (``_lanes``)
-        self.lane_lookahead, self.lookahead_left = lane_lookahead, lookahead_left
+        self._lane_rule = LaneRule(lane_queues, lane_lookahead, lookahead_left, network.effective_length)
         # on a one-lane link, the share of its leader's excess headway a vehicle keeps
         # (``_movement_headway``; movement headways are 0 without ``movement_speeds``, so it
         # needs them); 0: only its leader's movement binds it
@@ -112,14 +105,16 @@ class Engine:
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
         self._route_delays = [routes[dep.route][2] for dep in self.departures]
         # per vehicle, on each link, the LaneRooms it counts in, and, as bit masks of lane
-        # indices (0: any lane; ``_lanes``), the lanes it must use and those it waits in when held
-        rooms = self._lane_rooms(routes)
+        # indices (0: any lane; ``lanes.route_lanes``), the lanes it must use and those it
+        # waits in when held
+        rooms = (lane_rooms({route: (r[0], r[3]) for route, r in routes.items()}, tau_f) if lane_queues
+                 else {route: tuple(() for _ in r[0]) for route, r in routes.items()})
         self._route_rooms = [rooms[dep.route] for dep in self.departures]
-        masks, shared = {}, {}
+        lane_masks, shared = {}, {}
         for route, (_, _, _, lanes, waits) in routes.items():
-            masks[route] = (_masks(lanes, shared), _masks(waits, shared))
-        self._route_lanes = [masks[dep.route][0] for dep in self.departures]
-        self._route_waits = [masks[dep.route][1] for dep in self.departures]
+            lane_masks[route] = (masks(lanes, shared), masks(waits, shared))
+        self._route_lanes = [lane_masks[dep.route][0] for dep in self.departures]
+        self._route_waits = [lane_masks[dep.route][1] for dep in self.departures]
         for index, dep in sorted(enumerate(self.departures), key=lambda iv: (iv[1].depart, iv[0])):
             link = self.links[dep.route[0]]
             if not link.demand:
@@ -485,8 +480,8 @@ class Engine:
         neither the head nor any vehicle it passes waits in, and could leave before ``due``
         (its own headway and its next link's room); SUMO's would pass them on that lane.
         Then schedule the new head; the old one is the head again once it has gone. Only a
-        vehicle that waits in some of its link's lanes holds (``_lanes``), so a one-lane
-        link stays one FIFO queue. Without ``lane_queues`` the search ends at the first
+        vehicle that waits in some of its link's lanes holds (``lanes.route_lanes``), so a
+        one-lane link stays one FIFO queue. Without ``lane_queues`` the search ends at the first
         vehicle whose lanes are free but which could not leave sooner either; with it, that
         one is held too, and the search goes on past it."""
         every = link.every
@@ -651,68 +646,6 @@ class Engine:
             turns.append(turn)
         lengths = [link.spec.length for link in route_links]
         return (tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths),
-                self._lanes(route_links, turns, False), self._lanes(route_links, turns, self.lane_queues))
-
-    def _lanes(self, links: list, turns: list, ahead_at_speed: bool) -> tuple:
-        """Per leg of a route, the lanes of its link the vehicle uses (empty: any): those its
-        movement leaves from, where that is not every lane.
-
-        With ``lane_queues``, also the lanes leading into those on the links before, as far
-        as SUMO's strategic lane change (LC2013) looks ahead: laDist = 10 s x lcStrategic x
-        the vehicle's look-ahead speed (``lookahead_left`` times that leftwards) + 2 l_eff
-        before the stop line that needs them. A vehicle arrives at speed, so it waits in
-        those lanes when held (``ahead_at_speed``: the link's speed, for ``_pass``). But a
-        queued vehicle's look-ahead speed decays towards its own, so the lanes it must use,
-        which decide storage (``LaneRoom``) and which lanes it may pass a held vehicle on,
-        reach only the two lengths: across stubs. (Storage and passing bound at the free
-        speed's laDist gridlocked a two-lane netgenerate grid that micro runs through:
-        docs/findings.md.) A merged chain of short edges passes no lanes on (its lanes are
-        its edges'). Where a movement's own lanes and those its route needs further on
-        meet, the vehicle uses both; where they do not, its movement's."""
-        sets = [frozenset()] * (len(links) + 1)
-        # the lanes needed on the next link, and how far ahead of its upstream end the stop
-        # line that needs them is
-        need, ahead = frozenset(), INF
-        for i in range(len(turns) - 1, -1, -1):
-            link, turn = links[i], turns[i]
-            lanes, carried = turn.from_lanes, False
-            if need:
-                into = frozenset(f for f, t in turn.lane_map if t in need)
-                reach = 2.0 * self.network.effective_length
-                if ahead_at_speed:
-                    rightwards = min(link.spec.car_lanes, default=0) in into
-                    reach += self.lane_lookahead * (1.0 if rightwards else self.lookahead_left) * link.spec.speed
-                if lanes:
-                    lanes = lanes & into or lanes
-                elif turn.internal_length + ahead <= reach:
-                    lanes, carried = into, True
-            if len(lanes) >= link.lanes:
-                lanes = frozenset()
-            sets[i] = lanes
-            if not self.lane_queues or not lanes or len(link.spec.edges) > 1:
-                need, ahead = frozenset(), INF
-            else:
-                need, ahead = lanes, (ahead + turn.internal_length if carried else 0.0) + link.spec.length
-        return tuple(sets)
-
-    def _lane_rooms(self, routes) -> dict:
-        """Per route, per leg, the LaneRooms its vehicles count in: a link has one for every
-        set of lanes some route keeps to on it, and a vehicle counts in each that holds
-        its own set (all vehicles bound for lanes {1, 2} count in {1, 2}'s room, those for
-        {2} in {2}'s too)."""
-        wanted: dict = {}
-        if not self.lane_queues:  # the links' rooms alone
-            return {route: tuple(() for _ in route_links) for route, (route_links, _, _, _, _) in routes.items()}
-        for route_links, _, _, lanes, _ in routes.values():
-            for link, keep in zip(route_links, lanes):
-                if link is not None and keep:
-                    wanted.setdefault(link, set()).add(keep)
-        rooms = {link: [LaneRoom(link.storage * len(keep) / link.lanes, self.tau_f / len(keep), link.space_tt, keep)
-                        for keep in sorted(sets, key=sorted)] for link, sets in wanted.items()}
-        out, shared = {}, {}
-        for route, (route_links, _, _, lanes, _) in routes.items():
-            legs = tuple(() if link is None or not keep else
-                         tuple(r for r in rooms[link] if keep <= r.lanes) for link, keep in zip(route_links, lanes))
-            out[route] = shared.setdefault(legs, legs)
-        return out
+                route_lanes(route_links, turns, self._lane_rule, False),
+                route_lanes(route_links, turns, self._lane_rule, self.lane_queues))
 
