@@ -107,11 +107,12 @@ def tee_net(folder: Path, cycle_states, speed: float = 12.5) -> Path:
                                     "connection-files": "t.con.xml", "tllogic-files": "t.tll.xml"})
 
 
-def turn_lane_net(folder: Path, lanes: int, state: str | None = None, upstream: float = 0.0) -> Path:
+def turn_lane_net(folder: Path, lanes: int, state=None, upstream: float = 0.0) -> Path:
     """Approach S (``lanes`` lanes, 200 m, 13.89 m/s) into a signal C: straight on to Nout
     from every lane, left to Wout from its leftmost lane only; N's one lane straight on to
     Sout. ``upstream``: a link U of that length before S, lane to lane (0: none). ``state``:
-    C's one phase (None: netconvert's program, to read its link order)."""
+    C's one phase, or its (duration, state) phases (None: netconvert's program, to read its
+    link order)."""
     from lift_bench.scenarios.common import element, netconvert, write_xml
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -133,9 +134,10 @@ def turn_lane_net(folder: Path, lanes: int, state: str | None = None, upstream: 
     write_xml(folder / "t.con.xml", "connections", connections)
     files = {"node-files": "t.nod.xml", "edge-files": "t.edg.xml", "connection-files": "t.con.xml"}
     if state is not None:
+        phases = [(1000.0, state)] if isinstance(state, str) else state
         write_xml(folder / "t.tll.xml", "tlLogics",
-                  [element("tlLogic", close=False, id="C", type="static", programID="0", offset=0.0),
-                   element("phase", indent=2, duration=1000.0, state=state), "    </tlLogic>"])
+                  [element("tlLogic", close=False, id="C", type="static", programID="0", offset=0.0)]
+                  + [element("phase", indent=2, duration=float(d), state=st) for d, st in phases] + ["    </tlLogic>"])
         files["tllogic-files"] = "t.tll.xml"
     return netconvert(folder, "t", files)
 

@@ -83,6 +83,19 @@ def test_a_vehicle_held_at_a_red_of_its_own_is_passed_with_lane_queues(tmp_path)
             assert exits[1] == pytest.approx(1.0 + free, abs=0.01)
 
 
+def test_a_vehicle_whose_own_red_lasts_as_long_does_not_take_a_held_heads_place(tmp_path):
+    """Both movements red for the first 40 s, then both green: the straight-on vehicle
+    behind the left turner could not leave before it, so it does not pass it; the turner,
+    first at the line, crosses first at the onset (passed, the straight one would)."""
+    green = link_states(turn_lane_net(tmp_path / "probe", 3), {("N", "Sout"), ("S", "Nout"), ("S", "Wout")})
+    red = "r" * len(green)
+    net = read_network(turn_lane_net(tmp_path / "net", 3, [(40.0, red), (200.0, green)]), L_EFF, TAU_J, 0.0)
+    departures = [Departure("left", 0.0, ("S", "Wout")), Departure("straight", 1.0, ("S", "Nout"))]
+    result = Engine(net, departures, TAU_F, REACTION, 0.0, lane_queues=True).run(120.0)
+    exits = {v.vehicle: v.exit for v in result.visits["S"]}
+    assert 40.0 < exits[0] < exits[1]
+
+
 @pytest.mark.parametrize("lane_change,expected", [
     ({}, (10.0, 2.0)),
     ({"lcStrategic": 0.5, "lcLookaheadLeft": 3.0}, (5.0, 3.0)),

@@ -478,7 +478,8 @@ class Engine:
         on its next link, at ``due``; with ``lane_queues`` at a red of its own too) go first:
         the first one behind it that does not yield, can leave from a lane it may use that
         neither the head nor any vehicle it passes waits in, and could leave before ``due``
-        (its own headway and its next link's room); SUMO's would pass them on that lane.
+        (its own headway and its next link's room, and with ``lane_queues`` its own signal);
+        SUMO's would pass them on that lane.
         Then schedule the new head; the old one is the head again once it has gone. Only a
         vehicle that waits in some of its link's lanes holds (``lanes.route_lanes``), so a
         one-lane link stays one FIFO queue. Without ``lane_queues`` the search ends at the first
@@ -496,6 +497,9 @@ class Engine:
                 if other is not None:
                     down = self._route_links[behind.vehicle][behind.leg + 1]
                     at = max(at, self._room(down, behind.vehicle, behind.leg + 1, other.internal_time))
+                    if self.lane_queues and other.signal is not None and at < due:
+                        # at a red of its own too, it would only take the head's place there
+                        at = self._signal_step(link, other.signal, behind.ready, at)[0]
                 if at < due:
                     if self._passes >= PASS_DEPTH:
                         return False
