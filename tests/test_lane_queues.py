@@ -9,6 +9,8 @@ import math
 from pathlib import Path
 
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from lift_bench.calibration.junctions import link_states
 from lift_bench.calibration.network_preset import lane_queues
@@ -19,6 +21,7 @@ from .lift_nets import turn_lane_net
 L_EFF, TAU_F, TAU_J, REACTION = 7.5, 1.67, 1.0, 1.0
 GAPS = {"permissive": (6.3, 2.5, 0.0, "lag", 0.0, ())}
 SPEED = 13.89
+HORIZON = 400.0
 
 
 def _network(folder: Path, green: set, permissive: set = frozenset()):
@@ -107,3 +110,56 @@ def test_calibrate_takes_the_look_ahead_from_micros_lane_change_parameters(lane_
     params = lane_queues(lane_change)
     assert params["lane_queues"] is True
     assert (params["lane_lookahead"], params["lookahead_left"]) == expected
+
+
+@pytest.fixture(scope="module")
+def signalled(tmp_path_factory):
+    """The approach at a two-phase signal: S's straight (and N's) green 30 s, then S's left
+    green 20 s (protected)."""
+    root = tmp_path_factory.mktemp("lanes")
+    probe = turn_lane_net(root / "probe", 3, upstream=100.0)
+    straight = link_states(probe, {("N", "Sout"), ("S", "Nout")})
+    left = link_states(probe, {("S", "Wout")})
+    return read_network(turn_lane_net(root / "net", 3, [(30.0, straight), (20.0, left)], upstream=100.0),
+                        L_EFF, TAU_J, 0.0)
+
+
+# left turners weighted up, so that their lane fills
+ROUTES = [("U", "S", "Wout")] * 3 + [("U", "S", "Nout"), ("S", "Wout"), ("S", "Wout"), ("S", "Nout"), ("N", "Sout")]
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(tau_f=st.floats(1.0, 2.5), reaction=st.floats(0.0, 2.0), dt=st.sampled_from([0.0, 0.25, 1.0]),
+       lookahead=st.floats(0.0, 20.0),
+       trips=st.lists(st.tuples(st.integers(0, len(ROUTES) - 1), st.floats(0.0, 250.0)), min_size=1, max_size=200))
+def test_lane_queue_invariants(signalled, tau_f, reaction, dt, lookahead, trips):
+    """With lane queues, whatever the demand: every vehicle is accounted for, none crosses
+    at a red, the left turners on S never outnumber what its left lane stores (floor(S / 3)
+    at every entry), they leave S in the order they entered it (they share their one
+    lane), and the same input gives the same run."""
+    deps = [Departure(f"v{i}", round(t, 2), ROUTES[r]) for i, (r, t) in enumerate(trips)]
+
+    def run():
+        return Engine(signalled, deps, tau_f, reaction, dt, lane_queues=True, lane_lookahead=lookahead).run(HORIZON)
+
+    result = run()
+    visits = result.visits["S"]
+    lefts = [v for v in visits if deps[v.vehicle].route[v.leg + 1] == "Wout"]
+    fit = math.floor(signalled.links["S"].storage / 3 + 1e-9)
+    for v in lefts:
+        on = sum(1 for u in lefts if u.entry_seq < v.entry_seq and (u.exit_seq is None or u.exit_seq > v.entry_seq))
+        assert on + 1 <= fit
+    exited = [v for v in lefts if v.exit is not None]
+    assert [v.exit_seq for v in exited] == sorted(v.exit_seq for v in exited) and exited == lefts[:len(exited)]
+    for (a, b), movement in signalled.movements.items():
+        for v in result.visits[a]:
+            route = deps[v.vehicle].route
+            if movement.signal is not None and v.exit is not None and route[v.leg + 1:v.leg + 2] == (b,):
+                assert movement.signal.is_green(v.exit), (a, b, v.exit)
+    departed = [d for d in deps if d.depart <= HORIZON]
+    arrived = sum(1 for a in result.arrived if a is not None)
+    on_network = sum(1 for e, a in zip(result.entered, result.arrived) if e is not None and a is None)
+    waiting = sum(1 for d, e in zip(deps, result.entered) if e is None and d.depart <= HORIZON)
+    assert len(departed) == arrived + on_network + waiting
+    assert on_network == sum(1 for vs in result.visits.values() for v in vs if v.exit is None)
+    assert run() == result
