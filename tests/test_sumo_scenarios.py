@@ -216,6 +216,7 @@ def test_presets_fall_back_to_the_kind_then_default(tmp_path):
 
 
 BAD_ROUTE = '<routes><vehicle id="v" depart="1"><route edges="{edges}"/></vehicle></routes>'
+WITH_ADDITIONAL = "name: b\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nadditional: [a.xml]\nhorizon: 600\n"
 
 
 @pytest.mark.parametrize("case, files, expected", [
@@ -246,6 +247,16 @@ BAD_ROUTE = '<routes><vehicle id="v" depart="1"><route edges="{edges}"/></vehicl
     ("rail vehicles", {"r.xml": '<routes><vType id="t" vClass="rail"/><vehicle id="v" depart="1" type="t">'
                                 '<route edges="A0B0"/></vehicle></routes>'},
      "vClass 'rail' is not road traffic"),
+    ("signal program for an unknown light", {"s.yaml": WITH_ADDITIONAL, "a.xml": '<additional><tlLogic id="NOPE" '
+                                             'type="static" programID="x" offset="0"><phase duration="30" '
+                                             'state="G"/></tlLogic></additional>'},
+     "a signal program for traffic light 'NOPE', which the net does not have"),
+    ("signal program of the wrong size", {"s.yaml": WITH_ADDITIONAL, "a.xml": '<additional><tlLogic id="B1" '
+                                          'type="static" programID="x" offset="0"><phase duration="30" state="G"/>'
+                                          '</tlLogic></additional>'},
+     "the signal program for traffic light 'B1' has phases of 1 signals"),
+    ("truncated additional file", {"s.yaml": WITH_ADDITIONAL, "a.xml": '<additional><busStop id="b"'},
+     "a.xml: not valid XML"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, case, files, expected, capsys):
     grid_files(tmp_path)
@@ -362,3 +373,30 @@ def test_buses_on_a_bus_only_street_with_a_bus_stop_run_in_every_model(tmp_path)
     assert any("inductionLoop x 1 are not loaded" in n for n in manifest["notes"])
     assert any("stop on the way" in n for n in manifest["notes"])
     assert not list(tmp_path.rglob("loop.out.xml"))
+
+
+def test_a_signal_program_of_the_additional_files_runs_in_every_model(tmp_path):
+    """A user's additional file holds a program for the grid's middle light that keeps it red:
+    it replaces the net's own in the scenario's net, so no model lets a vehicle through that
+    junction while one beside it arrives in every model."""
+    net = grid_files(tmp_path / "user")
+    (light,) = [t for t in sumolib.net.readNet(str(net), withPrograms=True).getTrafficLights() if t.getID() == "B1"]
+    size = max(index for _, _, index in light.getConnections()) + 1
+    (tmp_path / "user" / "red.add.xml").write_text(
+        f'<additional><tlLogic id="B1" type="static" programID="mine" offset="0">'
+        f'<phase duration="100" state="{"r" * size}"/></tlLogic></additional>')
+    (tmp_path / "user" / "r.xml").write_text(
+        '<routes><vehicle id="through" depart="1"><route edges="A1B1 B1C1"/></vehicle>'
+        '<vehicle id="beside" depart="1"><route edges="A0B0 B0C0"/></vehicle></routes>')
+    (tmp_path / "user" / "s.yaml").write_text(
+        "name: red\nkind: sumo\nnet: net.xml\nroutes: [r.xml]\nadditional: [red.add.xml]\nhorizon: 300\n")
+    proc = liftbench("run", str(tmp_path / "user" / "s.yaml"), "--models", "micro,lift,lwr", "--no-progress",
+                     cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "results" / "red" / "latest").resolve()
+    programs = [t for t in sumolib.net.readNet(str(run / "scenario" / "red.net.xml"), withPrograms=True)
+                .getTrafficLights() if t.getID() == "B1"][0].getPrograms()
+    assert list(programs) == ["mine"]
+    for model in ("micro", "lift", "lwr"):
+        arrived = {t.id: float(t.arrival) for t in sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")}
+        assert arrived["beside"] > 0 and arrived["through"] < 0, (model, arrived)

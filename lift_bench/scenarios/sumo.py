@@ -7,7 +7,8 @@ route files. Built:
 The net is copied into the build folder; the route files (and additional files, for the
 vehicle types they may define) are copied into ``inputs/``, and the stopping places the
 additional files define (bus stops, parking areas, ...) into ``<name>.stops.add.xml``, which
-SUMO's models load: a vehicle's ``<stop>`` names them. SUMO's own ``duarouter``
+SUMO's models load: a vehicle's ``<stop>`` names them. Their signal programs replace the
+net's own of the same traffic light in the copied net, which every model reads. SUMO's own ``duarouter``
 expands trips, flows, route and type distributions into one explicit ``<vehicle>`` per
 departure with its route written out, seeded, so every model drives the same vehicles.
 Vehicles departing at or after the horizon are dropped, as every model would never
@@ -35,8 +36,8 @@ from .routes import RouteGroups, write_speed_factors
 INPUTS = "inputs"
 STOPPING_PLACES = ("busStop", "trainStop", "containerStop", "chargingStation", "parkingArea")
 # what of an additional file the scenario uses: vehicle types and routes (duarouter reads
-# them) and the stopping places
-LOADED = {"vType", "vTypeDistribution", "route", "routeDistribution", *STOPPING_PLACES}
+# them), the stopping places and the signal programs
+LOADED = {"vType", "vTypeDistribution", "route", "routeDistribution", "tlLogic", *STOPPING_PLACES}
 
 
 def from_sumocfg(path: Path, horizon: float | None) -> Scenario:
@@ -122,12 +123,13 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
     inputs.mkdir()
     routes = [copy_input(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
     additional = [copy_input(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
+    apply_signal_programs(net, list(files.additional), scenario.source)
     try:
         expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
                       files.begin, scenario.horizon)
     except UserError as exc:
         raise UserError(f"{scenario.source}: routes: {exc}") from None
-    write_stopping_places(additional, folder / f"{scenario.name}{STOPS_SUFFIX}")
+    write_stopping_places(list(files.additional), folder / f"{scenario.name}{STOPS_SUFFIX}")
     return groups
 
 
@@ -136,15 +138,56 @@ def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
     by element, in words for the run's notes (none: an empty list)."""
     counts: dict[str, int] = {}
     for path in additional:
-        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as fh:
-            for el in ET.parse(fh).getroot():
-                if el.tag not in LOADED and isinstance(el.tag, str):
-                    counts[el.tag] = counts.get(el.tag, 0) + 1
+        for el in _elements(path):
+            if el.tag not in LOADED and isinstance(el.tag, str):
+                counts[el.tag] = counts.get(el.tag, 0) + 1
     if not counts:
         return []
     what = ", ".join(f"{tag} x {n}" for tag, n in sorted(counts.items()))
-    return [f"the additional files' {what} are not loaded by any model: they all run the net's own signal "
-            "programs, and nothing writes outside the run (vehicle types and stopping places are loaded)"]
+    return [f"the additional files' {what} are not loaded by any model, so nothing writes outside the run "
+            "(their vehicle types, stopping places and signal programs are)"]
+
+
+def apply_signal_programs(net: Path, additional: list[Path], source: str) -> None:
+    """Put the additional files' signal programs (``<tlLogic>``) into the copied ``net`` in
+    place of its own for the same traffic light: SUMO runs the last program it loads for a
+    light, so the user's scenario runs those, and so must every model (LIFT and lwr read the
+    net's). A light the net does not have is the user's error."""
+    programs: dict[str, ET.Element] = {}
+    for path in additional:
+        for el in _elements(path):
+            if el.tag == "tlLogic":
+                programs[el.get("id")] = el  # the last loaded is the one SUMO runs
+    if not programs:
+        return
+    tree = ET.parse(net)
+    root = tree.getroot()
+    lights = [i for i, el in enumerate(root) if el.tag == "tlLogic"]
+    known = {root[i].get("id") for i in lights}
+    unknown = sorted(set(programs) - known)
+    if unknown:
+        raise UserError(f"{source}: additional: a signal program for traffic light {unknown[0]!r}, which the net "
+                        "does not have")
+    for i in lights:
+        light = root[i].get("id")
+        if light in programs:
+            size = {len(p.get("state", "")) for p in root[i].iter("phase")}
+            given = {len(p.get("state", "")) for p in programs[light].iter("phase")}
+            if not given or given != size:
+                raise UserError(f"{source}: additional: the signal program for traffic light {light!r} has phases of "
+                                f"{'/'.join(map(str, sorted(given))) or 'no'} signals, the net's light has "
+                                f"{'/'.join(map(str, sorted(size)))}")
+            root[i] = programs[light]
+    tree.write(net, encoding="UTF-8", xml_declaration=True)
+
+
+def _elements(path: Path) -> list:
+    """The top-level elements of a user's (optionally gzipped) XML file."""
+    try:
+        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as fh:
+            return list(ET.parse(fh).getroot())
+    except (ET.ParseError, OSError, EOFError) as exc:
+        raise UserError(f"{path.name}: not valid XML ({exc})") from None
 
 
 def write_stopping_places(additional: list[Path], out: Path) -> None:
@@ -153,10 +196,7 @@ def write_stopping_places(additional: list[Path], out: Path) -> None:
     at a place it does not know. Nothing else of the additional files is loaded: detectors
     would write their outputs outside the run, and every model runs the net's own signal
     programs. (duarouter has read the files already, so they parse.)"""
-    places = []
-    for path in additional:
-        with (gzip.open(path) if path.suffix == ".gz" else open(path, "rb")) as fh:
-            places += [el for el in ET.parse(fh).getroot() if el.tag in STOPPING_PLACES]
+    places = [el for path in additional for el in _elements(path) if el.tag in STOPPING_PLACES]
     if places:
         root = ET.Element("additional")
         root.extend(places)
