@@ -57,16 +57,16 @@ def strip_header(path: Path) -> None:
 # Every model drives road vehicles, so a network's sidewalks, bike lanes, footpaths and
 # pedestrian areas (netconvert's --sidewalks.guess, any OSM import) are not part of it: they
 # would count as lanes (doubling a link's storage and capacity) or as links no car can use.
-# An edge no car may use but buses, taxis or delivery vehicles may (a bus-only street) is a
-# road too, of those lanes: a user's demand may drive such vehicles there (Bologna's Acosta
+# An edge no car may use but buses, coaches or taxis may (a bus-only street) is a road too,
+# of those lanes: a user's demand may drive such vehicles there (Bologna's Acosta
 # scenario routes buses and vClass "ignoring" cars over its bus-only edges).
 ROAD_CLASS = "passenger"
-SERVICE_CLASSES = ("bus", "coach", "taxi", "delivery", "emergency", "authority")
+SERVICE_CLASSES = ("bus", "coach", "taxi")  # public transport: an OSM city's delivery-only lanes stay out
 
 
 def road_lane_indices(edge) -> tuple[int, ...]:
     """Indices of the lanes of a sumolib edge that the models drive: its car lanes, or, on an
-    edge without any, the lanes buses, taxis or delivery vehicles may use."""
+    edge without any, the lanes buses, coaches or taxis may use."""
     lanes = edge.getLanes()
     cars = tuple(lane.getIndex() for lane in lanes if lane.allows(ROAD_CLASS))
     if cars:
@@ -87,8 +87,8 @@ def road_edges(net) -> list:
 def road_movements(edge) -> list:
     """(target edge, connections) for every road edge ``edge`` leads to, by target id, with
     only the connections between road lanes (``road_lane_indices``), and, into or out of an
-    edge without car lanes, those a bus, taxi or delivery vehicle may take (from a bus lane
-    of a street with car lanes onto a bus-only one)."""
+    edge without car lanes, those a bus, coach or taxi may take (from a bus lane of a street
+    with car lanes onto a bus-only one)."""
     out = []
     own = set(road_lane_indices(edge))
     for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):

@@ -292,7 +292,8 @@ def measure_table(types: list[MovementType], vehicle: Vehicle, micro: MicroParam
         pure = table.row(mixed[0]).saturation_headway
         table.behind_turner = behind_turner_excess([g for s in seeds for g in results[("mixed", s)]], pure,
                                                    MIXED_EVERY)
-        table.recovery = recovery_share(table.behind_turner)
+        # none measured (no follower inside a discharge): nan, the base preset's stays
+        table.recovery = recovery_share(table.behind_turner) if len(table.behind_turner) >= 2 else math.nan
     return table
 
 

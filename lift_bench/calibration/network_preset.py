@@ -103,8 +103,11 @@ def _lane_reason(lift) -> str:
 
 
 def _recovery_reason(table: Table) -> str:
-    if math.isnan(table.recovery):
+    if table.mixed is None:
         return "; recovery stays the base preset's (no straight and turning type to mix)"
+    if math.isnan(table.recovery):
+        return ("; recovery stays the base preset's (the mixed stream's straight vehicles behind a turner were "
+                "measured at fewer than two positions inside a discharge)")
     straight, turn = table.mixed
     excess = ", ".join(f"{k} behind {e:.2f} s" for k, e in table.behind_turner.items())
     return (f"; recovery = {table.recovery:.2f}, the share of a turner's excess headway a straight follower keeps "
