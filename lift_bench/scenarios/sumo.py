@@ -8,9 +8,10 @@ The net is copied into the build folder; the route files (and additional files, 
 vehicle types they may define) are copied into ``inputs/``, and the stopping places the
 additional files define (bus stops, parking areas, ...) into ``<name>.stops.add.xml``, which
 SUMO's models load: a vehicle's ``<stop>`` names them. Their signal programs replace the
-net's own of the same traffic light in the copied net, which every model reads. SUMO's own ``duarouter``
-expands trips, flows, route and type distributions into one explicit ``<vehicle>`` per
-departure with its route written out, seeded, so every model drives the same vehicles.
+net's own of the same traffic light in the copied net, which every model reads. SUMO's own
+``duarouter`` expands trips, flows, route and type distributions into one explicit
+``<vehicle>`` per departure with its route written out, seeded, so every model drives the
+same vehicles.
 Vehicles departing at or after the horizon are dropped, as every model would never
 insert them. Each vehicle of a vType with a speed spread gets its speed factor drawn
 (seeded) and written in, so that every model drives the same desired speeds.
@@ -134,8 +135,8 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
 
 
 def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
-    """What of the additional files no model loads (signal programs, detectors, ...), counted
-    by element, in words for the run's notes (none: an empty list)."""
+    """What of the additional files no model loads (detectors, ...), counted by element, in
+    words for the run's notes (none: an empty list)."""
     counts: dict[str, int] = {}
     for path in additional:
         for el in _elements(path):
@@ -152,7 +153,8 @@ def apply_signal_programs(net: Path, additional: list[Path], source: str) -> Non
     """Put the additional files' signal programs (``<tlLogic>``) into the copied ``net`` in
     place of its own for the same traffic light: SUMO runs the last program it loads for a
     light, so the user's scenario runs those, and so must every model (LIFT and lwr read the
-    net's). A light the net does not have is the user's error."""
+    net's). A program for a light the net does not have, or whose phases have another number
+    of signals than the net's light, is the user's error."""
     programs: dict[str, ET.Element] = {}
     for path in additional:
         for el in _elements(path):
@@ -193,9 +195,9 @@ def _elements(path: Path) -> list:
 def write_stopping_places(additional: list[Path], out: Path) -> None:
     """Copy the stopping places of the additional files into ``out`` (none: no file). SUMO's
     models load it: a vehicle's ``<stop busStop=...>`` names one, and SUMO refuses a stop
-    at a place it does not know. Nothing else of the additional files is loaded: detectors
-    would write their outputs outside the run, and every model runs the net's own signal
-    programs. (duarouter has read the files already, so they parse.)"""
+    at a place it does not know. Detectors and the like stay out: they would write their
+    outputs outside the run (``unloaded_notes``); the signal programs are in the net
+    (``apply_signal_programs``)."""
     places = [el for path in additional for el in _elements(path) if el.tag in STOPPING_PLACES]
     if places:
         root = ET.Element("additional")

@@ -316,8 +316,8 @@ class Engine:
         depends only on its own link and the room of the link it goes to next, so of the
         other links only predecessors whose head is bound for ``freed`` or ``filled`` can
         change, and ``freed``/``filled``'s own demand (and, with ``lane_queues``, ``filled``'s
-        head, if it waits in some lanes: the newcomer may pass it). Where room grew, only a head that
-        waited for that room can move (``_room_bound``); where it shrank, the room is
+        head, if it waits in some lanes: the newcomer may pass it). Where room grew, only a
+        head that waited for that room can move (``_room_bound``); where it shrank, the room is
         recomputed and the signal step only if the head's time before its signal moved.
 
         The order of recomputation is free: it only numbers heap entries, and of two
@@ -479,12 +479,12 @@ class Engine:
         the first one behind it that does not yield, can leave from a lane it may use that
         neither the head nor any vehicle it passes waits in, and could leave before ``due``
         (its own headway and its next link's room, and with ``lane_queues`` its own signal);
-        SUMO's would pass them on that lane.
-        Then schedule the new head; the old one is the head again once it has gone. Only a
-        vehicle that waits in some of its link's lanes holds (``lanes.route_lanes``), so a
-        one-lane link stays one FIFO queue. Without ``lane_queues`` the search ends at the first
-        vehicle whose lanes are free but which could not leave sooner either; with it, that
-        one is held too, and the search goes on past it."""
+        SUMO's would pass them on that lane. Then schedule the new head; the old one is the
+        head again once it has gone. Only a vehicle that waits in some of its link's lanes
+        holds (``lanes.route_lanes``), so a one-lane link stays one FIFO queue. Without
+        ``lane_queues`` the search ends at the first vehicle whose lanes are free but which
+        could not leave sooner either; with it, that one is held too, and the search goes on
+        past it."""
         every = link.every
         blocked = self._route_waits[head.vehicle][head.leg]
         queue = link.queue

@@ -1,7 +1,8 @@
 """The LIFT engine's state: the departures it is given, a vehicle's stay on a link
 (``Visit``), a link as the engine drives it (its FIFO queue, headway clocks and the exits
-its room depends on, with LTM's receiving condition, ``Link.entry_supply``), a movement as
-the engine drives it (``Turn``) and what a run returns. No events here: ``engine`` moves
+its room depends on, with LTM's receiving condition, ``Link.entry_supply``), the room of
+some of a link's lanes (``LaneRoom``), a movement as the engine drives it (``Turn``) and
+what a run returns. No events here: ``engine`` moves
 these.
 """
 
@@ -145,7 +146,7 @@ class Link:
         self.storage, self.space_tt, self.free_time = spec.storage, spec.space_tt, spec.length / spec.speed
         self.every = sum(1 << lane for lane in spec.car_lanes) or (1 << spec.lanes) - 1
 
-    entry_supply = entry_supply  # LTM's receiving condition (below, shared with ``LaneRoom``)
+    entry_supply = entry_supply  # LTM's receiving condition, the module's function (``LaneRoom`` shares it)
 
 
 @dataclass(eq=False, slots=True)
