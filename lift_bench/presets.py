@@ -286,6 +286,12 @@ class LiftParams:
         """Seconds of a yellow that LIFT's signals count as green."""
         return math.inf if self.yellow_is_green else self.yellow_used
 
+    @property
+    def lane_ahead(self) -> tuple[float, float] | None:
+        """(lane_lookahead, lookahead_left) where lane queues are on (None: lanes pooled), as
+        the run notes say them."""
+        return (self.lane_lookahead, self.lookahead_left) if self.lane_queues else None
+
 
 @dataclass(frozen=True, kw_only=True)
 class LwrParams:

@@ -60,8 +60,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     never, short = unusable_greens(network, route_set(built.departures), p.reaction, p.dt, built.signals_at_route_ends)
     gaps = p.gaps.table() if p.yielding else None
     modelled = ("speedFactor",) if p.speed_factors else ()
-    lanes = (p.lane_lookahead, p.lookahead_left) if p.lane_queues else None
-    notes = (unmodelled(built.net, gaps, lane_queues=lanes) + vehicle_notes(built, modelled) + short_edge_notes(network)
+    notes = (unmodelled(built.net, gaps, lane_queues=p.lane_ahead) + vehicle_notes(built, modelled) + short_edge_notes(network)
              + green_notes(never, short, "lift and lwr", p.reaction) + ([] if p.rear_on_edge else [point_note("lift")]))
     return notes, {**short_edge_facts(network), "never_green": never, "reaction_fitted": short}
 

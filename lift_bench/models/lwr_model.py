@@ -38,8 +38,7 @@ def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict
     p = params.lift
     network = network_of(built, p, drivers=False)
     never, _ = unusable_greens(network, route_set(built.departures), 0.0, 0.0, built.signals_at_route_ends)
-    lanes = (p.lane_lookahead, p.lookahead_left) if p.lane_queues else None
-    notes = (unmodelled(built.net, _gaps(params), RULES, lanes) + vehicle_notes(built)
+    notes = (unmodelled(built.net, _gaps(params), RULES, p.lane_ahead) + vehicle_notes(built)
              + short_edge_notes(network)
              + green_notes(never, [], "lift and lwr", None) + [point_note("lwr")])
     return notes, {**short_edge_facts(network), "never_green": never}

@@ -124,13 +124,14 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
     inputs.mkdir()
     routes = [copy_input(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
     additional = [copy_input(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
-    apply_signal_programs(net, list(files.additional), scenario.source)
+    given = [el for path in files.additional for el in _elements(path)]  # the user's additional files, parsed once
+    apply_signal_programs(net, given, scenario.source)
     try:
         expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
                       files.begin, scenario.horizon)
     except UserError as exc:
         raise UserError(f"{scenario.source}: routes: {exc}") from None
-    write_stopping_places(list(files.additional), folder / f"{scenario.name}{STOPS_SUFFIX}")
+    write_stopping_places(given, folder / f"{scenario.name}{STOPS_SUFFIX}")
     return groups
 
 
@@ -149,17 +150,13 @@ def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
             "(their vehicle types, stopping places and signal programs are)"]
 
 
-def apply_signal_programs(net: Path, additional: list[Path], source: str) -> None:
-    """Put the additional files' signal programs (``<tlLogic>``) into the copied ``net`` in
-    place of its own for the same traffic light: SUMO runs the last program it loads for a
-    light, so the user's scenario runs those, and so must every model (LIFT and lwr read the
-    net's). A program for a light the net does not have, or whose phases have another number
+def apply_signal_programs(net: Path, elements: list, source: str) -> None:
+    """Put the additional files' signal programs (``<tlLogic>``, among their top-level
+    ``elements``, in file order) into the copied ``net`` in place of its own for the same
+    traffic light: SUMO runs the last program it loads for a light, so the user's scenario
+    runs those, and so must every model (LIFT and lwr read the net's). A program for a light the net does not have, or whose phases have another number
     of signals than the net's light, is the user's error."""
-    programs: dict[str, ET.Element] = {}
-    for path in additional:
-        for el in _elements(path):
-            if el.tag == "tlLogic":
-                programs[el.get("id")] = el  # the last loaded is the one SUMO runs
+    programs = {el.get("id"): el for el in elements if el.tag == "tlLogic"}  # the last loaded is the one SUMO runs
     if not programs:
         return
     tree = ET.parse(net)
@@ -192,13 +189,14 @@ def _elements(path: Path) -> list:
         raise UserError(f"{path.name}: not valid XML ({exc})") from None
 
 
-def write_stopping_places(additional: list[Path], out: Path) -> None:
-    """Copy the stopping places of the additional files into ``out`` (none: no file). SUMO's
+def write_stopping_places(elements: list, out: Path) -> None:
+    """Copy the stopping places among the additional files' top-level ``elements`` into
+    ``out`` (none: no file). SUMO's
     models load it: a vehicle's ``<stop busStop=...>`` names one, and SUMO refuses a stop
     at a place it does not know. Detectors and the like stay out: they would write their
     outputs outside the run (``unloaded_notes``); the signal programs are in the net
     (``apply_signal_programs``)."""
-    places = [el for path in additional for el in _elements(path) if el.tag in STOPPING_PLACES]
+    places = [el for el in elements if el.tag in STOPPING_PLACES]
     if places:
         root = ET.Element("additional")
         root.extend(places)

@@ -628,10 +628,11 @@ class Engine:
     def _ordered(links):
         return sorted(links, key=lambda link: link.spec.order)
 
-    def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple, tuple]:
+    def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple, tuple, tuple, tuple]:
         """(the links of ``dep``'s route, the Turns it takes off each), each ending in None,
-        and the time speed changes cost on each link (``kinematics.route_delays``); an edge or a turn
-        the network lacks is the user's error. (On a city every random trip has a route of
+        the time speed changes cost on each link (``kinematics.route_delays``), and the lanes
+        of each it must use and waits in (``lanes.route_lanes``; the same without lane
+        queues); an edge or a turn the network lacks is the user's error. (On a city every random trip has a route of
         its own: this runs once per vehicle, so it is one pass.)"""
         links, movements = self.links, self.network.movements
         route_links = []
@@ -649,7 +650,7 @@ class Engine:
                 turn = self._movement(key, moves)
             turns.append(turn)
         lengths = [link.spec.length for link in route_links]
-        return (tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths),
-                route_lanes(route_links, turns, self._lane_rule, False),
-                route_lanes(route_links, turns, self._lane_rule, self.lane_queues))
+        must = route_lanes(route_links, turns, self._lane_rule, False)
+        waits = route_lanes(route_links, turns, self._lane_rule, True) if self.lane_queues else must
+        return tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths), must, waits
 
