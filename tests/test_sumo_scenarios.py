@@ -315,10 +315,12 @@ def test_sumo_tripinfo_is_completed_with_vehicles_never_inserted(tmp_path):
 def test_buses_on_a_bus_only_street_with_a_bus_stop_run_in_every_model(tmp_path):
     """A user's scenario as SUMO's own scenarios have them (Bologna's Acosta): buses leave a
     street's bus lane for a bus-only street and stop at a bus stop that an additional file
-    defines, beside a detector. Every model drives every bus: the bus-only street is a road
-    of its bus lane (lift and lwr refused its edge before), SUMO's models load the bus stop
-    (micro failed on the unknown stop), and the detector, loaded by none, is in the notes
-    and writes nothing."""
+    defines, beside a detector and a car (Bologna's Pasubio defines its buses in an
+    additional file). Every model drives every bus and the car: the bus-only street is a
+    road of its bus lane (lift and lwr refused its edge before), SUMO's models load the bus
+    stop (micro failed on the unknown stop), and the detector, loaded by none, is in the
+    notes and writes nothing (the note called the car unloaded too, which duarouter, as
+    SUMO, had loaded)."""
     from lift_bench.scenarios.common import element, netconvert, write_xml
 
     folder = tmp_path / "user"
@@ -339,6 +341,7 @@ def test_buses_on_a_bus_only_street_with_a_bus_stop_run_in_every_model(tmp_path)
         <additional>
             <busStop id="bs" lane="E3_0" startPos="100" endPos="130"/>
             <inductionLoop id="loop" lane="E3_0" pos="50" period="60" file="loop.out.xml"/>
+            <vehicle id="car" depart="30"><route edges="E3"/></vehicle>
         </additional>
     """))
     (folder / "buses.rou.xml").write_text(textwrap.dedent("""\
@@ -362,15 +365,16 @@ def test_buses_on_a_bus_only_street_with_a_bus_stop_run_in_every_model(tmp_path)
     assert proc.returncode == 0, proc.stderr
     run = (tmp_path / "results" / "buses" / "latest").resolve()
     manifest = json.loads((run / "manifest.json").read_text())
-    assert manifest["vehicles"] == 4
+    assert manifest["vehicles"] == 5
     for model in ("micro", "meso", "lift", "lwr"):
         infos = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")
-        assert sorted(float(t.arrival) > 0 for t in infos) == [True] * 4, model
+        assert sorted(float(t.arrival) > 0 for t in infos) == [True] * 5, model
     assert (run / "scenario" / "buses.stops.add.xml").read_text().count("<busStop") == 1
     micro = {t.id: float(t.duration) for t in sumolib.xml.parse(str(run / "micro" / "tripinfo.xml"), "tripinfo")}
     lift = {t.id: float(t.duration) for t in sumolib.xml.parse(str(run / "lift" / "tripinfo.xml"), "tripinfo")}
-    assert all(micro[v] > lift[v] + 10.0 for v in micro)  # micro's buses stop 10 s; lift's drive through
-    assert any("inductionLoop x 1 are not loaded" in n for n in manifest["notes"])
+    assert all(micro[v] > lift[v] + 10.0 for v in micro if v != "car")  # micro's buses stop 10 s; lift's drive through
+    unloaded = [n for n in manifest["notes"] if "are not loaded" in n]
+    assert len(unloaded) == 1 and "inductionLoop x 1 are not loaded" in unloaded[0] and "vehicle" not in unloaded[0].split("are not")[0]
     assert any("stop on the way" in n for n in manifest["notes"])
     assert not list(tmp_path.rglob("loop.out.xml"))
 

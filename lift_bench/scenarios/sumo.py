@@ -5,7 +5,7 @@ reads them, through sumolib), or a kind ``sumo`` YAML naming either a sumocfg or
 route files. Built:
 
 The net is copied into the build folder; the route files (and additional files, for the
-vehicle types they may define) are copied into ``inputs/``, and the stopping places the
+demand and vehicle types they may hold) are copied into ``inputs/``, and the stopping places the
 additional files define (bus stops, parking areas, ...) into ``<name>.stops.add.xml``, which
 SUMO's models load: a vehicle's ``<stop>`` names them. Their signal programs replace the
 net's own of the same traffic light in the copied net, which every model reads. SUMO's own
@@ -36,9 +36,11 @@ from .routes import RouteGroups, write_speed_factors
 
 INPUTS = "inputs"
 STOPPING_PLACES = ("busStop", "trainStop", "containerStop", "chargingStation", "parkingArea")
-# what of an additional file the scenario uses: vehicle types and routes (duarouter reads
-# them), the stopping places and the signal programs
-LOADED = {"vType", "vTypeDistribution", "route", "routeDistribution", "tlLogic", *STOPPING_PLACES}
+# what of an additional file the scenario uses: its demand, vehicle types and routes
+# (duarouter reads them there as SUMO does: Bologna's Pasubio defines its buses so), the
+# stopping places and the signal programs
+DEMAND = ("vehicle", "trip", "flow")
+LOADED = {*DEMAND, "vType", "vTypeDistribution", "route", "routeDistribution", "tlLogic", *STOPPING_PLACES}
 
 
 def from_sumocfg(path: Path, horizon: float | None) -> Scenario:
@@ -118,7 +120,7 @@ def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
 def build(scenario: Scenario, folder: Path) -> RouteGroups:
     """Copy and expand ``scenario``'s files into ``folder``; return the inputs' route groups."""
     files: SumoFiles = scenario.layout
-    groups = input_groups(files.routes, scenario.horizon)
+    groups = input_groups((*files.routes, *files.additional), scenario.horizon)
     net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
     inputs = folder / INPUTS
     inputs.mkdir()
@@ -147,7 +149,7 @@ def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
         return []
     what = ", ".join(f"{tag} x {n}" for tag, n in sorted(counts.items()))
     return [f"the additional files' {what} are not loaded by any model, so nothing writes outside the run "
-            "(their vehicle types, stopping places and signal programs are)"]
+            "(their vehicles, vehicle types, routes, stopping places and signal programs are)"]
 
 
 def apply_signal_programs(net: Path, elements: list, source: str) -> None:
@@ -257,9 +259,10 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
 
 
 def input_groups(routes: tuple[Path, ...], horizon: float) -> RouteGroups:
-    """Flow ids and vehicles' named routes, read from the user's route files (so that an
-    error names the user's file). Refuses files that ask for more than MAX_DEPARTURES
-    departures before the horizon, before duarouter would spend hours writing them."""
+    """Flow ids and vehicles' named routes, read from the user's route files and the
+    additional files, which may hold demand too (so that an error names the user's file).
+    Refuses files that ask for more than MAX_DEPARTURES departures before the horizon,
+    before duarouter would spend hours writing them."""
     flows, named, departures = set(), {}, 0.0
     for path in routes:
         try:
@@ -276,7 +279,7 @@ def input_groups(routes: tuple[Path, ...], horizon: float) -> RouteGroups:
                 if departures > MAX_DEPARTURES:
                     raise UserError(f"{path.name}: the demand asks for more than {MAX_DEPARTURES} departures "
                                     "before the horizon, more than liftbench runs")
-        except ET.ParseError as exc:
+        except (ET.ParseError, OSError, EOFError) as exc:
             raise UserError(f"{path.name}: not valid XML ({exc})") from None
     return RouteGroups(frozenset(flows), named)
 
