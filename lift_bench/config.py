@@ -256,15 +256,16 @@ class GridDemand:
 class SumoFiles:
     """A user's own SUMO files: a ``.sumocfg`` or a net plus route files (paths absolute).
 
-    ``additional`` files may hold vehicle types; other additional elements (detectors,
-    signal programs) are not used: the models run on the net's own programs.
+    ``additional`` files may hold demand, vehicle types, stopping places and signal programs
+    (``scenarios.sumo``); detectors and the rest are not used. A scenario runs from
+    ``begin``, its times counted from it.
     """
 
     sumocfg: Path | None = None
     net: Path
     routes: tuple[Path, ...]
     additional: tuple[Path, ...] = ()
-    begin: float = 0.0  # departures before it are dropped, as SUMO drops them
+    begin: float = 0.0  # its clock's start (s): departures before it are dropped, as SUMO drops them
     end: float | None = None
     seed: int | None = None  # the sumocfg's random seed, if it sets one
 
@@ -342,13 +343,10 @@ def with_overrides(scenario: Scenario, seed: int | None = None, horizon: float |
 
 
 def _checked(scenario: Scenario) -> Scenario:
-    """What only the scenario as a whole can say: its horizon (a sumocfg's end) and the
+    """What only the scenario as a whole can say: its horizon (a sumocfg's end less its begin) and the
     number of departures its rates ask for before the horizon, both bounded."""
     if not 0 < scenario.horizon <= MAX_HORIZON:
         raise ConfigError(f"{scenario.source}: horizon: {scenario.horizon:g} s must be in (0, {MAX_HORIZON:g}]")
-    if isinstance(scenario.layout, SumoFiles) and scenario.layout.begin >= scenario.horizon:
-        raise ConfigError(f"{scenario.source}: begin: {scenario.layout.begin:g} s is not before the horizon "
-                          f"({scenario.horizon:g} s): no vehicle would depart")
     if isinstance(scenario.demand, Demand):
         expected = scenario.demand.expected_departures(scenario.horizon)
         if expected > MAX_DEPARTURES:

@@ -404,3 +404,39 @@ def test_a_signal_program_of_the_additional_files_runs_in_every_model(tmp_path):
     for model in ("micro", "lift", "lwr"):
         arrived = {t.id: float(t.arrival) for t in sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")}
         assert arrived["beside"] > 0 and arrived["through"] < 0, (model, arrived)
+
+
+def test_a_configuration_that_begins_late_runs_from_its_begin(tmp_path):
+    """SUMO's own scenarios begin late (Wildau's at 53 990 s). A light whose program is red
+    for the first minute of its two-minute cycle and green for the second, and a sumocfg
+    that begins at 3 660 s, mid-cycle: every model runs from the begin, its times counted
+    from it (the vehicle departing at 3 661 s departs at 1 s, the one at 3 600 s is dropped,
+    the horizon is end - begin), and the light shows at 0 s what it shows at the begin, so
+    the vehicle passes it green in every model (red, had the offset not moved with the
+    clock, it would wait until 60 s)."""
+    user = tmp_path / "user"
+    net = grid_files(user)
+    (light,) = [t for t in sumolib.net.readNet(str(net), withPrograms=True).getTrafficLights() if t.getID() == "B1"]
+    size = max(index for _, _, index in light.getConnections()) + 1
+    (user / "cycle.add.xml").write_text(
+        f'<additional><tlLogic id="B1" type="static" programID="late" offset="0">'
+        f'<phase duration="60" state="{"r" * size}"/><phase duration="60" state="{"G" * size}"/>'
+        f'</tlLogic></additional>')
+    (user / "r.xml").write_text(
+        '<routes><vehicle id="early" depart="3600"><route edges="A0B0 B0C0"/></vehicle>'
+        '<vehicle id="through" depart="3661"><route edges="A1B1 B1C1"/></vehicle></routes>')
+    (user / "late.sumocfg").write_text(
+        '<configuration><input><net-file value="net.xml"/><route-files value="r.xml"/>'
+        '<additional-files value="cycle.add.xml"/></input>'
+        '<time><begin value="3660"/><end value="3960"/></time></configuration>')
+    proc = liftbench("run", str(user / "late.sumocfg"), "--models", "micro,lift,lwr", "--no-progress", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "results" / "late" / "latest").resolve()
+    manifest = json.loads((run / "manifest.json").read_text())
+    assert manifest["horizon_s"] == 300 and manifest["vehicles"] == 1
+    assert any("begins at 3660 s" in n for n in manifest["notes"])
+    assert pd.read_csv(run / "scenario" / "departures.csv")["depart"].tolist() == [1.0]
+    for model in ("micro", "lift", "lwr"):
+        (info,) = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")
+        assert 1.0 <= float(info.depart) <= 2.0 and 0 < float(info.arrival) < 40, (model, info)  # lwr: its step
+

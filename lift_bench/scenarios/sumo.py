@@ -12,8 +12,11 @@ net's own of the same traffic light in the copied net, which every model reads. 
 ``duarouter`` expands trips, flows, route and type distributions into one explicit
 ``<vehicle>`` per departure with its route written out, seeded, so every model drives the
 same vehicles.
-Vehicles departing at or after the horizon are dropped, as every model would never
-insert them. Each vehicle of a vType with a speed spread gets its speed factor drawn
+A configuration that begins late (a ``<begin>`` of 53 990 s, as SUMO's own scenarios
+have) runs from its begin: the scenario's clock is moved back by it (departures, stops'
+times, signal programs' offsets), so every model simulates the horizon from there and no
+run carries hours of an empty network. Vehicles departing at or after the horizon are
+dropped, as every model would never insert them. Each vehicle of a vType with a speed spread gets its speed factor drawn
 (seeded) and written in, so that every model drives the same desired speeds.
 """
 
@@ -108,26 +111,28 @@ def _seconds(value: str, source: str, key: str) -> float:
 
 
 def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
+    """The time simulated, from the configuration's begin: ``given`` (the command line's or
+    the YAML's), else its end minus its begin."""
     if given is not None:
         return given
     if files.end is None:
         raise ConfigError(f"{source}: horizon: is required (the configuration has no end time; or give --horizon)")
     if files.end <= 0:
         raise ConfigError(f"{source}: end: {files.end:g} s must be > 0")
-    return files.end
+    return files.end - files.begin
 
 
 def build(scenario: Scenario, folder: Path) -> RouteGroups:
     """Copy and expand ``scenario``'s files into ``folder``; return the inputs' route groups."""
     files: SumoFiles = scenario.layout
-    groups = input_groups((*files.routes, *files.additional), scenario.horizon)
+    groups = input_groups((*files.routes, *files.additional), files.begin + scenario.horizon)
     net = copy_net(files.net, folder / f"{scenario.name}.net.xml")
     inputs = folder / INPUTS
     inputs.mkdir()
     routes = [copy_input(p, inputs, f"routes{i}") for i, p in enumerate(files.routes)]
     additional = [copy_input(p, inputs, f"additional{i}") for i, p in enumerate(files.additional)]
     given = [el for path in files.additional for el in _elements(path)]  # the user's additional files, parsed once
-    apply_signal_programs(net, given, scenario.source)
+    apply_signal_programs(net, given, files.begin, scenario.source)
     try:
         expand_routes(net, routes, additional, folder / f"{scenario.name}.rou.xml", scenario.seed,
                       files.begin, scenario.horizon)
@@ -137,9 +142,18 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
     return groups
 
 
-def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
-    """What of the additional files no model loads (detectors, ...), counted by element, in
-    words for the run's notes (none: an empty list)."""
+def build_notes(files: SumoFiles) -> list[str]:
+    """The run's notes on the user's files: where its clock starts, and what of the
+    additional files no model loads (detectors, ...), counted by element."""
+    notes = []
+    if files.begin > 0:
+        notes.append(f"the configuration begins at {files.begin:g} s: every model runs it from there, and this "
+                     f"run's times count from that begin (its 0 s is the scenario's {files.begin:g} s; the "
+                     "departures, stops' times and signal programs' offsets are moved back by it)")
+    return notes + _unloaded_notes(files.additional)
+
+
+def _unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
     counts: dict[str, int] = {}
     for path in additional:
         for el in _elements(path):
@@ -152,14 +166,18 @@ def unloaded_notes(additional: tuple[Path, ...]) -> list[str]:
             "(their vehicles, vehicle types, routes, stopping places and signal programs are)"]
 
 
-def apply_signal_programs(net: Path, elements: list, source: str) -> None:
+def apply_signal_programs(net: Path, elements: list, begin: float, source: str) -> None:
     """Put the additional files' signal programs (``<tlLogic>``, among their top-level
     ``elements``, in file order) into the copied ``net`` in place of its own for the same
     traffic light: SUMO runs the last program it loads for a light, so the user's scenario
-    runs those, and so must every model (LIFT and lwr read the net's). A program for a light the net does not have, or whose phases have another number
-    of signals than the net's light, is the user's error."""
+    runs those, and so must every model (LIFT and lwr read the net's). A program for a
+    light the net does not have, or whose phases have another number of signals than the
+    net's light, is the user's error. Where the scenario begins at ``begin`` > 0, which its
+    runs count as 0 s, every program's offset is moved back by it: a light is at (t -
+    offset) mod its cycle at time t in SUMO, as in LIFT, so each shows at 0 s what it showed
+    at the begin."""
     programs = {el.get("id"): el for el in elements if el.tag == "tlLogic"}  # the last loaded is the one SUMO runs
-    if not programs:
+    if not programs and begin <= 0:
         return
     tree = ET.parse(net)
     root = tree.getroot()
@@ -179,7 +197,16 @@ def apply_signal_programs(net: Path, elements: list, source: str) -> None:
                                 f"{'/'.join(map(str, sorted(given))) or 'no'} signals, the net's light has "
                                 f"{'/'.join(map(str, sorted(size)))}")
             root[i] = programs[light]
+        if begin > 0:
+            _move_offset(root[i], begin)
     tree.write(net, encoding="UTF-8", xml_declaration=True)
+
+
+def _move_offset(program: ET.Element, begin: float) -> None:
+    cycle = sum(float(sumolib.miscutils.parseTime(p.get("duration", "0"))) for p in program.iter("phase"))
+    if cycle > 0:
+        offset = float(sumolib.miscutils.parseTime(program.get("offset", "0")))
+        program.set("offset", repr(round((offset - begin) % cycle, 6)))
 
 
 def _elements(path: Path) -> list:
@@ -196,7 +223,7 @@ def write_stopping_places(elements: list, out: Path) -> None:
     ``out`` (none: no file). SUMO's
     models load it: a vehicle's ``<stop busStop=...>`` names one, and SUMO refuses a stop
     at a place it does not know. Detectors and the like stay out: they would write their
-    outputs outside the run (``unloaded_notes``); the signal programs are in the net
+    outputs outside the run (``build_notes``); the signal programs are in the net
     (``apply_signal_programs``)."""
     places = [el for el in elements if el.tag in STOPPING_PLACES]
     if places:
@@ -235,7 +262,8 @@ def copy_input(source: Path, folder: Path, stem: str) -> Path:
 
 def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Path, seed: int,
                   begin: float, horizon: float) -> None:
-    """Write ``out`` with one explicit vehicle per departure in [begin, horizon).
+    """Write ``out`` with one explicit vehicle per departure in [begin, begin + horizon),
+    its times counted from ``begin``.
 
     All files are in ``out``'s folder (or below it) and passed by relative path: a user's
     folder names may hold commas, which SUMO takes as list separators."""
@@ -244,8 +272,8 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
         "--route-files", ",".join(str(p.relative_to(out.parent)) for p in routes),
         "--output-file", out.name,
         "--alternatives-output", out.with_suffix(".alt.xml").name,
-        "--begin", f"{begin:g}",
-        "--end", f"{horizon:g}",
+        "--begin", repr(begin),
+        "--end", repr(begin + horizon),
         "--seed", str(seed),
         "--unsorted-input", "true",
         "--no-step-log", "true",
@@ -255,14 +283,15 @@ def expand_routes(net: Path, routes: list[Path], additional: list[Path], out: Pa
         args += ["--additional-files", ",".join(str(p.relative_to(out.parent)) for p in additional)]
     run_tool("duarouter", args, cwd=out.parent)
     out.with_suffix(".alt.xml").unlink(missing_ok=True)
-    _finish_routes(out, horizon, seed)
+    _finish_routes(out, horizon, seed, begin)
 
 
-def input_groups(routes: tuple[Path, ...], horizon: float) -> RouteGroups:
+def input_groups(routes: tuple[Path, ...], end: float) -> RouteGroups:
     """Flow ids and vehicles' named routes, read from the user's route files and the
     additional files, which may hold demand too (so that an error names the user's file).
-    Refuses files that ask for more than MAX_DEPARTURES departures before the horizon,
-    before duarouter would spend hours writing them."""
+    Refuses files that ask for more than MAX_DEPARTURES departures before ``end`` (on the
+    files' own clock: the begin plus the horizon), before duarouter would spend hours
+    writing them."""
     flows, named, departures = set(), {}, 0.0
     for path in routes:
         try:
@@ -271,7 +300,7 @@ def input_groups(routes: tuple[Path, ...], horizon: float) -> RouteGroups:
                     raise UserError(f"{path.name}: {el.tag} {el.get('id')!r}: persons and containers are not supported")
                 if el.tag == "flow":
                     flows.add(el.get("id"))
-                    departures += flow_size(el, horizon)
+                    departures += flow_size(el, end)
                 elif el.tag in ("vehicle", "trip"):
                     departures += 1
                     if el.get("route"):
@@ -307,11 +336,15 @@ def flow_size(flow: ET.Element, horizon: float) -> float:
     return 0.0
 
 
-def _finish_routes(path: Path, horizon: float, seed: int) -> None:
-    """Drop vehicles departing at or after the horizon and SUMO's header comment, put
-    every vType first (duarouter writes each before its first vehicle, SUMO loads routes
-    in steps, and the micro model sets its preset on every type at the start), and draw
-    the speed factors (``write_speed_factors``)."""
+# a stop's absolute times (SUMO's <stop>), which a late begin moves back with the departures
+STOP_TIMES = ("until", "arrival", "started", "ended")
+
+
+def _finish_routes(path: Path, horizon: float, seed: int, begin: float = 0.0) -> None:
+    """Count the times from ``begin``, drop vehicles departing at or after the horizon and
+    SUMO's header comment, put every vType first (duarouter writes each before its first
+    vehicle, SUMO loads routes in steps, and the micro model sets its preset on every type at
+    the start), and draw the speed factors (``write_speed_factors``)."""
     tree = ET.parse(path)
     root = tree.getroot()
     root.attrib.clear()  # the schema location: SUMO does not need it
@@ -327,6 +360,13 @@ def _finish_routes(path: Path, horizon: float, seed: int) -> None:
         except ValueError:
             raise UserError(f"vehicle {el.get('id')!r}: depart={el.get('depart')!r}: liftbench needs "
                             "numeric departure times") from None
+        if begin > 0:
+            depart -= begin
+            el.set("depart", repr(round(depart, 6)))
+            for stop in el.iter("stop"):
+                for key in STOP_TIMES:
+                    if stop.get(key) is not None:
+                        stop.set(key, repr(round(float(sumolib.miscutils.parseTime(stop.get(key))) - begin, 6)))
         if depart >= horizon:
             root.remove(el)
     write_speed_factors(root, seed)
