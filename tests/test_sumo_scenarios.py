@@ -440,3 +440,35 @@ def test_a_configuration_that_begins_late_runs_from_its_begin(tmp_path):
         (info,) = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")
         assert 1.0 <= float(info.depart) <= 2.0 and 0 < float(info.arrival) < 40, (model, info)  # lwr: its step
 
+
+def test_a_rail_crossing_stays_open_in_every_model(tmp_path):
+    """An OSM import with a railway (Wildau's, in SUMO's public scenarios) has rail crossings,
+    whose road links name a traffic light the net has no program for: SUMO builds its logic
+    from the trains, and liftbench runs none. lift and lwr refused the net (a KeyError in
+    their input check); now a car crosses as in micro, without a stop."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder = tmp_path / "user"
+    folder.mkdir()
+    write_xml(folder / "x.nod.xml", "nodes", [
+        element("node", id=k, x=x, y=y, type="rail_crossing" if k == "b" else "priority")
+        for k, x, y in (("a", 0.0, 0.0), ("b", 200.0, 0.0), ("c", 400.0, 0.0), ("s", 200.0, -200.0), ("n", 200.0, 200.0))])
+    (folder / "x.edg.xml").write_text(textwrap.dedent("""\
+        <edges>
+            <edge id="R1" from="a" to="b" numLanes="1" speed="13.89"/>
+            <edge id="R2" from="b" to="c" numLanes="1" speed="13.89"/>
+            <edge id="T1" from="s" to="b" numLanes="1" speed="20" allow="rail"/>
+            <edge id="T2" from="b" to="n" numLanes="1" speed="20" allow="rail"/>
+        </edges>
+    """))
+    netconvert(folder, "x", {"node-files": "x.nod.xml", "edge-files": "x.edg.xml"})
+    net = (folder / "x.net.xml").read_text()
+    assert 'type="rail_crossing"' in net and "<tlLogic" not in net and 'tl="b"' in net
+    (folder / "r.xml").write_text('<routes><vehicle id="car" depart="1"><route edges="R1 R2"/></vehicle></routes>')
+    (folder / "s.yaml").write_text("name: rail\nkind: sumo\nnet: x.net.xml\nroutes: [r.xml]\nhorizon: 120\n")
+    proc = liftbench("run", str(folder / "s.yaml"), "--models", "micro,lift,lwr", "--no-progress", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "results" / "rail" / "latest").resolve()
+    for model in ("micro", "lift", "lwr"):
+        (info,) = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")
+        assert 0 < float(info.duration) < 400 / 13.89 + 5, (model, info)  # free flow, no stop

@@ -93,9 +93,8 @@ def movement_types(net_file: Path) -> list[MovementType]:
             conn = min(connections, key=lambda c: c.getFromLane().getIndex())
             if conn.getDirection() not in DIRECTIONS:
                 continue
-            if conn.getTLSID():
-                program = programs.get(conn.getTLSID())
-                states = {p.state[conn.getTLLinkIndex()] for p in program.getPhases()} if program else set()
+            if conn.getTLSID() in programs:  # not a rail crossing's light, which has none (``network.signal_id``)
+                states = {p.state[conn.getTLLinkIndex()] for p in programs[conn.getTLSID()].getPhases()}
                 control = "permissive" if "g" in states else "signalized"
             else:
                 control = "minor" if conn.getState() in MINOR else "priority"

@@ -165,7 +165,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
             length, time = internal_path(net, conn)
             speed = length / time if time > 0 else math.inf
             signal = None
-            if conn.getTLSID():
+            if signal_id(conn, programs):
                 phases, offset = programs[conn.getTLSID()]
                 used = yellow_green if yellow_decel is None else unstoppable_time(
                     roads[group[-1]].getSpeed(), speed, yellow_decel)
@@ -194,8 +194,8 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
             route_end_signals[lid] = min(signalized, key=lambda ts: ts[0])[1]
     links, raised = {}, []
     for order, group in enumerate(groups):
-        spec = _link(net, [roads[e] for e in group], outgoing, order, effective_length, tau_j, stop_offset,
-                     tuple(sorted({edge_link[p] for p in incoming[group[0]]})))
+        spec = _link(net, [roads[e] for e in group], outgoing, programs, order, effective_length, tau_j,
+                     stop_offset, tuple(sorted({edge_link[p] for p in incoming[group[0]]})))
         floor = capacity_storage(spec, into.get(group[0], 0.0), tau_f)
         if floor > spec.storage + 1e-9:
             spec = dataclasses.replace(spec, storage=floor)
@@ -206,7 +206,7 @@ def read_network(net_file: Path, effective_length: float, tau_j: float, yellow_g
                    merged=tuple(g for g in groups if len(g) > 1), raised=tuple(raised))
 
 
-def _link(net, edges: list, outgoing: dict, order: int, effective_length: float, tau_j: float,
+def _link(net, edges: list, outgoing: dict, programs: dict, order: int, effective_length: float, tau_j: float,
           stop_offset: float | None, predecessors: tuple) -> LinkSpec:
     """The link of one edge, or of a merged chain: its length, storage and free travel time
     are its edges' and the internal lanes' between them (which vehicles drive and stand on),
@@ -215,7 +215,7 @@ def _link(net, edges: list, outgoing: dict, order: int, effective_length: float,
     # a queue head stands at a stop line only where a signal controls the link's exits;
     # across a plain join the queue runs on at jam spacing
     connections = [c for _, cs in outgoing[last.getID()] for c in cs]
-    stop_line = bool(connections) and all(c.getTLSID() for c in connections)
+    stop_line = bool(connections) and all(signal_id(c, programs) for c in connections)
     parts = tuple(EdgePart(e.getID(), e.getLength(), road_lanes(e), e.getSpeed()) for e in edges)
     joins = [internal_path(net, _first_connection(outgoing[e.getID()])) for e in edges[:-1]]
     length = sum(p.length for p in parts) + sum(j[0] for j in joins)
@@ -296,7 +296,7 @@ def _yield(node, indexes: dict, conn, connections, lid: str, edge_link: dict, pr
     ``conn``) yields at ``node``, from SUMO's right of way (``priority``); None if it does
     not, or has nobody to yield to."""
     permissive, stop = None, False
-    if conn.getTLSID():
+    if signal_id(conn, programs):
         phases, offset = programs[conn.getTLSID()]
         if not any(state[conn.getTLLinkIndex()] == "g" for _, state in phases):
             return None
@@ -314,7 +314,7 @@ def _yield(node, indexes: dict, conn, connections, lid: str, edge_link: dict, pr
     if not foes:
         return None
     return Yield(DIRECTIONS.get(conn.getDirection(), "straight"), tuple(sorted(foes)), permissive, stop,
-                 bool(conn.getTLSID()))
+                 bool(signal_id(conn, programs)))
 
 
 def _first_connection(moves):
@@ -359,6 +359,16 @@ def unusable_greens(network: Network, routes, reaction: float, dt: float,
         elif longest <= reaction + dt:
             short.append(where)
     return never, short
+
+
+def signal_id(conn, programs: dict) -> str:
+    """The traffic light whose program (``_programs``) controls ``conn``; "" if none does. A
+    light the net has no program for is a rail crossing's or a rail signal's, whose logic
+    SUMO builds from the trains it sees: liftbench runs no trains (it refuses rail
+    vehicles), so their road links stay open, as in SUMO without trains (an OSM import with
+    a railway: Wildau's, in SUMO's public scenarios)."""
+    tls = conn.getTLSID()
+    return tls if tls in programs else ""
 
 
 def first_program(tls):
