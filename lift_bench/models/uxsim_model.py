@@ -47,6 +47,7 @@ from ..scenarios import BuiltScenario
 from . import BASE_PERIOD, EDGEDATA, EDGEDATA_XML, MODELS, PEER_EXTRA, STAYS, TRIPINFO, point_note
 from .lift.output import link_rows, per_edge, write_edgedata
 from .lift.unmodelled import short_edge_facts, short_edge_notes
+from . import lift_model
 from .lift_model import network_of, read_departures, vehicle_notes
 from .tripinfo import write_tripinfo
 from .uxsim_measures import Logs, edge_sums, trips, write_stays
@@ -63,8 +64,11 @@ def _uxsim():
 
 
 def check(built: BuiltScenario, params: ModelParams) -> None:
-    """UXsim installed."""
+    """UXsim installed, and routes it can drive: the plan is LIFT's links, so LIFT's check
+    (``lift_model.check``; a route over a bike-only edge is refused in one line, not a
+    KeyError in the plan)."""
     _uxsim()
+    lift_model.check(built, params)
 
 
 def describe(built: BuiltScenario, params: ModelParams) -> tuple[list[str], dict]:
