@@ -472,3 +472,32 @@ def test_a_rail_crossing_stays_open_in_every_model(tmp_path):
     for model in ("micro", "lift", "lwr"):
         (info,) = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")
         assert 0 < float(info.duration) < 400 / 13.89 + 5, (model, info)  # free flow, no stop
+
+
+def test_a_bicycle_on_a_bike_only_street_is_refused_in_one_line_by_the_link_models(tmp_path):
+    """Doerpfeldstr's bicycles (SUMO's public scenarios) ride bike-only streets, which are not
+    roads of lift, lwr or uxsim: each refuses the run in one line before it starts (uxsim
+    failed with a KeyError in its plan), and micro's run is published."""
+    from lift_bench.models import MODELS
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder = tmp_path / "user"
+    folder.mkdir()
+    write_xml(folder / "k.nod.xml", "nodes", [element("node", id=k, x=x, y=0.0, type="priority")
+                                              for k, x in (("a", 0.0), ("b", 200.0), ("c", 400.0))])
+    (folder / "k.edg.xml").write_text('<edges><edge id="AB" from="a" to="b" speed="13.89"/>'
+                                      '<edge id="BC" from="b" to="c" speed="5" allow="bicycle"/></edges>')
+    netconvert(folder, "k", {"node-files": "k.nod.xml", "edge-files": "k.edg.xml"})
+    (folder / "r.xml").write_text('<routes><vType id="bike" vClass="bicycle"/>'
+                                  '<vehicle id="b" type="bike" depart="1"><route edges="AB BC"/></vehicle></routes>')
+    (folder / "s.yaml").write_text("name: bikes\nkind: sumo\nnet: k.net.xml\nroutes: [r.xml]\nhorizon: 120\n")
+    refusing = ["lift", "lwr", *(["uxsim"] if "uxsim" in MODELS else [])]
+    proc = liftbench("run", str(folder / "s.yaml"), "--models", ",".join(["micro", *refusing]), "--no-progress",
+                     cwd=tmp_path)
+    assert proc.returncode == 1, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error: ")]
+    assert sorted(line.split(":")[1].strip() for line in errors) == sorted(f"model {m}" for m in refusing), errors
+    assert all("refused by its input check" in line and "edge 'BC', which is not a road edge" in line
+               for line in errors), errors
+    run = (tmp_path / "results" / "bikes" / "latest").resolve()
+    assert (run / "micro" / "tripinfo.xml").is_file()
