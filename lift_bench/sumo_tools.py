@@ -86,20 +86,23 @@ def road_edges(net) -> list:
 
 def road_movements(edge) -> list:
     """(target edge, connections) for every road edge ``edge`` leads to, by target id, with
-    only the connections between road lanes (``road_lane_indices``), and, into or out of an
-    edge without car lanes, those a bus, coach or taxi may take (from a bus lane of a street
-    with car lanes onto a bus-only one)."""
+    only the connections between road lanes (``road_lane_indices``), and those a bus, coach
+    or taxi may take into or out of an edge without car lanes (from a bus lane of a street
+    with car lanes onto a bus-only one), or where no car may turn (TAVF Hamburg's buses turn
+    left from a bus lane only)."""
     out = []
     own = set(road_lane_indices(edge))
     for target, connections in sorted(edge.getOutgoing().items(), key=lambda kv: kv[0].getID()):
         if target.getFunction() != "" or not road_lanes(target):
             continue
         into = set(road_lane_indices(target))
-        service = not _has_cars(edge) or not _has_cars(target)
-        cars = [c for c in connections if (c.getFromLane().getIndex() in own and c.getToLane().getIndex() in into)
-                or (service and any(c.getFromLane().allows(k) and c.getToLane().allows(k) for k in SERVICE_CLASSES))]
-        if cars:
-            out.append((target, cars))
+        service = [c for c in connections
+                   if any(c.getFromLane().allows(k) and c.getToLane().allows(k) for k in SERVICE_CLASSES)]
+        cars = [c for c in connections if c.getFromLane().getIndex() in own and c.getToLane().getIndex() in into]
+        if not _has_cars(edge) or not _has_cars(target):
+            cars = [c for c in connections if c in cars or c in service]
+        if cars or service:
+            out.append((target, cars or service))
     return out
 
 

@@ -501,3 +501,38 @@ def test_a_bicycle_on_a_bike_only_street_is_refused_in_one_line_by_the_link_mode
                for line in errors), errors
     run = (tmp_path / "results" / "bikes" / "latest").resolve()
     assert (run / "micro" / "tripinfo.xml").is_file()
+
+
+def test_a_bus_turns_where_only_its_bus_lane_leads_in_every_model(tmp_path):
+    """TAVF Hamburg (SUMO's public scenarios): its buses turn left from a street's bus lane,
+    the only lane with a connection that way. lift and lwr refused every route that took it
+    ("the network does not connect"); now the bus drives it in every model, beside a car
+    going straight from the car lane."""
+    from lift_bench.scenarios.common import element, netconvert, write_xml
+
+    folder = tmp_path / "user"
+    folder.mkdir()
+    write_xml(folder / "h.nod.xml", "nodes", [element("node", id=k, x=x, y=y, type="priority")
+                                              for k, x, y in (("a", 0.0, 0.0), ("b", 200.0, 0.0), ("c", 400.0, 0.0),
+                                                              ("d", 200.0, 200.0))])
+    (folder / "h.edg.xml").write_text(textwrap.dedent("""\
+        <edges>
+            <edge id="E1" from="a" to="b" numLanes="2" speed="13.89"><lane index="0" allow="bus"/></edge>
+            <edge id="E2" from="b" to="c" numLanes="1" speed="13.89"/>
+            <edge id="E3" from="b" to="d" numLanes="1" speed="13.89"/>
+        </edges>
+    """))
+    (folder / "h.con.xml").write_text('<connections><connection from="E1" to="E2" fromLane="1" toLane="0"/>'
+                                      '<connection from="E1" to="E3" fromLane="0" toLane="0"/></connections>')
+    netconvert(folder, "h", {"node-files": "h.nod.xml", "edge-files": "h.edg.xml", "connection-files": "h.con.xml"})
+    (folder / "r.xml").write_text(
+        '<routes><vType id="bus" vClass="bus" length="12" minGap="3"/>'
+        '<vehicle id="bus" type="bus" depart="1" departLane="0"><route edges="E1 E3"/></vehicle>'
+        '<vehicle id="car" depart="2"><route edges="E1 E2"/></vehicle></routes>')
+    (folder / "s.yaml").write_text("name: turn\nkind: sumo\nnet: h.net.xml\nroutes: [r.xml]\nhorizon: 120\n")
+    proc = liftbench("run", str(folder / "s.yaml"), "--models", "micro,lift,lwr", "--no-progress", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    run = (tmp_path / "results" / "turn" / "latest").resolve()
+    for model in ("micro", "lift", "lwr"):
+        arrived = {t.id: float(t.arrival) for t in sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")}
+        assert arrived["bus"] > 0 and arrived["car"] > 0, (model, arrived)
