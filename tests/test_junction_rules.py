@@ -852,3 +852,24 @@ def test_a_vehicle_passes_a_waiting_turner_on_a_lane_the_turner_does_not_use(tmp
     assert one[turner] > 60.0 and one[straight] > one[turner]  # one lane: behind the turner
     assert two[straight] == pytest.approx(11.0 + free, abs=0.3) and two[turner] > 60.0  # two lanes: past it
     assert two[turner] == pytest.approx(one[turner], abs=0.01)
+
+
+def test_a_permissive_greens_gaps_are_its_lefts_however_many_rights_share_its_kind():
+    """Wildau (SUMO's public scenarios) has 10 permissive rights and 9 permissive lefts; they
+    share one kind of gaps, which the most common type fitted, so every permissive left took
+    a right's (which yields to nothing in the test, critical gap 1.5 s) and hardly yielded.
+    The left's test is the kind's: its fit is the preset's whatever the counts."""
+    from lift_bench.calibration.movements import MovementType, Row, Table
+    from lift_bench.calibration.network_preset import gaps_of
+    from lift_bench.presets import load_preset
+
+    def row(direction, count, gap):
+        kind = MovementType(direction, "permissive", count, 13.89, 1, 15.0, 8.0)
+        return Row(kind, capacities={0.0: 1400.0}, critical_gap=gap, follow_up=2.5, approach_delay=0.9,
+                   lag_critical_gap=gap, lag_follow_up=2.5, lift_rule="lag")
+
+    base = load_preset("paper").for_scenario("corridor", "corridor").lift.gaps
+    for rights in (1, 10, 100):
+        table = Table([row("right", rights, 1.5), row("left", 9, 6.1), row("straight", rights, 2.0)], None, (0.0,))
+        for model in ("lift", "lwr"):
+            assert gaps_of(table, base, model).permissive.critical_gap == 6.1, (rights, model)

@@ -18,18 +18,29 @@ from .movements import Table
 def gaps_of(table: Table, base: Gaps, model: str) -> Gaps:
     """The gaps fitted for each kind of yielding movement (a permissive green, a minor link
     of each direction) on its most common type, with the approach delay measured there;
-    else ``base``'s. ``model``: ``lift`` (the rule chosen for the type, fitted on micro's own
+    else ``base``'s. A permissive green's turns and straights share one kind, whose test
+    is the left's against the opposite straight stream: its left type fits it whenever
+    there is one, however many rights (Wildau's 10 permissive rights, against 9 lefts, gave
+    every left a right's gaps, which yield to nothing in that test, and its lefts barely
+    yielded). ``model``: ``lift`` (the rule chosen for the type, fitted on micro's own
     major streams, with its capacity curve if it is the curve gate) or ``lwr`` (Harders'
     formula, fitted against the nominal major flows, and the capacity curve it runs with,
     fitted on micro's major streams)."""
     fitted = {}
-    for row in sorted((r for r in table.rows if r.capacities), key=lambda r: r.type.count):  # most common last
+    for row in sorted((r for r in table.rows if r.capacities), key=_kind_order):  # the one that fits its kind last
         kind = gap_kind(row.type.direction, row.type.control == "permissive")
         measured = Gap(critical_gap=round(row.critical_gap, 2), follow_up=round(row.follow_up, 2),
                        approach_delay=round(row.approach_delay, 2), rule="harders",
                        curve=[list(p) for p in row.lwr_curve])
         fitted[kind] = row.lift_gap(measured) if model == "lift" else measured
     return dataclasses.replace(base, **fitted)
+
+
+def _kind_order(row) -> tuple:
+    """Rows in the order in which their fits replace each other for their kind: a
+    permissive green's left after its rights and straights, the most common type last."""
+    t = row.type
+    return (t.control != "permissive" or t.direction in ("left", "uturn"), t.count)
 
 
 def derive_network(table: Table, base: ModelParams, vehicle: Vehicle) -> tuple[ModelParams, dict]:
