@@ -271,7 +271,7 @@ class SumoFiles:
 
 
 OSM_SIGNALS = ("static", "actuated", "delay_based")
-OSM_SUFFIXES = (".osm", ".osm.xml", ".osm.gz")
+OSM_SUFFIXES = (".osm", ".osm.xml", ".osm.gz", ".osm.xml.gz")  # the last: osmWebWizard's osm_bbox.osm.xml.gz
 
 
 @dataclass(frozen=True, kw_only=True)

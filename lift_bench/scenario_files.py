@@ -149,9 +149,8 @@ def osm_scenario(path: Path, horizon: float | None) -> Scenario:
     """An OpenStreetMap file given as the scenario: kind ``osm``, random trips, named after it."""
     if not path.is_file():
         raise ConfigError(f"{path}: no such OpenStreetMap file")
-    stem = path.name
-    for suffix in OSM_SUFFIXES:
-        stem = stem.removesuffix(suffix)
+    stem = next(path.name.removesuffix(s) for s in sorted(OSM_SUFFIXES, key=len, reverse=True)
+                if path.name.endswith(s))
     return Scenario(name=name_from_file(stem), kind="osm", horizon=horizon or OSM_HORIZON, seed=0, vehicle=None,
                     demand=None, layout=OsmFiles(osm=path.resolve()), source=path.name)
 

@@ -174,3 +174,20 @@ def test_the_readmes_own_network_commands_work_as_written(tmp_path):
     page = (run / "report.md").read_text()
     assert "## What to know before reading the numbers" in page and "heat map" in page
     assert "report.md" in (tmp_path / "results" / "my" / "report.md").read_text()
+
+
+def test_osm_web_wizards_gzipped_extract_is_an_osm_scenario(tmp_path):
+    """osmWebWizard, SUMO's own way to fetch a city, names its extract ``osm_bbox.osm.xml.gz``,
+    which liftbench called an unknown scenario: it is an OpenStreetMap file, named without
+    its suffix, and builds as the plain file does."""
+    import gzip
+
+    from lift_bench.scenarios import load_scenario
+
+    target = tmp_path / "osm_bbox.osm.xml.gz"
+    target.write_bytes(gzip.compress(OSM.read_bytes()))
+    scenario = load_scenario(target)
+    assert (scenario.kind, scenario.name) == ("osm", "osm_bbox")
+    proc = liftbench("build", str(target), "--out", str(tmp_path / "b"))
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "b" / "osm_bbox.net.xml").is_file()
