@@ -124,9 +124,10 @@ def test_a_merged_link_is_split_onto_its_edges_conserving_its_measures(tmp_path)
 
 
 def test_a_run_on_a_net_with_a_short_edge_has_every_edge(tmp_path):
-    """Through ``liftbench run``: the edge table has AB, BC and CD for every model, lift's and
-    lwr's vehicle-seconds over the chain are the vehicles' free-flow time on it, and the
-    manifest lists the merged chain."""
+    """Through ``liftbench run``: the edge table has AB, BC and CD for every model, lwr's
+    vehicle-seconds over them are the vehicles' free-flow time on them (it counts points),
+    lift's micro's (both count a vehicle on every edge it overlaps, the 5 m edge BC too: a
+    rear's 5 m more on each edge), and the manifest lists the merged chain."""
     net = short_net(tmp_path / "net")
     (tmp_path / "r.xml").write_text('<routes><flow id="f" begin="0" end="600" period="6" departSpeed="max">'
                                     '<route edges="AB BC CD"/></flow></routes>')
@@ -142,7 +143,7 @@ def test_a_run_on_a_net_with_a_short_edge_has_every_edge(tmp_path):
     assert manifest["model_facts"]["lift"]["merged_chains"] == [["AB", "BC"]]
     assert manifest["model_facts"]["lwr"]["merged_chains"] == [["AB", "BC"]]
     assert any("AB + BC" in note for note in manifest["notes"])
-    free_flow = 100 * 205.0 / 13.9  # 100 vehicles, free flow: their time on the three edges
-    for model in ("lift", "lwr"):
-        seconds = table[table["model"] == model]["sampled_seconds"].sum()
-        assert seconds == pytest.approx(free_flow, rel=0.03), model
+    seconds = table.groupby(["model", "edge"])["sampled_seconds"].sum()
+    assert seconds["lwr"].sum() == pytest.approx(100 * 205.0 / 13.9, rel=0.03)  # 100 vehicles' free-flow time
+    for edge in ("AB", "BC", "CD"):  # BC: 5 m + the rear's 5 m, 0.7 s a vehicle, where its length's share had 0.36 s
+        assert seconds["lift"][edge] == pytest.approx(seconds["micro"][edge], rel=0.05), edge

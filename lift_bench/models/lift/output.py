@@ -237,8 +237,8 @@ def edge_stays(spec, came: float, arrive: float, exit_: float | None, horizon: f
 
 def write_outputs(folder: Path, result: LiftResult, network: Network, sums: EdgeSums, vehicle_length: float,
                   edgedata: str, tripinfo: str, xml: str | None = None) -> None:
-    write_edgedata(folder / edgedata, *per_edge(sums.rows, network), result.horizon, sums.period, vehicle_length,
-                   "lift", folder / xml if xml else None)
+    write_edgedata(folder / edgedata, *per_edge(sums.rows, network, sums.vehicle_length), result.horizon, sums.period,
+                   vehicle_length, "lift", folder / xml if xml else None)
     write_tripinfo(folder / tripinfo, lift_trips(result, network, sums), result.horizon)
 
 
@@ -255,14 +255,21 @@ def link_rows(tables: dict, network: Network) -> LinkRows:
                     np.array(values, float).reshape(-1, ROW_FIELDS))
 
 
-def per_edge(rows: LinkRows, network: Network) -> tuple[dict, LinkRows]:
+def per_edge(rows: LinkRows, network: Network, rear: float = 0.0) -> tuple[dict, LinkRows]:
     """Per SUMO edge: its ``EdgePart`` (in order: a link's edges in its place) and its rows,
     from per-link rows (links in ``network.links``' order). A merged chain's link is split
     by length, as if evenly dense: each edge takes its share of the time spent, the
     distance and the standing time, so that the edges add up to the link; its first edge
     counts the departures and entries, its last the arrivals and exits, and every boundary
     inside the link passes the link's exits (the vehicles leaving the link went through
-    all of it)."""
+    all of it).
+
+    With a ``rear`` (the vehicle length of a model that counts a vehicle on an edge until
+    its rear has left it, as SUMO's edgeData counts micro's) each edge's share is its length
+    plus the rear's over the chain's plus one rear: SUMO counts a vehicle on every edge it
+    overlaps, so an edge of 0.2 m holds each passing vehicle for its length, and the edges
+    add up to more than the link, as micro's do. Split by length alone, Wildau's 0.2 m
+    stubs in chains had 3 veh/km where micro's had 75 to 136."""
     parts, first = {}, []
     for spec in network.links.values():
         first.append(len(parts))
@@ -280,7 +287,8 @@ def per_edge(rows: LinkRows, network: Network) -> tuple[dict, LinkRows]:
         last, edges_length = len(spec.edges) - 1, sum(p.length for p in spec.edges)
         for i, part in enumerate(spec.edges):
             split = np.zeros_like(table)
-            split[:, :3] = table[:, :3] * (part.length / edges_length)  # the internal lanes between: their share too
+            # the internal lanes between: their share too
+            split[:, :3] = table[:, :3] * ((part.length + rear) / (edges_length + rear))
             split[:, DEPARTED] = table[:, DEPARTED] if i == 0 else 0.0
             split[:, ARRIVED] = table[:, ARRIVED] if i == last else 0.0
             split[:, ENTERED] = table[:, ENTERED] if i == 0 else through

@@ -140,7 +140,8 @@ def short_edge_notes(network: Network) -> list[str]:
         out.append(f"{len(network.merged)} chain(s) of edges shorter than one vehicle and their plain neighbours are "
                    f"each one link in lift, lwr and uxsim ({shown}{'; ...' if len(network.merged) > EXAMPLES else ''}): "
                    "storage and travel time are the edges' sums, capacity the narrowest edge's, and the link's "
-                   "measures are split onto its edges by length (evenly dense)")
+                   "measures are split onto its edges by length (evenly dense; where lift counts rears, as SUMO "
+                   "counts a vehicle on every edge it overlaps, by length plus a vehicle's)")
     if network.raised:
         alone = len(network.one_vehicle)
         shown = ", ".join(network.raised[:EXAMPLES])
