@@ -29,6 +29,7 @@ SCENARIO_NAME = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}")
 # keeps a typo (a rate of 1e7 veh/h, a horizon of 600000000 s) from running for days or
 # filling the disk before anything fails.
 MAX_HORIZON = 7 * 86400.0  # s
+BASE_PERIOD = 60.0  # s: every model's edge series come in minutes, so a horizon is whole minutes
 MAX_SEED = 2**31 - 1  # SUMO's --seed is a C int
 MAX_DEPARTURES = 2_000_000
 MAX_RATE = 36_000.0  # veh/h per route: ten a second

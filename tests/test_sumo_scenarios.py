@@ -413,7 +413,8 @@ def test_a_configuration_that_begins_late_runs_from_its_begin(tmp_path):
     from it (the vehicle departing at 3 661 s departs at 1 s, the one at 3 600 s is dropped,
     the horizon is end - begin), and the light shows at 0 s what it shows at the begin, so
     the vehicle passes it green in every model (red, had the offset not moved with the
-    clock, it would wait until 60 s)."""
+    clock, it would wait until 60 s). Its 330 s run as 300 s, the whole minutes of the edge
+    series, and the notes say so (Wildau's 7 010 s were refused as not a multiple of 60 s)."""
     user = tmp_path / "user"
     net = grid_files(user)
     (light,) = [t for t in sumolib.net.readNet(str(net), withPrograms=True).getTrafficLights() if t.getID() == "B1"]
@@ -428,13 +429,14 @@ def test_a_configuration_that_begins_late_runs_from_its_begin(tmp_path):
     (user / "late.sumocfg").write_text(
         '<configuration><input><net-file value="net.xml"/><route-files value="r.xml"/>'
         '<additional-files value="cycle.add.xml"/></input>'
-        '<time><begin value="3660"/><end value="3960"/></time></configuration>')
+        '<time><begin value="3660"/><end value="3990"/></time></configuration>')
     proc = liftbench("run", str(user / "late.sumocfg"), "--models", "micro,lift,lwr", "--no-progress", cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     run = (tmp_path / "results" / "late" / "latest").resolve()
     manifest = json.loads((run / "manifest.json").read_text())
-    assert manifest["horizon_s"] == 300 and manifest["vehicles"] == 1
+    assert manifest["horizon_s"] == 300 and manifest["vehicles"] == 1  # 330 s, to the whole minute below
     assert any("begins at 3660 s" in n for n in manifest["notes"])
+    assert any("covers 300 s of the configuration's 330 s" in n for n in manifest["notes"])
     assert pd.read_csv(run / "scenario" / "departures.csv")["depart"].tolist() == [1.0]
     for model in ("micro", "lift", "lwr"):
         (info,) = sumolib.xml.parse(str(run / model / "tripinfo.xml"), "tripinfo")

@@ -17,7 +17,7 @@ from __future__ import annotations
 import importlib
 import importlib.util
 
-BASE_PERIOD = 60.0
+from ..config import BASE_PERIOD  # noqa: F401  (the models' base period, which their callers import from here)
 EDGEDATA = "edgedata.parquet"
 EDGEDATA_XML = "edgedata.xml"  # written beside it on request (``run --xml``)
 TRIPINFO = "tripinfo.xml"

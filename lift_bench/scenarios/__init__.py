@@ -77,7 +77,7 @@ def build(scenario: Scenario, folder: Path) -> BuiltScenario:
         note = mix_of(vehicles, vtypes).note()
         notes = [note] if note else []
         if scenario.kind == "sumo":
-            notes += sumo.build_notes(scenario.layout)
+            notes += sumo.build_notes(scenario.layout, scenario.horizon)
         write_build_info(scenario, tmp, len(vehicles), notes, feature_counts(vehicles))
     return dataclasses.replace(built, folder=Path(folder))
 

@@ -23,13 +23,14 @@ dropped, as every model would never insert them. Each vehicle of a vType with a 
 from __future__ import annotations
 
 import gzip
+import math
 import shutil
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import sumolib
 
-from ..config import MAX_DEPARTURES, Scenario, SumoFiles
+from ..config import BASE_PERIOD, MAX_DEPARTURES, Scenario, SumoFiles
 from ..errors import UserError
 from ..scenario_files import SumoBody, common_fields, existing_file, name_from_file
 from ..schema import ConfigError, build as build_schema
@@ -112,14 +113,19 @@ def _seconds(value: str, source: str, key: str) -> float:
 
 def _horizon(given: float | None, files: SumoFiles, source: str) -> float:
     """The time simulated, from the configuration's begin: ``given`` (the command line's or
-    the YAML's), else its end minus its begin."""
+    the YAML's), else its end less its begin, to the whole minute below (Wildau's 53 990 to
+    61 000 s: 7 000 s), since every series is in minutes (the run's notes say so)."""
     if given is not None:
         return given
     if files.end is None:
         raise ConfigError(f"{source}: horizon: is required (the configuration has no end time; or give --horizon)")
     if files.end <= 0:
         raise ConfigError(f"{source}: end: {files.end:g} s must be > 0")
-    return files.end - files.begin
+    horizon = math.floor((files.end - files.begin) / BASE_PERIOD + 1e-9) * BASE_PERIOD
+    if horizon <= 0:
+        raise ConfigError(f"{source}: end: the configuration runs {files.end - files.begin:g} s, less than the "
+                          f"{BASE_PERIOD:g} s of one period of the edge series (or give --horizon)")
+    return horizon
 
 
 def build(scenario: Scenario, folder: Path) -> RouteGroups:
@@ -142,14 +148,18 @@ def build(scenario: Scenario, folder: Path) -> RouteGroups:
     return groups
 
 
-def build_notes(files: SumoFiles) -> list[str]:
-    """The run's notes on the user's files: where its clock starts, and what of the
-    additional files no model loads (detectors, ...), counted by element."""
+def build_notes(files: SumoFiles, horizon: float) -> list[str]:
+    """The run's notes on the user's files: where its clock starts, how much of the
+    configuration's time it covers, and what of the additional files no model loads
+    (detectors, ...), counted by element."""
     notes = []
     if files.begin > 0:
         notes.append(f"the configuration begins at {files.begin:g} s: every model runs it from there, and this "
                      f"run's times count from that begin (its 0 s is the scenario's {files.begin:g} s; the "
                      "departures, stops' times and signal programs' offsets are moved back by it)")
+    if files.end is not None and files.begin + horizon < files.end:
+        notes.append(f"the run covers {horizon:g} s of the configuration's {files.end - files.begin:g} s from its "
+                     "begin (the horizon; the configuration's own, to the whole minute below, unless given)")
     return notes + _unloaded_notes(files.additional)
 
 
