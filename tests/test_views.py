@@ -98,3 +98,26 @@ def test_n_curves_are_the_counts_of_edgedata_and_tripinfo(corridor_run):
     curve = nc.stay_counts(stays_path(corridor_run / "lift"), ["L4"], Run.load(corridor_run).manifest["horizon_s"])
     queue, _ = nc.largest_queue(curve)
     assert queue == max(curve["upstream"] - curve["downstream"]) and queue >= 1
+
+
+def test_a_city_routes_axis_names_edges_that_do_not_overlap_and_its_title_fits():
+    """A city route (Wildau's: 25 edges, many of 0.2 m) printed every name over the next
+    and a title of all its edges wider than the figure: the axis names edges at least
+    1 / MAX_LABELS of the route apart, and the title its ends and size."""
+    from lift_bench.views.route import Route
+    from lift_bench.views.timespace import MAX_LABELS, labelled, route_words
+
+    lengths = [100.0 if k % 3 == 0 else 0.2 for k in range(60)]
+    starts, ends, y = [], [], 0.0
+    for length in lengths:
+        starts.append(y)
+        y += length
+        ends.append(y)
+    route = Route(tuple(f"e{k}" for k in range(60)), tuple(starts), tuple(ends))
+    shown = labelled(route)
+    middles = [(starts[i] + ends[i]) / 2 for i in shown]
+    assert shown[0] == 0 and len(shown) <= MAX_LABELS + 1
+    assert min(b - a for a, b in zip(middles, middles[1:])) >= y / MAX_LABELS
+    assert route_words(route) == "e0 to e59 (60 edges, 2.01 km)"
+    short = Route(("a", "b"), (0.0, 110.0), (100.0, 200.0))
+    assert labelled(short) == [0, 1] and route_words(short) == "a b"

@@ -73,18 +73,51 @@ def density_matrix(table: pd.DataFrame, model: str, route: Route) -> tuple[np.nd
     return np.append(begins, ends[-1]), wide.to_numpy(dtype=float)
 
 
+# at most this many edge names on the y axis: a city route has dozens, many of them stubs
+MAX_LABELS = 24
+
+
+def labelled(route: Route) -> list[int]:
+    """The edges whose names the y axis shows: every one on a route of few edges, else, in
+    order, those whose middle is at least 1 / MAX_LABELS of the route from the last shown
+    (the names of 0.2 m stubs would print over each other)."""
+    middles = [(s + e) / 2 for s, e in zip(route.starts, route.ends)]
+    if len(middles) <= MAX_LABELS:
+        return list(range(len(middles)))
+    gap = (route.ends[-1] - route.starts[0]) / MAX_LABELS
+    shown = [0]
+    for i, y in enumerate(middles[1:], 1):
+        if y - middles[shown[-1]] >= gap:
+            shown.append(i)
+    return shown
+
+
+def route_words(route: Route) -> str:
+    """The route in a title: its edges, or, where there are many, its ends and size."""
+    if len(route.edges) <= 6:
+        return " ".join(route.edges)
+    return f"{route.edges[0]} to {route.edges[-1]} ({len(route.edges)} edges, {route.ends[-1] / 1000:.2f} km)"
+
+
 def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: Path,
-         paths: dict | None = None) -> list[Path]:
+         paths: dict | None = None, jam: float | None = None) -> list[Path]:
     """One row per model (reference first): its density, with its vehicles' ``paths`` over
     it where given (model -> list of (time, distance) arrays), and (but for the reference)
-    its difference to the reference, red where it is denser."""
+    its difference to the reference, red where it is denser. ``jam``: the route's highest
+    jam density (veh/km, its lanes counted), where the colour scale ends: SUMO counts a
+    vehicle on every edge it overlaps, so a stub of 0.2 m shows thousands of veh/km, which
+    would leave every queue of a city route the colour of an empty road."""
     import matplotlib.pyplot as plt
 
     models = [ref, *(m for m in models if m != ref)] if ref in models else list(models)
     matrices = {m: density_matrix(table, m, route) for m in models}
     vmax = max(float(np.nanmax(d)) for _, d in matrices.values()) or 1.0
+    clipped = jam is not None and vmax > jam
+    vmax = min(vmax, jam) if clipped else vmax
     diff_max = max((float(np.nanmax(np.abs(matrices[m][1] - matrices[ref][1]))) for m in models if m != ref
                     and ref in matrices), default=1.0) or 1.0
+    diff_max = min(diff_max, vmax) if clipped else diff_max
+    shown = labelled(route)
     rows = len(models)
     fig, axes = plt.subplots(rows, 2, figsize=(12.5, 2.3 * rows + 1.0), sharex=True, sharey=True, squeeze=False)
     y_bounds = [(s, e) for s, e in zip(route.starts, route.ends)]
@@ -106,8 +139,9 @@ def draw(table: pd.DataFrame, route: Route, models, ref: str, title: str, stem: 
                 label += _draw_paths(ax, paths[model])
             ax.set_title(label, loc="left", fontsize=10, fontweight="bold")
             ax.set_ylabel("along the route")
-            ax.set_yticks([(s + e) / 2 for s, e in y_bounds], route.edges, fontsize=7)
-            fig.colorbar(mesh, ax=ax, label="veh/km" if cmap != "RdBu_r" else "difference (veh/km)", pad=0.01)
+            ax.set_yticks([sum(y_bounds[i]) / 2 for i in shown], [route.edges[i] for i in shown], fontsize=7)
+            fig.colorbar(mesh, ax=ax, label="veh/km" if cmap != "RdBu_r" else "difference (veh/km)", pad=0.01,
+                         extend=("both" if cmap == "RdBu_r" else "max") if clipped else "neither")
     for ax in axes[-1]:
         ax.set_xlabel("time (min)")
     fig.suptitle(title, fontsize=11)
@@ -141,9 +175,10 @@ def timespace(run, route_edges, models, ref: str | None, agg: float,
     with staging.replacing(final) as out:
         agg_table[["model", "edge", "begin", "end", "density"]].to_csv(out / "timespace.csv", index=False,
                                                                         float_format="%.3f")
-        title = (f"{run.manifest['scenario']}: {agg / 60:g}-minute density along the route {' '.join(edges)} "
+        title = (f"{run.manifest['scenario']}: {agg / 60:g}-minute density along the route {route_words(route)} "
                  f"(y: distance from its start; grey: junctions)")
-        figures = draw(agg_table, route, models, ref, title, out / "timespace", paths)
+        jam = 1000.0 / run.manifest["effective_length"] * float(agg_table["lanes"].max())
+        figures = draw(agg_table, route, models, ref, title, out / "timespace", paths, jam)
     return final, [final / p.name for p in figures], notes
 
 
