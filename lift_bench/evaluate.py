@@ -131,7 +131,11 @@ class Run:
     def edges(self, chosen, ref: str, top: int = TOP_EDGES) -> "EdgeSelection":
         """The edges to show: ``chosen``, else the scenario's observed edges, else all of
         them when there are at most ``top``, else the ``top`` with the largest mean
-        density of ``ref`` (of every model, if the run has no ``ref``)."""
+        density per lane of ``ref`` (of every model, if the run has no ``ref``) among those
+        at least one vehicle long, where there are ``top`` of them: SUMO counts a vehicle
+        on every edge it overlaps, so a city's 0.2 m stub shows thousands of veh/km, the
+        length of its vehicles, not a queue (Wildau's twelve densest were stubs and short
+        links, the queues behind them out of the figure)."""
         have = self.all_edges
         if chosen:
             missing = [e for e in chosen if e not in have]
@@ -145,9 +149,15 @@ class Run:
         if len(have) <= top:
             return EdgeSelection(have, "every edge")
         by = [ref] if ref in self.manifest["models"] else self.manifest["models"]
-        ranked = analysis.edges_by_mean(self.edge_store.mean_density(by))
+        geometry = self.edge_store.read(by[:1], None, ["edge", "length", "lanes"]).groupby("edge", sort=False).first()
+        mean = self.edge_store.mean_density(by) / geometry["lanes"].reindex(self.all_edges).clip(lower=1)
+        long = geometry.index[geometry["length"] >= self.manifest.get("effective_length", 0.0)]
+        whole = len(long) >= top and len(long) < len(have)
+        ranked = analysis.edges_by_mean(mean.loc[[e for e in mean.index if e in set(long)]] if whole else mean)
+        among = f" among the {len(long)} at least one vehicle long" if whole else ""
         return EdgeSelection(ranked[:top], f"the {top} of {len(have)} edges with the largest mean "
-                                           f"{' and '.join(by) if len(by) < 3 else 'all-model'} density")
+                                           f"{' and '.join(by) if len(by) < 3 else 'all-model'} density per "
+                                           f"lane{among}")
 
     def aggregated(self, models: list[str], edges: list[str], period: float) -> pd.DataFrame:
         """The run's series for these models and edges, aggregated to ``period`` seconds."""

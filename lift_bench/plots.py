@@ -128,6 +128,13 @@ def _text_width(text: str, fontsize: float) -> float:
     return 0.007 * fontsize * len(text)
 
 
+def _title_size(fig, title: str, size: float = 11.0) -> float:
+    """The font size at which ``title`` fits the figure's width (``_text_width``), at most
+    ``size``, at least 7: a city run's title (a long scenario name, why its edges) ran off
+    both sides at 11."""
+    return max(7.0, min(size, 0.97 * fig.get_size_inches()[0] / _text_width(title, 1.0)))
+
+
 def _legend_rows(labels: list[str], width: float) -> tuple[int, int]:
     """(rows, columns) of a figure legend of ``labels`` in ``width`` inches: one row where
     the entries fit side by side (an entry: its handle and its text at font size 10), else
@@ -160,7 +167,7 @@ def _finish_density(fig, axes, ncol: int, extra, title: str, stem: Path):
         labels.append(label)
     height = fig.get_size_inches()[1]
     fig.legend(handles, labels, loc="upper center", ncol=ncol, frameon=False, bbox_to_anchor=(0.5, 1 - 0.33 / height))
-    fig.suptitle(title, y=1 - 0.08 / height, va="top", fontsize=11)
+    fig.suptitle(title, y=1 - 0.08 / height, va="top", fontsize=_title_size(fig, title))
     return save(fig, stem, tight=False)
 
 
@@ -261,7 +268,7 @@ def density_heatmap(agg: pd.DataFrame, order: list[str], models, ref: str, title
         _side_colorbar(fig, dm, axes[1:, 1], f"difference to {ref} (veh/km)")
     labelled = f", one in {step} labelled" if step > 1 else ""
     fig.supylabel(f"{n} edges, by decreasing mean {ref} density{labelled}", fontsize=10, x=0.12 / 13)
-    fig.suptitle(title, fontsize=11, y=1 - 0.08 / fig.get_size_inches()[1], va="top")
+    fig.suptitle(title, fontsize=_title_size(fig, title), y=1 - 0.08 / fig.get_size_inches()[1], va="top")
     return save(fig, stem, formats=("png",), tight=False)  # the fixed margins keep it all inside
 
 
