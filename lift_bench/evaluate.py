@@ -151,9 +151,9 @@ class Run:
         by = [ref] if ref in self.manifest["models"] else self.manifest["models"]
         geometry = self.edge_store.read(by[:1], None, ["edge", "length", "lanes"]).groupby("edge", sort=False).first()
         mean = self.edge_store.mean_density(by) / geometry["lanes"].reindex(self.all_edges).clip(lower=1)
-        long = geometry.index[geometry["length"] >= self.manifest.get("effective_length", 0.0)]
+        long = set(geometry.index[geometry["length"] >= self.manifest.get("effective_length", 0.0)])
         whole = len(long) >= top and len(long) < len(have)
-        ranked = analysis.edges_by_mean(mean.loc[[e for e in mean.index if e in set(long)]] if whole else mean)
+        ranked = analysis.edges_by_mean(mean.loc[[e for e in mean.index if e in long]] if whole else mean)
         among = f" among the {len(long)} at least one vehicle long" if whole else ""
         return EdgeSelection(ranked[:top], f"the {top} of {len(have)} edges with the largest mean "
                                            f"{' and '.join(by) if len(by) < 3 else 'all-model'} density per "

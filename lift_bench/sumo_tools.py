@@ -96,13 +96,12 @@ def road_movements(edge) -> list:
         if target.getFunction() != "" or not road_lanes(target):
             continue
         into = set(road_lane_indices(target))
-        service = [c for c in connections
-                   if any(c.getFromLane().allows(k) and c.getToLane().allows(k) for k in SERVICE_CLASSES)]
         cars = [c for c in connections if c.getFromLane().getIndex() in own and c.getToLane().getIndex() in into]
-        if not _has_cars(edge) or not _has_cars(target):
-            cars = [c for c in connections if c in cars or c in service]
-        if cars or service:
-            out.append((target, cars or service))
+        if not cars or not _has_cars(edge) or not _has_cars(target):
+            cars = [c for c in connections if c in cars
+                    or any(c.getFromLane().allows(k) and c.getToLane().allows(k) for k in SERVICE_CLASSES)]
+        if cars:
+            out.append((target, cars))
     return out
 
 

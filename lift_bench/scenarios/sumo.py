@@ -5,19 +5,21 @@ reads them, through sumolib), or a kind ``sumo`` YAML naming either a sumocfg or
 route files. Built:
 
 The net is copied into the build folder; the route files (and additional files, for the
-demand and vehicle types they may hold) are copied into ``inputs/``, and the stopping places the
-additional files define (bus stops, parking areas, ...) into ``<name>.stops.add.xml``, which
-SUMO's models load: a vehicle's ``<stop>`` names them. Their signal programs replace the
-net's own of the same traffic light in the copied net, which every model reads. SUMO's own
-``duarouter`` expands trips, flows, route and type distributions into one explicit
-``<vehicle>`` per departure with its route written out, seeded, so every model drives the
-same vehicles.
+demand and vehicle types they may hold) are copied into ``inputs/``, and the stopping
+places the additional files define (bus stops, parking areas, ...) into
+``<name>.stops.add.xml``, which SUMO's models load: a vehicle's ``<stop>`` names them.
+Their signal programs replace the net's own of the same traffic light in the copied net,
+which every model reads. SUMO's own ``duarouter`` expands trips, flows, route and type
+distributions into one explicit ``<vehicle>`` per departure with its route written out,
+seeded, so every model drives the same vehicles.
+
 A configuration that begins late (a ``<begin>`` of 53 990 s, as SUMO's own scenarios
 have) runs from its begin: the scenario's clock is moved back by it (departures, stops'
 times, signal programs' offsets), so every model simulates the horizon from there and no
 run carries hours of an empty network. Vehicles departing at or after the horizon are
-dropped, as every model would never insert them. Each vehicle of a vType with a speed spread gets its speed factor drawn
-(seeded) and written in, so that every model drives the same desired speeds.
+dropped, as every model would never insert them. Each vehicle of a vType with a speed
+spread gets its speed factor drawn (seeded) and written in, so that every model drives
+the same desired speeds.
 """
 
 from __future__ import annotations
