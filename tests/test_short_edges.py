@@ -18,7 +18,7 @@ from lift_bench.models.lift.output import EdgeSums, per_edge
 from lift_bench.models.lwr import LwrEngine
 from lift_bench.scenarios.common import element, netconvert, write_xml
 
-from .conftest import liftbench
+from .conftest import ROOT, liftbench
 from .lift_nets import L_EFF, chain_net, lift_network, tables_of
 
 WINDOW = (300.0, 900.0)  # steady, after the queue upstream has formed
@@ -37,14 +37,16 @@ def short_net(folder: Path) -> Path:
     return netconvert(folder, "s", {"node-files": "s.nod.xml", "edge-files": "s.edg.xml"})
 
 
-def stub_net(folder: Path, length: float, lanes: int) -> Path:
+def stub_net(folder: Path, length: float, lanes: int, signal: bool = False) -> Path:
     """Two approaches P1, P2 into a short edge X (a stub between the two junctions of a
-    cluster), which leads to two exits S1, S2: X has a choice at both ends."""
+    cluster), which leads to two exits S1, S2: X has a choice at both ends; with ``signal``
+    its end is a traffic light."""
     folder.mkdir(parents=True, exist_ok=True)
     nodes = {"p1": (-300.0, 60.0), "p2": (-300.0, -60.0), "j1": (0.0, 0.0), "j2": (length, 0.0),
              "s1": (length + 300.0, 60.0), "s2": (length + 300.0, -60.0)}
-    write_xml(folder / "c.nod.xml", "nodes", [element("node", id=n, x=x, y=y, type="priority")
-                                               for n, (x, y) in nodes.items()])
+    write_xml(folder / "c.nod.xml", "nodes", [
+        element("node", id=n, x=x, y=y, type="traffic_light" if signal and n == "j2" else "priority")
+        for n, (x, y) in nodes.items()])
     edges = [("P1", "p1", "j1", 3), ("P2", "p2", "j1", 3), ("X", "j1", "j2", lanes), ("S1", "j2", "s1", 3),
              ("S2", "j2", "s2", 3)]
     write_xml(folder / "c.edg.xml", "edges", [element("edge", id=e, from_=f, to=t, numLanes=n, speed=13.9)
@@ -147,3 +149,34 @@ def test_a_run_on_a_net_with_a_short_edge_has_every_edge(tmp_path):
     assert seconds["lwr"].sum() == pytest.approx(100 * 205.0 / 13.9, rel=0.03)  # 100 vehicles' free-flow time
     for edge in ("AB", "BC", "CD"):  # BC: 5 m + the rear's 5 m, 0.7 s a vehicle, where its length's share had 0.36 s
         assert seconds["lift"][edge] == pytest.approx(seconds["micro"][edge], rel=0.05), edge
+
+
+def test_a_stub_before_a_signal_holds_its_vehicles_as_micro_counts_them(tmp_path):
+    """A 0.2 m stub X ending at a traffic light: micro's first standing vehicle stops a metre
+    before the line (calibrate's ``stop_offset``), on the junction's internal lane before X,
+    which SUMO's edgeData counts on no edge, so X holds each vehicle only while it passes
+    (Wildau's 311298685: 109 s in micro, 714 s in lift). With that offset lift counts its
+    head there too: on X it is within a fifth of micro (7 %), where it was 2.8 times it."""
+    import yaml
+
+    net = stub_net(tmp_path / "net", 0.2, 1, signal=True)
+    (tmp_path / "r.xml").write_text(
+        '<routes><flow id="f" begin="0" end="600" period="4" departSpeed="max"><route edges="P1 X S1"/></flow>'
+        '<flow id="g" begin="0" end="600" period="6" departSpeed="max"><route edges="P2 X S2"/></flow></routes>')
+    (tmp_path / "s.yaml").write_text(f"name: stub\nkind: sumo\nnet: {net}\nroutes: [r.xml]\nhorizon: 600\n")
+    paper = yaml.safe_load((ROOT / "configs" / "paper.yaml").read_text())
+    paper["default"]["lift"]["stop_offset"] = 1.0
+    (tmp_path / "offset.yaml").write_text(yaml.safe_dump(paper))
+    on_x = {}
+    for preset, models in (("paper", "micro,lift"), (str(tmp_path / "offset.yaml"), "lift")):
+        out = tmp_path / Path(preset).stem
+        proc = liftbench("run", str(tmp_path / "s.yaml"), "--models", models, "--params", preset, "--out", str(out),
+                         "--no-progress")
+        assert proc.returncode == 0, proc.stderr
+        table = Run.load((out / "stub" / "latest").resolve()).table
+        for model in models.split(","):
+            on_x[(model, Path(preset).stem)] = table[(table["model"] == model) & (table["edge"] == "X")][
+                "sampled_seconds"].sum()
+    micro = on_x[("micro", "paper")]
+    assert on_x[("lift", "paper")] > 2 * micro, on_x  # the head counted on X while it waits (2.8 times)
+    assert on_x[("lift", "offset")] == pytest.approx(micro, rel=0.2), on_x

@@ -42,6 +42,7 @@ class LinkSpec:
     predecessors: tuple[str, ...]
     edges: tuple[EdgePart, ...] = ()  # its SUMO edges, upstream first (one but for a merged chain)
     car_lanes: frozenset = frozenset()  # the indices of its last edge's car lanes (movements leave from these)
+    stop_offset: float = 0.0  # where its first standing vehicle's front stands before its stop line (m; 0: at it)
 
 
 @dataclass(frozen=True, slots=True)
@@ -227,7 +228,8 @@ def _link(net, edges: list, outgoing: dict, programs: dict, order: int, effectiv
     return LinkSpec(id=parts[0].id, order=order, length=length, lanes=lanes,
                     speed=parts[0].speed if len(parts) == 1 else length / free_time, storage=stored,
                     space_tt=tau_j * length / effective_length, predecessors=predecessors, edges=parts,
-                    car_lanes=frozenset(road_lane_indices(last)))
+                    car_lanes=frozenset(road_lane_indices(last)),
+                    stop_offset=stop_offset if stop_line and stop_offset is not None else 0.0)
 
 
 def capacity_storage(spec: LinkSpec, into: float, tau_f: float | None) -> float:

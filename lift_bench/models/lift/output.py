@@ -53,7 +53,9 @@ class EdgeSums:
         self._index = {lid: i for i, lid in enumerate(self.links)}
         specs = [network.links[lid] for lid in self.links]
         self._speed = np.array([spec.speed for spec in specs])
-        self._length = np.array([spec.length for spec in specs])
+        # where a vehicle's queue ends: its link's stop line, or where micro's first vehicle stands
+        # before it (``LinkSpec.stop_offset``; on a stub shorter than it the head stands upstream)
+        self._length = np.array([spec.length - spec.stop_offset for spec in specs])
         self._spacing = np.array([network.effective_length / spec.lanes for spec in specs])
         self._last_leg = np.array([len(d.route) - 1 for d in departures], dtype=np.int64)
         # per link: the exits a later arrival may find ahead, and the latest arrival so far

@@ -123,5 +123,11 @@ def add_stays(rows: RowSums, exits: np.ndarray, link: np.ndarray, first_ahead: n
         x_lo[1:] = np.where(piece_stay[1:] == piece_stay[:-1], x_hi[:-1], 0.0)
     moved = np.maximum(x_hi - x_lo, 0.0)
     standing = np.maximum(hi - np.maximum(lo, stand_from[piece]), 0.0)
-    rows.add(link[piece_stay], periods, (SAMPLED, hi - lo), (DISTANCE, moved), (WAITING, standing))
+    # a vehicle whose place in the queue is upstream of the link (a link of a few metres holds
+    # more than fit on it: ``network.capacity_storage``) stands before it, on the junction's
+    # internal lane, which SUMO's edgeData counts on no edge: its link's sums leave that time
+    # out, its own (waiting, time loss) keep it
+    on = bound[piece] >= 0.0
+    rows.add(link[piece_stay[on]], periods[on], (SAMPLED, (hi - lo)[on]), (DISTANCE, moved[on]),
+             (WAITING, standing[on]))
     return np.bincount(piece_stay, standing, minlength=n), np.bincount(piece_stay, moved, minlength=n)
