@@ -7,9 +7,12 @@ them crosses the stop line. Its position is
 
     x(t) = min(v (t - arrive), L - ahead(t) * l_eff / lanes),
 
-where ahead(t) counts vehicles that entered the link before it and have not exited by t.
-Both terms never decrease, x(exit) = L, and the vehicle is stationary whenever the second
-term is the smaller. Edie's measures follow by integrating over each interval.
+where ahead(t) counts vehicles that entered the link before it and have not exited by t,
+and L is where the queue ends: the link's length, less its ``stop_offset`` where micro's
+first vehicle stands that far before a signal's line. Both terms never decrease, x(exit) =
+L, and the vehicle is stationary whenever the second term is the smaller. Edie's measures
+follow by integrating over each interval; while the second term is negative the vehicle
+stands upstream of the link, on the junction's internal lane, and no edge counts it.
 
 A stay is cut into segments at the exits of the vehicles ahead (the queue bound is constant
 on each), and each segment into pieces at the period boundaries. ``add_stays`` does this
