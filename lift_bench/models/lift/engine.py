@@ -23,12 +23,12 @@ import itertools
 import math
 from collections import deque
 
-from ...errors import UserError
-from .kinematics import queue_start_spread, rear_clear_time, route_delays
-from .lanes import LaneRule, lane_rooms, masks, route_lanes
+from .kinematics import queue_start_spread, rear_clear_time
+from .lanes import LaneRule, lane_rooms, masks
 from .network import Network
-from .priority import GATES, gate_time, lane_capacity
-from .state import EPS, INF, Departure, LiftResult, Link, Turn, Visit, count_entry
+from .priority import gate_time
+from .routes import RouteBuilder
+from .state import EPS, INF, LiftResult, Link, Turn, Visit, count_entry
 
 EXIT, ENTRY = 0, 1  # priorities: in one step, every exit before any entry (Algorithm 1)
 # how many vehicles may pass in turn while one head is scheduled (each passes a held one,
@@ -57,7 +57,6 @@ class Engine:
         # a turn queues in its own lanes, with their share of the link's storage, and a vehicle
         # waits in the lanes its route needs within the look-ahead (``lanes``); off: pooled
         self.lane_queues = lane_queues
-        self._lane_rule = LaneRule(lane_queues, lane_lookahead, lookahead_left, network.effective_length)
         # on a one-lane link, the share of its leader's excess headway a vehicle keeps
         # (``_movement_headway``; movement headways are 0 without ``movement_speeds``, so it
         # needs them); 0: only its leader's movement binds it
@@ -69,11 +68,6 @@ class Engine:
         self.turn_startup = turn_startup
         self.accel = accel  # speed changes cost time (``Movement.delay``, a start from standing); None: free
         self.queue_starts = queue_starts and accel is not None  # a start at a red costs time after the line
-        self.tau_f = tau_f
-        self.movement_speeds = movement_speeds
-        # kind -> (critical gap, follow-up, approach delay, rule, least lag, capacity curve (veh/s));
-        # None: no movement yields
-        self.gaps = gaps
         self.major_window = major_window  # a gate's averaging time (s)
         self.observer = observer  # exited(link id, visit) and close({link id: visits still on it})
         self.reaction = reaction
@@ -96,10 +90,12 @@ class Engine:
             link.preds = tuple(self.links[p] for p in link.spec.predecessors)
         # per vehicle, the links of its route and the movement it takes off each (None after
         # the last); vehicles on one route share the tuples, and each route is checked once
+        builder = RouteBuilder(network, self.links, reaction, dt, tau_f, movement_speeds, accel, gaps,
+                               LaneRule(lane_queues, lane_lookahead, lookahead_left, network.effective_length))
         routes, moves = {}, {}
         for dep in self.departures:
             if dep.route not in routes:
-                routes[dep.route] = self._route(dep, moves)
+                routes[dep.route] = builder.route(dep, moves)
         self._route_end_signals = {lid: signal.fitted(reaction, dt) for lid, signal in network.route_end_signals.items()}
         self._route_links = [routes[dep.route][0] for dep in self.departures]
         self._route_moves = [routes[dep.route][1] for dep in self.departures]
@@ -122,40 +118,6 @@ class Engine:
             link.demand.append(index)
         for link in self._ordered(self.links.values()):
             self._schedule_entry(link)
-
-    def _movement(self, key, cache: dict):
-        """The network's movement as a Turn (built once per key, with its foes): a signal
-        whose greens all are too short for the start-up reaction fitted to them
-        (``Signal.fitted``); with ``movement_speeds`` its exit headway max(tau_f, its own
-        FD's l_eff / v + tau_j at its internal lane's speed) over the lanes it leaves from;
-        with ``gaps``, how it yields (and, with ``accel``, its approach delay)."""
-        if key not in cache:
-            movement = self.network.movements[key]
-            signal = movement.signal.fitted(self.reaction, self.dt) if movement.signal is not None else None
-            turn = cache[key] = Turn(movement.internal_time, signal, movement.turn, source=self.links[key[0]],
-                                     internal_length=movement.internal_length)
-            turn.speed = min(movement.speed, turn.source.spec.speed)
-            if movement.lanes < turn.source.spec.lanes:
-                turn.from_lanes = movement.from_lanes
-            turn.lane_map = movement.lane_map
-            if self.movement_speeds:
-                turn.headway = max(self.tau_f, movement.headway) / movement.lanes
-            if self.accel is not None:
-                turn.braking, turn.accelerating = movement.braking, movement.accelerating
-            right = movement.right
-            if right is not None and self.gaps is not None:
-                critical_gap, follow_up, approach, rule, min_lag, curve = self.gaps[right.kind]
-                turn.right, turn.critical_gap, turn.gate, turn.lanes = right, critical_gap, rule in GATES, movement.lanes
-                if turn.gate:
-                    turn.capacity = lane_capacity(critical_gap, follow_up, curve if rule == "curve" else ())
-                turn.lag = min_lag if turn.gate else critical_gap
-                turn.follow_up = follow_up / movement.lanes
-                if self.accel is not None:
-                    turn.delay += approach
-                turn.foes = tuple(self._movement(foe, cache) for foe in right.foes)
-                for foe in turn.foes:
-                    foe.yielders.append((turn.source, turn))
-        return cache[key]
 
     # --- stepping: the two methods that define the semantics ---------------------------
 
@@ -627,30 +589,3 @@ class Engine:
     @staticmethod
     def _ordered(links):
         return sorted(links, key=lambda link: link.spec.order)
-
-    def _route(self, dep: Departure, moves: dict) -> tuple[tuple, tuple, tuple, tuple, tuple]:
-        """(the links of ``dep``'s route, the Turns it takes off each), each ending in None,
-        the time speed changes cost on each link (``kinematics.route_delays``), and the lanes
-        of each it must use and waits in (``lanes.route_lanes``; the same without lane
-        queues); an edge or a turn the network lacks is the user's error. (On a city every random trip has a route of
-        its own: this runs once per vehicle, so it is one pass.)"""
-        links, movements = self.links, self.network.movements
-        route_links = []
-        for lid in dep.route:
-            link = links.get(lid)
-            if link is None:
-                raise UserError(f"vehicle {dep.id}: route edge {lid!r} is not in the network")
-            route_links.append(link)
-        turns = []
-        for key in zip(dep.route, dep.route[1:]):
-            turn = moves.get(key)
-            if turn is None:
-                if key not in movements:
-                    raise UserError(f"vehicle {dep.id}: no connection from {key[0]} to {key[1]}")
-                turn = self._movement(key, moves)
-            turns.append(turn)
-        lengths = [link.spec.length for link in route_links]
-        must = route_lanes(route_links, turns, self._lane_rule, False)
-        waits = route_lanes(route_links, turns, self._lane_rule, True) if self.lane_queues else must
-        return tuple(route_links) + (None,), tuple(turns) + (None,), route_delays(turns, lengths), must, waits
-
